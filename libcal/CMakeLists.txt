@@ -1,0 +1,24 @@
+# libcal: pure computation and file formats. No hardware, no global state,
+# no printing. One static library per folder; calbench::cal bundles them.
+
+calbench_module(cal_geometry
+  SOURCES geometry/rigid_transform.cc geometry/plane.cc geometry/registration.cc
+          geometry/fit.cc
+  DEPS Eigen3::Eigen)
+
+# Each further folder adds itself here, e.g.
+#   calbench_module(cal_io SOURCES io/... DEPS cal_geometry nlohmann_json::nlohmann_json)
+foreach(sub io camera mirror accuracy)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
+
+add_library(cal INTERFACE)
+add_library(calbench::cal ALIAS cal)
+target_link_libraries(cal INTERFACE cal_geometry)
+foreach(m cal_io cal_camera cal_mirror cal_accuracy)
+  if(TARGET ${m})
+    target_link_libraries(cal INTERFACE ${m})
+  endif()
+endforeach()

@@ -1,0 +1,3 @@
+foreach(t rigid_transform plane registration fit)
+  calbench_test(geometry_${t}_test SOURCES ${t}_test.cc DEPS cal_geometry)
+endforeach()
