@@ -8,17 +8,15 @@ calbench_module(cal_geometry
 
 # Each further folder adds itself here, e.g.
 #   calbench_module(cal_io SOURCES io/... DEPS cal_geometry nlohmann_json::nlohmann_json)
-foreach(sub io camera mirror accuracy)
+# Order matters only for readability: CMake resolves target links lazily.
+set(_cal_modules "")
+foreach(sub io camera intrinsics mirror ultrasound marker accuracy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
+    list(APPEND _cal_modules cal_${sub})
   endif()
 endforeach()
 
 add_library(cal INTERFACE)
 add_library(calbench::cal ALIAS cal)
-target_link_libraries(cal INTERFACE cal_geometry)
-foreach(m cal_io cal_camera cal_mirror cal_accuracy)
-  if(TARGET ${m})
-    target_link_libraries(cal INTERFACE ${m})
-  endif()
-endforeach()
+target_link_libraries(cal INTERFACE cal_geometry ${_cal_modules})
