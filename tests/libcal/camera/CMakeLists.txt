@@ -1,0 +1,3 @@
+foreach(t lens_model)
+  calbench_test(camera_${t}_test SOURCES ${t}_test.cc DEPS cal_camera)
+endforeach()
