@@ -1,0 +1,140 @@
+// A scene for the simulated camera: planar textured calibration targets
+// (chessboards, Kalibr AprilGrids) and planar mirrors, all posed in the
+// camera frame by T_camera_object (mm, radians).
+//
+// Every object is a rectangle on the z = 0 plane of its own frame. Target
+// textures are printed on both faces (a board seen from behind shows its
+// print mirrored, as through thin paper); mirrors reflect only towards +z.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <variant>
+#include <vector>
+
+#include "libcal/geometry/rigid_transform.h"
+
+namespace calbench {
+
+// Axis-aligned rectangle in an object's own frame (mm).
+struct Rect2 {
+  double x_min = 0, y_min = 0, x_max = 0, y_max = 0;
+  bool Contains(double x, double y) const {
+    return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
+  }
+  bool Overlaps(const Rect2& o) const {
+    return x_min < o.x_max && o.x_min < x_max && y_min < o.y_max && o.y_min < y_max;
+  }
+};
+
+// Chessboard with inner_cols x inner_rows inner corners, i.e. (inner_cols+1)
+// x (inner_rows+1) squares, with a white margin around the squares. Board
+// frame (mrcal's calibration object, OpenCV's object points): origin at the
+// first inner corner, x along columns, y along rows, z = 0 on the surface;
+// inner corner (c, r) is at (c*square, r*square, 0) and has index
+// r*inner_cols + c. The square touching the board's (-x, -y) corner is black.
+struct ChessboardPattern {
+  int inner_cols = 10;
+  int inner_rows = 7;
+  double square_mm = 30;
+  double margin_mm = 30;  // white border outside the outer squares
+};
+
+// Kalibr's aprilgrid: tag_cols x tag_rows tag36h11 tags of edge tag_size_mm
+// (outer edge of the black border, 8 cells), gaps tag_spacing_ratio *
+// tag_size_mm between tags. Frame as Kalibr: origin at the bottom-left
+// corner of tag first_id, x to the right, y up (as the printed grid is
+// viewed from its front, +z), tag ids increasing along x then along y. Tag
+// i = first_id + tc + tr*tag_cols occupies [x0, x0+s] x [y0, y0+s] with
+// x0 = tc*(1+spacing)*s, y0 = tr*(1+spacing)*s, printed upright in that
+// frame. Corner k of tag i (libapriltag and Kalibr order: bottom-left,
+// bottom-right, top-right, top-left) has corner id 4*(i-first_id)+k.
+struct AprilGridPattern {
+  int tag_cols = 6;
+  int tag_rows = 6;
+  double tag_size_mm = 30;
+  double tag_spacing_ratio = 0.3;
+  int first_id = 0;
+  // White quiet zone outside the outer tags; < 0 = one gap width (Kalibr's
+  // printed targets), which leaves >= 2 white cells around every tag.
+  double margin_mm = -1;
+  // Kalibr's PDF also prints small black squares in the gap crossings.
+  bool corner_squares = false;
+};
+
+using TargetPattern = std::variant<ChessboardPattern, AprilGridPattern>;
+
+// Number of corners and their object-frame coordinates, in corner-id order.
+std::vector<Eigen::Vector3d> CornerPoints(const ChessboardPattern& p);
+std::vector<Eigen::Vector3d> CornerPoints(const AprilGridPattern& p);
+std::vector<Eigen::Vector3d> CornerPoints(const TargetPattern& p);
+
+// The printed area (squares/tags and margin) in the object frame.
+Rect2 Extent(const ChessboardPattern& p);
+Rect2 Extent(const AprilGridPattern& p);
+Rect2 Extent(const TargetPattern& p);
+
+// Print colour at object-frame (x, y): true = black. Analytic (no texture
+// images): squares from floor(x/square), tag cells from the tag36h11 codes.
+// Points outside Extent() are white.
+bool IsBlack(const ChessboardPattern& p, double x, double y);
+bool IsBlack(const AprilGridPattern& p, double x, double y);
+
+// A calibration target in the scene.
+struct Target {
+  TargetPattern pattern;
+  RigidTransform T_camera_object;
+};
+
+// A planar mirror. Frame: the front glass surface is z = 0, the reflecting
+// side faces +z (towards the camera); the glass spans
+// [-width/2, width/2] x [-height/2, height/2]. A back-silvered mirror has
+// its silver at z = -glass_thickness_mm behind glass of refractive_index.
+// Rays whose front-surface hit lies inside reflective_region (default: the
+// whole glass) are reflected; the rest of the glass (e.g. where a board is
+// glued on the needle paper's mirror) is a matte surround.
+struct Mirror {
+  enum Kind { FirstSurface, BackSilvered };
+  RigidTransform T_camera_mirror;
+  double width_mm = 100;
+  double height_mm = 100;
+  Kind kind = FirstSurface;
+  double glass_thickness_mm = 2;
+  double refractive_index = 1.52;
+  // Fraction of light reflected at the uncoated front glass of a
+  // back-silvered mirror: a faint ghost image (~0.04 for real glass).
+  double front_reflectance = 0;
+  std::optional<Rect2> reflective_region;  // in the mirror frame
+  double surround_albedo = 0.35;           // non-reflective glass and the back
+
+  Rect2 GlassRect() const { return {-width_mm / 2, -height_mm / 2, width_mm / 2, height_mm / 2}; }
+  Rect2 ReflectiveRect() const { return reflective_region.value_or(GlassRect()); }
+};
+
+// What the camera looks at. Object indices are positions in targets /
+// mirrors.
+struct Scene {
+  std::vector<Target> targets;
+  std::vector<Mirror> mirrors;
+  double background_albedo = 0.3;  // rays that hit nothing
+
+  int AddTarget(const TargetPattern& pattern, const RigidTransform& T_camera_object);
+  int AddMirror(const Mirror& mirror);
+};
+
+// Where a mirror shows a point. For a first-surface mirror the virtual
+// point is the reflection across z = 0. A back-silvered mirror displaces the
+// reflected ray as a plain mirror at the angle-dependent depth
+// delta(theta) = t cos(theta) / sqrt(n^2 - sin^2(theta)) would (exact per
+// ray: the slab shifts the ray by 2 t tan(theta') laterally); solved by
+// fixed-point iteration on theta. All in the camera frame; the camera
+// centre is the origin.
+struct MirrorImage {
+  Eigen::Vector3d virtual_point;  // project this to get the image of the point
+  Eigen::Vector3d front_hit;      // where the viewing ray meets z = 0 (camera frame)
+  Eigen::Vector3d exit_point;     // where the reflected ray leaves z = 0 (= front_hit first-surface)
+  bool valid = false;  // point and camera on the reflecting side, front_hit in the region
+};
+MirrorImage ImageInMirror(const Mirror& mirror, const Eigen::Vector3d& p_camera);
+
+}  // namespace calbench

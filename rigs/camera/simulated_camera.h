@@ -1,0 +1,129 @@
+// The ray-traced simulated twin of a camera: renders a Scene through the
+// true lens model (any mrcal model) and reports the true projections of
+// every target corner, so detectors and solvers can be scored against
+// ground truth.
+//
+// Rendering: every pixel (i, j) covers [i-1/2, i+1/2] x [j-1/2, j+1/2]
+// (pixel centres at integer coordinates, as mrcal/OpenCV) and is sampled at
+// n x n positions i + (k+0.5)/n - 0.5. Pixels whose samples disagree (an
+// edge crosses them) are optionally resampled at a finer grid, which makes
+// the edge coverage near-exact. Rays are unprojected once per camera with
+// LensModel::Unproject on a lattice of pixel positions; sample rays are
+// bilinear in that lattice (the lens is smooth: the interpolation error is
+// below 1e-3 px, see simulated_camera_test). Rays are traced through the
+// scene (nearest hit, mirrors reflect, back-silvered glass refracts),
+// shaded with black/white albedo, averaged, blurred (Gaussian optics),
+// vignetted; the sensor then adds shot and read noise and quantises to 8 bit.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "libcal/camera/lens_model.h"
+#include "rigs/camera/camera.h"
+#include "rigs/camera/scene.h"
+
+namespace calbench {
+
+// Noise-free irradiance in grey levels (float), row-major.
+struct ImageF32 {
+  int width = 0;
+  int height = 0;
+  std::vector<float> pixels;
+  ImageF32() = default;
+  ImageF32(int w, int h, float fill = 0)
+      : width(w), height(h), pixels(std::size_t(w) * std::size_t(h), fill) {}
+  float& at(int x, int y) { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+  float at(int x, int y) const { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+};
+
+struct RenderOptions {
+  int samples_per_axis = 4;       // n: n x n samples per pixel (>= 1)
+  int edge_samples_per_axis = 0;  // resample edge pixels at m x m (0 = off)
+  double ray_lattice_step_px = 1;  // unprojection lattice spacing (1 = pixel corners)
+
+  double illumination = 230;  // grey level of albedo 1 on the optical axis
+  double black_albedo = 0.08;
+  double white_albedo = 0.92;
+  int max_bounces = 4;  // mirror reflections per ray before giving up (background)
+
+  double blur_sigma_px = 0.6;  // Gaussian optical blur (0 = none)
+  // Vignetting gain cos(theta)^cos_power * (1 + a r^2 + b r^4), theta the
+  // ray angle to the optical axis, r the distance from (cx, cy) over the
+  // half diagonal.
+  double vignetting_cos_power = 4;
+  double vignetting_a = 0;
+  double vignetting_b = 0;
+
+  double read_noise_sigma = 2.0;  // grey levels
+  double electrons_per_grey = 0;  // shot noise: var = grey / gain (0 = off)
+  std::uint64_t seed = 1;         // Grab() uses seed + sequence
+
+  double frame_rate_hz = 30;  // simulated timestamps
+};
+
+// The true image position of one target corner.
+struct CornerView {
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+  // In front of the camera, inside the imager by the margin, not occluded
+  // (and, via a mirror, seen inside the mirror's reflective region).
+  bool visible = false;
+};
+
+struct TrueCornerViews {
+  std::vector<CornerView> direct;                   // [corner id]
+  std::vector<std::vector<CornerView>> via_mirror;  // [mirror index][corner id]
+};
+
+class SimulatedCamera : public Camera {
+ public:
+  // Unprojects the ray lattice (the one-off cost: ~1 s for a megapixel
+  // camera with an iterative-unprojection model).
+  SimulatedCamera(std::string id, LensModel model, RenderOptions options = {});
+
+  std::string id() const override { return id_; }
+  ImagerSize imager() const override { return model_.imager(); }
+  const LensModel& model() const { return model_; }
+  const RenderOptions& options() const { return options_; }
+  // Changes rendering options; the ray cache is kept unless
+  // ray_lattice_step_px changes.
+  void SetOptions(const RenderOptions& options);
+
+  void SetScene(Scene scene);
+  const Scene& scene() const { return scene_; }
+
+  // RenderIrradiance + ApplySensor(seed + sequence), timestamped at
+  // sequence / frame_rate_hz. The irradiance is cached until SetScene.
+  Frame Grab() override;
+
+  // Noise-free rendering: supersampled, blurred, vignetted; grey levels.
+  ImageF32 RenderIrradiance() const;
+  // Shot + read noise and 8-bit quantisation, deterministic in seed.
+  ImageU8 ApplySensor(const ImageF32& irradiance, std::uint64_t seed) const;
+
+  // True projections of the corners of scene().targets[object_index],
+  // directly and through every mirror. margin_px: distance the corner must
+  // keep from the imager border to count as visible.
+  TrueCornerViews TrueCorners(int object_index, double margin_px = 3) const;
+
+ private:
+  struct Tracer;
+  void CacheRays();
+  void RenderRows(int y0, int y1, ImageF32* out) const;
+
+  std::string id_;
+  LensModel model_;
+  RenderOptions options_;
+  Scene scene_;
+  // Unit rays on the lattice (lattice_w x lattice_h), positions
+  // -1/2 + k * step (pixel units), covering the imager.
+  int lattice_w_ = 0, lattice_h_ = 0;
+  std::vector<Eigen::Vector3f> lattice_rays_;
+  std::vector<float> vignetting_;  // per pixel gain
+  ImageF32 cached_irradiance_;
+  std::uint64_t sequence_ = 0;
+};
+
+}  // namespace calbench
