@@ -1,0 +1,2 @@
+calbench_test(rigs_motion_sim_axis_test SOURCES sim_axis_test.cc DEPS rigs_motion)
+calbench_test(rigs_motion_robot_test SOURCES robot_test.cc DEPS rigs_motion)
