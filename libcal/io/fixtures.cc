@@ -1,0 +1,256 @@
+#include "libcal/io/fixtures.h"
+
+#include <algorithm>
+#include <array>
+#include <set>
+#include <stdexcept>
+
+#include "libcal/io/document_error.h"
+
+namespace calbench {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+// The members every fixture has, plus the kind-specific ones.
+const std::set<std::string> kCommonMembers = {"id", "kind", "units", "description", "notes"};
+
+void CheckMembers(const JsonNode& root, const std::set<std::string>& specific) {
+  root.RequireObject();
+  for (const auto& [key, value] : root.value().items()) {
+    if (kCommonMembers.contains(key) || specific.contains(key)) continue;
+    std::string allowed;
+    for (const auto& k : kCommonMembers) allowed += (allowed.empty() ? "" : ", ") + k;
+    for (const auto& k : specific) allowed += ", " + k;
+    root.At(key).Fail("unexpected member \"" + key + "\" (a typo?); allowed: " + allowed);
+  }
+}
+
+// id must match the file name so that ResolveFixture(id) finds this file
+// and a copied-and-edited file cannot masquerade as another fixture.
+void CheckCommon(const JsonNode& root, const fs::path& file) {
+  const JsonNode id = root.At("id");
+  if (id.NonEmptyString() != file.stem().string()) {
+    id.FailExpected("the file name without .json, \"" + file.stem().string() + "\"");
+  }
+  const JsonNode units = root.At("units");
+  units.RequireObject();
+  if (units.At("length").String() != "mm") units.At("length").FailExpected("\"mm\"");
+  if (units.value().size() != 1) units.FailExpected("exactly {\"length\": \"mm\"}");
+  root.At("description").NonEmptyString();
+  if (auto notes = root.Find("notes")) notes->String();
+}
+
+std::string Kind(const JsonNode& root) { return root.At("kind").String(); }
+
+void RequireKind(const JsonNode& root, std::string_view expected) {
+  if (Kind(root) != expected) root.At("kind").FailExpected("\"" + std::string(expected) + "\"");
+}
+
+std::optional<double> OptionalNonNegative(const JsonNode& root, std::string_view key) {
+  if (auto node = root.Find(key)) return node->NonNegativeNumber();
+  return std::nullopt;
+}
+
+// A {"cols": c, "rows": r} pair of positive integers.
+std::array<int, 2> ReadColsRows(const JsonNode& node) {
+  node.RequireObject();
+  if (node.value().size() != 2) node.FailExpected("exactly {\"cols\": <int>, \"rows\": <int>}");
+  return {node.At("cols").PositiveInt(), node.At("rows").PositiveInt()};
+}
+
+Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
+  CheckMembers(root, {"inner_corners", "squares", "square_size", "margin", "thickness", "symmetric"});
+  CheckCommon(root, file);
+  RequireKind(root, "chessboard");
+  Chessboard b;
+  b.id = root.At("id").String();
+  b.description = root.At("description").String();
+  const auto [cols, rows] = ReadColsRows(root.At("inner_corners"));
+  // A detector needs at least a 2 x 2 grid of inner corners.
+  if (cols < 2) root.At("inner_corners").At("cols").FailExpected("at least 2 inner corners");
+  if (rows < 2) root.At("inner_corners").At("rows").FailExpected("at least 2 inner corners");
+  b.inner_cols = cols;
+  b.inner_rows = rows;
+  // "squares" is redundant on purpose: the file then states both counts and
+  // nobody has to remember which one "10x7" meant. They must agree.
+  const JsonNode squares = root.At("squares");
+  const auto [square_cols, square_rows] = ReadColsRows(squares);
+  if (square_cols != cols + 1) squares.At("cols").FailExpected(std::to_string(cols + 1) + " (inner corners + 1)");
+  if (square_rows != rows + 1) squares.At("rows").FailExpected(std::to_string(rows + 1) + " (inner corners + 1)");
+  b.square_size = root.At("square_size").PositiveNumber();
+  b.margin = OptionalNonNegative(root, "margin");
+  b.thickness = OptionalNonNegative(root, "thickness");
+  b.symmetric = root.At("symmetric").Bool();
+  const int order = ChessboardSymmetryOrder(square_cols, square_rows);
+  if (b.symmetric != (order > 1)) {
+    root.At("symmetric").FailExpected(std::string(order > 1 ? "true" : "false") + " for " +
+                                      std::to_string(square_cols) + "x" + std::to_string(square_rows) +
+                                      " squares (pattern symmetry order " + std::to_string(order) + ")");
+  }
+  return b;
+}
+
+AprilGrid AprilGridFrom(const JsonNode& root, const fs::path& file) {
+  CheckMembers(root, {"tag_cols", "tag_rows", "tag_size", "tag_spacing", "family", "first_tag_id",
+                      "margin", "thickness"});
+  CheckCommon(root, file);
+  RequireKind(root, "aprilgrid");
+  AprilGrid g;
+  g.id = root.At("id").String();
+  g.description = root.At("description").String();
+  g.tag_cols = root.At("tag_cols").PositiveInt();
+  g.tag_rows = root.At("tag_rows").PositiveInt();
+  g.tag_size = root.At("tag_size").PositiveNumber();
+  g.tag_spacing = root.At("tag_spacing").NonNegativeNumber();
+  g.family = root.At("family").NonEmptyString();
+  const long long first = root.At("first_tag_id").Integer();
+  if (first < 0 || first > (1 << 20)) root.At("first_tag_id").FailExpected("a tag id >= 0");
+  g.first_tag_id = int(first);
+  g.margin = OptionalNonNegative(root, "margin");
+  g.thickness = OptionalNonNegative(root, "thickness");
+  return g;
+}
+
+MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
+  CheckMembers(root, {"glass_thickness", "refractive_index", "board_thickness", "board_id"});
+  CheckCommon(root, file);
+  MirrorFixture m;
+  m.id = root.At("id").String();
+  m.description = root.At("description").String();
+  const std::string kind = Kind(root);
+  if (kind == "back-silvered") {
+    m.kind = MirrorKind::kBackSilvered;
+    m.glass_thickness = root.At("glass_thickness").PositiveNumber();
+    const JsonNode n = root.At("refractive_index");
+    m.refractive_index = n.Number();
+    // Optical glasses are 1.4 .. 2.0; outside that it is a typo or a unit slip.
+    if (!(*m.refractive_index >= 1.3 && *m.refractive_index <= 2.5)) {
+      n.FailExpected("a refractive index of glass (1.3 .. 2.5)");
+    }
+  } else if (kind == "first-surface") {
+    m.kind = MirrorKind::kFirstSurface;
+    for (const char* key : {"glass_thickness", "refractive_index"}) {
+      if (auto node = root.Find(key)) {
+        node->Fail(std::string("unexpected member \"") + key +
+                   "\" for a first-surface mirror (the glass is not on the light path)");
+      }
+    }
+  } else {
+    root.At("kind").FailExpected("\"back-silvered\" or \"first-surface\"");
+  }
+  m.board_thickness = root.At("board_thickness").NonNegativeNumber();
+  m.board_id = root.At("board_id").NonEmptyString();
+  return m;
+}
+
+bool ValidId(std::string_view id) {
+  if (id.empty()) return false;
+  const auto ok = [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9'); };
+  if (!ok(id.front())) return false;
+  return std::all_of(id.begin(), id.end(), [&](char c) { return ok(c) || c == '-' || c == '.'; }) &&
+         id.find("..") == std::string_view::npos;
+}
+
+}  // namespace
+
+Chessboard LoadChessboard(const fs::path& file) {
+  const Json json = ReadJsonFile(file.string());
+  return ChessboardFrom(JsonNode(json, file.string()), file);
+}
+
+AprilGrid LoadAprilGrid(const fs::path& file) {
+  const Json json = ReadJsonFile(file.string());
+  return AprilGridFrom(JsonNode(json, file.string()), file);
+}
+
+MirrorFixture LoadMirror(const fs::path& file) {
+  const Json json = ReadJsonFile(file.string());
+  return MirrorFrom(JsonNode(json, file.string()), file);
+}
+
+Target LoadTarget(const fs::path& file) {
+  const Json json = ReadJsonFile(file.string());
+  const JsonNode root(json, file.string());
+  const std::string kind = Kind(root);
+  if (kind == "chessboard") return ChessboardFrom(root, file);
+  if (kind == "aprilgrid") return AprilGridFrom(root, file);
+  root.At("kind").FailExpected("a target kind, \"chessboard\" or \"aprilgrid\"");
+}
+
+fs::path ResolveFixture(const fs::path& fixtures_root, std::string_view id) {
+  if (!ValidId(id)) {
+    throw std::invalid_argument("invalid fixture id \"" + std::string(id) +
+                                "\": expected lower-case letters, digits, '-' and '.'");
+  }
+  const std::string name = std::string(id) + ".json";
+  const std::array<fs::path, 2> candidates = {fixtures_root / "targets" / name,
+                                              fixtures_root / "mirrors" / name};
+  for (const fs::path& candidate : candidates) {
+    if (fs::is_regular_file(candidate)) return candidate;
+  }
+  throw std::runtime_error("no fixture \"" + std::string(id) + "\": neither " +
+                           candidates[0].string() + " nor " + candidates[1].string() + " exists");
+}
+
+Target LoadTargetById(const fs::path& fixtures_root, std::string_view id) {
+  return LoadTarget(ResolveFixture(fixtures_root, id));
+}
+
+MirrorFixture LoadMirrorById(const fs::path& fixtures_root, std::string_view id) {
+  return LoadMirror(ResolveFixture(fixtures_root, id));
+}
+
+const std::string& TargetId(const Target& target) {
+  return std::visit([](const auto& t) -> const std::string& { return t.id; }, target);
+}
+
+std::vector<Eigen::Vector3d> ChessboardCorners(const Chessboard& board) {
+  std::vector<Eigen::Vector3d> corners;
+  corners.reserve(std::size_t(board.num_corners()));
+  for (int row = 0; row < board.inner_rows; ++row) {
+    for (int col = 0; col < board.inner_cols; ++col) {
+      corners.emplace_back(col * board.square_size, row * board.square_size, 0.0);
+    }
+  }
+  return corners;
+}
+
+std::vector<TargetPoint> AprilGridCorners(const AprilGrid& grid) {
+  // Kalibr / AprilTag corner order within a tag.
+  static constexpr std::array<std::array<int, 2>, 4> kCornerOffsets = {{{0, 0}, {1, 0}, {1, 1}, {0, 1}}};
+  std::vector<TargetPoint> points;
+  points.reserve(std::size_t(4 * grid.num_tags()));
+  for (int t = 0; t < grid.num_tags(); ++t) {
+    const int tag_id = grid.first_tag_id + t;
+    const Eigen::Vector3d origin((t % grid.tag_cols) * grid.tag_pitch(),
+                                 (t / grid.tag_cols) * grid.tag_pitch(), 0.0);
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d offset(kCornerOffsets[std::size_t(k)][0] * grid.tag_size,
+                                   kCornerOffsets[std::size_t(k)][1] * grid.tag_size, 0.0);
+      points.push_back({4 * tag_id + k, tag_id, origin + offset});
+    }
+  }
+  return points;
+}
+
+std::vector<TargetPoint> TargetPoints(const Target& target) {
+  if (const AprilGrid* grid = std::get_if<AprilGrid>(&target)) return AprilGridCorners(*grid);
+  const std::vector<Eigen::Vector3d> corners = ChessboardCorners(std::get<Chessboard>(target));
+  std::vector<TargetPoint> points;
+  for (std::size_t i = 0; i < corners.size(); ++i) points.push_back({int(i), -1, corners[i]});
+  return points;
+}
+
+int ChessboardSymmetryOrder(int square_cols, int square_rows) {
+  // A rotation maps square (i, j) to another square; the pattern is
+  // unchanged iff every square keeps its colour, i.e. the parity of i + j is
+  // preserved: 180 deg maps (i, j) -> (C-1-i, R-1-j), 90 deg (C = R = n)
+  // maps (i, j) -> (j, n-1-i).
+  if (square_cols == square_rows && square_cols % 2 == 1) return 4;
+  if ((square_cols + square_rows) % 2 == 0) return 2;
+  return 1;
+}
+
+}  // namespace calbench
