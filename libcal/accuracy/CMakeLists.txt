@@ -1,0 +1,1 @@
+calbench_module(cal_accuracy SOURCES iso230_2.cc)

@@ -1,0 +1,1 @@
+calbench_test(accuracy_iso230_2_test SOURCES iso230_2_test.cc DEPS cal_accuracy)
