@@ -1,0 +1,177 @@
+#include "rigs/camera/scene.h"
+
+#include <array>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
+
+namespace calbench {
+namespace {
+
+// tag36h11 as an 8x8 cell table per tag (border included), built once from
+// libapriltag so the bit layout is libapriltag's own.
+class Tag36h11Cells {
+ public:
+  static const Tag36h11Cells& Get() {
+    static const Tag36h11Cells instance;
+    return instance;
+  }
+  int num_tags() const { return int(codes_.size()); }
+  // Cell (cx, ry): cx from the left, ry from the top of the upright tag.
+  bool IsBlack(int id, int cx, int ry) const {
+    if (cx <= 0 || cx >= 7 || ry <= 0 || ry >= 7) return true;  // black border
+    const int bit = bit_index_[std::size_t(ry * 8 + cx)];
+    return ((codes_[std::size_t(id)] >> (35 - bit)) & 1u) == 0;  // set bits are white
+  }
+
+ private:
+  Tag36h11Cells() {
+    std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> f(tag36h11_create(),
+                                                                        tag36h11_destroy);
+    codes_.assign(f->codes, f->codes + f->ncodes);
+    bit_index_.fill(0);
+    for (std::uint32_t i = 0; i < f->nbits; ++i) {
+      bit_index_[std::size_t(f->bit_y[i] * 8 + f->bit_x[i])] = int(i);
+    }
+  }
+  std::vector<std::uint64_t> codes_;
+  std::array<int, 64> bit_index_;
+};
+
+double GapMm(const AprilGridPattern& p) { return p.tag_spacing_ratio * p.tag_size_mm; }
+double PitchMm(const AprilGridPattern& p) { return p.tag_size_mm + GapMm(p); }
+double MarginMm(const AprilGridPattern& p) { return p.margin_mm < 0 ? GapMm(p) : p.margin_mm; }
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> CornerPoints(const ChessboardPattern& p) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(std::size_t(p.inner_cols * p.inner_rows));
+  for (int r = 0; r < p.inner_rows; ++r)
+    for (int c = 0; c < p.inner_cols; ++c) out.emplace_back(c * p.square_mm, r * p.square_mm, 0);
+  return out;
+}
+
+std::vector<Eigen::Vector3d> CornerPoints(const AprilGridPattern& p) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(std::size_t(4 * p.tag_cols * p.tag_rows));
+  const double s = p.tag_size_mm;
+  for (int i = 0; i < p.tag_cols * p.tag_rows; ++i) {
+    const double x0 = (i % p.tag_cols) * PitchMm(p), y0 = (i / p.tag_cols) * PitchMm(p);
+    out.emplace_back(x0, y0, 0);
+    out.emplace_back(x0 + s, y0, 0);
+    out.emplace_back(x0 + s, y0 + s, 0);
+    out.emplace_back(x0, y0 + s, 0);
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> CornerPoints(const TargetPattern& p) {
+  return std::visit([](const auto& q) { return CornerPoints(q); }, p);
+}
+
+Rect2 Extent(const ChessboardPattern& p) {
+  const double e = p.square_mm + p.margin_mm;
+  return {-e, -e, p.inner_cols * p.square_mm + e, p.inner_rows * p.square_mm + e};
+}
+
+Rect2 Extent(const AprilGridPattern& p) {
+  const double m = MarginMm(p);
+  return {-m, -m, p.tag_cols * PitchMm(p) - GapMm(p) + m, p.tag_rows * PitchMm(p) - GapMm(p) + m};
+}
+
+Rect2 Extent(const TargetPattern& p) {
+  return std::visit([](const auto& q) { return Extent(q); }, p);
+}
+
+bool IsBlack(const ChessboardPattern& p, double x, double y) {
+  const double inv = 1.0 / p.square_mm;
+  const double u = x * inv, v = y * inv;
+  // Squares span [-1, inner_cols] x [-1, inner_rows] in square units.
+  if (u < -1 || v < -1 || u >= p.inner_cols || v >= p.inner_rows) return false;
+  const long i = long(std::floor(u)), j = long(std::floor(v));
+  return ((i + j) & 1) == 0;
+}
+
+bool IsBlack(const AprilGridPattern& p, double x, double y) {
+  const double pitch = PitchMm(p), s = p.tag_size_mm;
+  const double gx = std::floor(x / pitch), gy = std::floor(y / pitch);
+  const double u = x - gx * pitch, v = y - gy * pitch;  // within the pitch cell
+  const int tc = int(gx), tr = int(gy);
+  if (tc < 0 || tr < 0 || tc >= p.tag_cols || tr >= p.tag_rows) return false;  // margin
+  if (u < s && v < s) {
+    const int id = p.first_id + tc + tr * p.tag_cols;
+    const Tag36h11Cells& tags = Tag36h11Cells::Get();
+    if (id < 0 || id >= tags.num_tags()) throw std::out_of_range("tag36h11 has 587 tags");
+    const double cell = s / 8;
+    const int cx = std::min(7, int(u / cell));
+    const int ry = 7 - std::min(7, int(v / cell));  // y is up, tag rows count from the top
+    return tags.IsBlack(id, cx, ry);
+  }
+  // In a gap: only the crossing squares (upper-right of this tag) are black.
+  return p.corner_squares && u >= s && v >= s && tc + 1 < p.tag_cols && tr + 1 < p.tag_rows;
+}
+
+int Scene::AddTarget(const TargetPattern& pattern, const RigidTransform& T_camera_object) {
+  targets.push_back({pattern, T_camera_object});
+  return int(targets.size()) - 1;
+}
+
+int Scene::AddMirror(const Mirror& mirror) {
+  mirrors.push_back(mirror);
+  return int(mirrors.size()) - 1;
+}
+
+namespace {
+
+// Depth behind the front surface of the plain mirror that reflects a ray
+// at incidence cos_theta exactly as the back-silvered slab does.
+double EffectiveDepth(const Mirror& m, double cos_theta) {
+  if (m.kind == Mirror::FirstSurface) return 0;
+  const double sin2 = 1 - cos_theta * cos_theta;
+  const double n = m.refractive_index;
+  return m.glass_thickness_mm * cos_theta / std::sqrt(n * n - sin2);
+}
+
+}  // namespace
+
+MirrorImage ImageInMirror(const Mirror& mirror, const Eigen::Vector3d& p_camera) {
+  MirrorImage out;
+  const RigidTransform T_mirror_camera = mirror.T_camera_mirror.inverse();
+  const Eigen::Vector3d p = T_mirror_camera * p_camera;       // the point, mirror frame
+  const Eigen::Vector3d c = T_mirror_camera.translation();    // the camera centre
+  if (p.z() <= 0 || c.z() <= 0) return out;
+  // Fixed point: theta from the ray to the current virtual point, which is
+  // the reflection of p across z = -delta(theta). delta varies slowly with
+  // theta, so this converges in a handful of steps.
+  Eigen::Vector3d v(p.x(), p.y(), -p.z());
+  for (int it = 0; it < 50; ++it) {
+    const Eigen::Vector3d d = (v - c).normalized();
+    const double delta = EffectiveDepth(mirror, std::abs(d.z()));
+    const Eigen::Vector3d v_next(p.x(), p.y(), -p.z() - 2 * delta);
+    const bool converged = (v_next - v).norm() < 1e-12;
+    v = v_next;
+    if (converged) break;
+  }
+  const Eigen::Vector3d d = v - c;
+  const Eigen::Vector3d front = c + d * (-c.z() / d.z());
+  // The viewing ray meets the effective plane z = -delta at on_silver; the
+  // reflected ray climbs back to z = 0 symmetrically, so it leaves at
+  // 2 * on_silver - front (laterally).
+  const double delta = EffectiveDepth(mirror, std::abs(d.normalized().z()));
+  const Eigen::Vector3d on_silver = c + d * ((-delta - c.z()) / d.z());
+  const Eigen::Vector3d exit(2 * on_silver.x() - front.x(), 2 * on_silver.y() - front.y(), 0);
+  out.virtual_point = mirror.T_camera_mirror * v;
+  out.front_hit = mirror.T_camera_mirror * front;
+  out.exit_point = mirror.T_camera_mirror * exit;
+  out.valid = mirror.GlassRect().Contains(front.x(), front.y()) &&
+              mirror.ReflectiveRect().Contains(front.x(), front.y());
+  return out;
+}
+
+}  // namespace calbench

@@ -1,0 +1,359 @@
+#include "rigs/camera/simulated_camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+namespace calbench {
+
+// The scene compiled for tracing: every object as a rectangle on the z = 0
+// plane of a frame, with the camera-to-object rotation and the camera
+// centre in that frame precomputed (primary rays all start at the origin).
+struct SimulatedCamera::Tracer {
+  enum Type { kChessboard, kAprilGrid, kMirror };
+  struct Surface {
+    Eigen::Matrix3d R_object_camera;
+    Eigen::Vector3d t_object_camera;  // the camera centre in the object frame
+    Eigen::Vector3d normal_camera;    // object z axis, camera frame
+    Rect2 rect;
+    Type type;
+    int index;  // into scene.targets or scene.mirrors
+  };
+  struct Hit {
+    int surface = -1;
+    double s = std::numeric_limits<double>::infinity();
+    double x = 0, y = 0;   // object-frame hit point
+    double dz = 0;         // object-frame ray direction z (sign: which face)
+  };
+
+  const Scene& scene;
+  const RenderOptions& options;
+  std::vector<Surface> surfaces;
+
+  Tracer(const Scene& sc, const RenderOptions& opt) : scene(sc), options(opt) {
+    for (std::size_t i = 0; i < scene.targets.size(); ++i) {
+      const Target& t = scene.targets[i];
+      const Type type = std::holds_alternative<ChessboardPattern>(t.pattern) ? kChessboard
+                                                                            : kAprilGrid;
+      Add(t.T_camera_object, Extent(t.pattern), type, int(i));
+    }
+    for (std::size_t i = 0; i < scene.mirrors.size(); ++i) {
+      Add(scene.mirrors[i].T_camera_mirror, scene.mirrors[i].GlassRect(), kMirror, int(i));
+    }
+  }
+
+  void Add(const RigidTransform& T_camera_object, const Rect2& rect, Type type, int index) {
+    const RigidTransform T_object_camera = T_camera_object.inverse();
+    surfaces.push_back({T_object_camera.rotation(), T_object_camera.translation(),
+                        T_camera_object.rotation().col(2), rect, type, index});
+  }
+
+  // Nearest surface hit by origin + s * dir, s in (0, max_s), skipping one
+  // surface (the one the ray leaves). Bounding-rectangle test per object.
+  Hit Nearest(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, int skip = -1,
+              double max_s = std::numeric_limits<double>::infinity(),
+              bool from_camera = false) const {
+    Hit best;
+    best.s = max_s;
+    for (std::size_t k = 0; k < surfaces.size(); ++k) {
+      if (int(k) == skip) continue;
+      const Surface& f = surfaces[k];
+      const Eigen::Vector3d o =
+          from_camera ? f.t_object_camera : Eigen::Vector3d(f.R_object_camera * origin + f.t_object_camera);
+      const Eigen::Vector3d d = f.R_object_camera * dir;
+      if (d.z() == 0) continue;
+      const double s = -o.z() / d.z();
+      if (!(s > 1e-9) || s >= best.s) continue;
+      const double x = o.x() + s * d.x(), y = o.y() + s * d.y();
+      if (!f.rect.Contains(x, y)) continue;
+      best = {int(k), s, x, y, d.z()};
+    }
+    return best;
+  }
+
+  double TargetAlbedo(const Surface& f, double x, double y) const {
+    const TargetPattern& p = scene.targets[std::size_t(f.index)].pattern;
+    const bool black = f.type == kChessboard ? IsBlack(std::get<ChessboardPattern>(p), x, y)
+                                             : IsBlack(std::get<AprilGridPattern>(p), x, y);
+    return black ? options.black_albedo : options.white_albedo;
+  }
+
+  // Albedo (radiance over illumination) seen along a ray.
+  double Radiance(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, int skip,
+                  int bounces, bool from_camera) const {
+    const Hit h = Nearest(origin, dir, skip, std::numeric_limits<double>::infinity(), from_camera);
+    if (h.surface < 0) return scene.background_albedo;
+    const Surface& f = surfaces[std::size_t(h.surface)];
+    if (f.type != kMirror) return TargetAlbedo(f, h.x, h.y);
+    const Mirror& m = scene.mirrors[std::size_t(f.index)];
+    // Only the front (+z) face of the reflective region reflects.
+    if (h.dz >= 0 || !m.ReflectiveRect().Contains(h.x, h.y) || bounces >= options.max_bounces) {
+      return m.surround_albedo;
+    }
+    const Eigen::Vector3d hit = origin + h.s * dir;
+    const Eigen::Vector3d& n = f.normal_camera;
+    const Eigen::Vector3d reflected = dir - 2 * dir.dot(n) * n;
+    if (m.kind == Mirror::FirstSurface) {
+      return Radiance(hit, reflected, h.surface, bounces + 1, false);
+    }
+    // Back-silvered: refract in, reflect at z = -t, refract out. The ray
+    // leaves parallel to the plain reflection, shifted laterally by
+    // 2 t tan(theta') = 2 t d_xy / sqrt(n^2 - sin^2 theta) (d unit).
+    const Eigen::Vector3d d_local = f.R_object_camera * dir.normalized();
+    const double sin2 = d_local.x() * d_local.x() + d_local.y() * d_local.y();
+    const double ng = m.refractive_index;
+    const double k = 2 * m.glass_thickness_mm / std::sqrt(ng * ng - sin2);
+    const Eigen::Vector3d shift_local(k * d_local.x(), k * d_local.y(), 0);
+    const Eigen::Vector3d exit = hit + f.R_object_camera.transpose() * shift_local;
+    double value = Radiance(exit, reflected, h.surface, bounces + 1, false);
+    if (m.front_reflectance > 0) {
+      const double ghost = Radiance(hit, reflected, h.surface, bounces + 1, false);
+      value = (1 - m.front_reflectance) * value + m.front_reflectance * ghost;
+    }
+    return value;
+  }
+};
+
+SimulatedCamera::SimulatedCamera(std::string id, LensModel model, RenderOptions options)
+    : id_(std::move(id)), model_(std::move(model)), options_(options) {
+  if (options_.samples_per_axis < 1) throw std::invalid_argument("samples_per_axis must be >= 1");
+  CacheRays();
+}
+
+void SimulatedCamera::SetOptions(const RenderOptions& options) {
+  if (options.samples_per_axis < 1) throw std::invalid_argument("samples_per_axis must be >= 1");
+  const bool recache = options.ray_lattice_step_px != options_.ray_lattice_step_px ||
+                       options.vignetting_cos_power != options_.vignetting_cos_power ||
+                       options.vignetting_a != options_.vignetting_a ||
+                       options.vignetting_b != options_.vignetting_b;
+  options_ = options;
+  if (recache) CacheRays();
+  cached_irradiance_ = {};
+}
+
+void SimulatedCamera::SetScene(Scene scene) {
+  scene_ = std::move(scene);
+  cached_irradiance_ = {};
+}
+
+namespace {
+
+// Lattice cell and bilinear weight of a pixel coordinate u.
+struct LatticeCoord {
+  int cell;
+  float w;
+};
+
+LatticeCoord ToLattice(double u, double step, int lattice_n) {
+  const double f = (u + 0.5) / step;
+  const int cell = std::clamp(int(std::floor(f)), 0, lattice_n - 2);
+  return {cell, float(f - cell)};
+}
+
+}  // namespace
+
+void SimulatedCamera::CacheRays() {
+  const ImagerSize im = model_.imager();
+  const double step = options_.ray_lattice_step_px;
+  if (!(step > 0)) throw std::invalid_argument("ray_lattice_step_px must be > 0");
+  // Lattice positions -1/2 + k step must reach past the far pixel edges.
+  lattice_w_ = int(std::ceil(im.width / step)) + 1;
+  lattice_h_ = int(std::ceil(im.height / step)) + 1;
+  std::vector<Eigen::Vector2d> q;
+  q.reserve(std::size_t(lattice_w_) * std::size_t(lattice_h_));
+  for (int b = 0; b < lattice_h_; ++b)
+    for (int a = 0; a < lattice_w_; ++a) q.emplace_back(-0.5 + a * step, -0.5 + b * step);
+  const std::vector<Eigen::Vector3d> rays = model_.Unproject(q);
+  lattice_rays_.resize(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) lattice_rays_[i] = rays[i].cast<float>();
+
+  // Vignetting from the pixel-centre rays.
+  vignetting_.assign(std::size_t(im.width) * std::size_t(im.height), 1.0f);
+  const double half_diag = 0.5 * std::hypot(im.width, im.height);
+  for (int j = 0; j < im.height; ++j) {
+    for (int i = 0; i < im.width; ++i) {
+      const LatticeCoord cx = ToLattice(i, step, lattice_w_), cy = ToLattice(j, step, lattice_h_);
+      auto ray = [&](int a, int b) {
+        return lattice_rays_[std::size_t(b) * std::size_t(lattice_w_) + std::size_t(a)];
+      };
+      const Eigen::Vector3f d =
+          ((1 - cy.w) * ((1 - cx.w) * ray(cx.cell, cy.cell) + cx.w * ray(cx.cell + 1, cy.cell)) +
+           cy.w * ((1 - cx.w) * ray(cx.cell, cy.cell + 1) + cx.w * ray(cx.cell + 1, cy.cell + 1)))
+              .normalized();
+      const double r2 = (std::pow(i - model_.cx(), 2) + std::pow(j - model_.cy(), 2)) /
+                        (half_diag * half_diag);
+      const double cos_theta = std::max(0.0f, d.z());
+      const double gain = std::pow(cos_theta, options_.vignetting_cos_power) *
+                          (1 + options_.vignetting_a * r2 + options_.vignetting_b * r2 * r2);
+      vignetting_[std::size_t(j) * std::size_t(im.width) + std::size_t(i)] =
+          float(std::max(0.0, gain));
+    }
+  }
+}
+
+namespace {
+
+// Separable Gaussian blur, edges clamped.
+void GaussianBlur(double sigma, ImageF32* img) {
+  if (!(sigma > 0)) return;
+  const int r = std::max(1, int(std::ceil(3 * sigma)));
+  std::vector<float> k(std::size_t(2 * r + 1));
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[std::size_t(i + r)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (float& v : k) v = float(v / sum);
+  const int w = img->width, h = img->height;
+  std::vector<float> line;
+  for (int y = 0; y < h; ++y) {  // rows
+    float* row = &img->pixels[std::size_t(y) * std::size_t(w)];
+    line.assign(row, row + w);
+    for (int x = 0; x < w; ++x) {
+      float acc = 0;
+      for (int i = -r; i <= r; ++i) acc += k[std::size_t(i + r)] * line[std::size_t(std::clamp(x + i, 0, w - 1))];
+      row[x] = acc;
+    }
+  }
+  std::vector<float> tmp(img->pixels);  // columns, cache-friendly row sweeps
+  for (int y = 0; y < h; ++y) {
+    float* out = &img->pixels[std::size_t(y) * std::size_t(w)];
+    std::fill(out, out + w, 0.0f);
+    for (int i = -r; i <= r; ++i) {
+      const float* in = &tmp[std::size_t(std::clamp(y + i, 0, h - 1)) * std::size_t(w)];
+      const float kk = k[std::size_t(i + r)];
+      for (int x = 0; x < w; ++x) out[x] += kk * in[x];
+    }
+  }
+}
+
+}  // namespace
+
+void SimulatedCamera::RenderRows(int y0, int y1, ImageF32* out) const {
+  const Tracer tracer(scene_, options_);
+  const int w = out->width, n = options_.samples_per_axis, m = options_.edge_samples_per_axis;
+  const double step = options_.ray_lattice_step_px;
+  // Lattice coordinates of every sample column and row, once per render.
+  std::vector<LatticeCoord> cols(std::size_t(w) * std::size_t(n));
+  std::vector<LatticeCoord> rows(static_cast<std::size_t>(n));
+  for (int i = 0; i < w; ++i)
+    for (int k = 0; k < n; ++k)
+      cols[std::size_t(i * n + k)] = ToLattice(i + (k + 0.5) / n - 0.5, step, lattice_w_);
+  auto ray_at = [&](const LatticeCoord& cx, const LatticeCoord& cy) {
+    const Eigen::Vector3f* r0 = &lattice_rays_[std::size_t(cy.cell) * std::size_t(lattice_w_) + std::size_t(cx.cell)];
+    const Eigen::Vector3f* r1 = r0 + lattice_w_;
+    const Eigen::Vector3f d = (1 - cy.w) * ((1 - cx.w) * r0[0] + cx.w * r0[1]) +
+                              cy.w * ((1 - cx.w) * r1[0] + cx.w * r1[1]);
+    return Eigen::Vector3d(d.cast<double>());  // direction only; need not be unit
+  };
+  auto radiance = [&](const Eigen::Vector3d& d) {
+    return tracer.Radiance(Eigen::Vector3d::Zero(), d, -1, 0, true);
+  };
+  for (int j = y0; j < y1; ++j) {
+    for (int k = 0; k < n; ++k) rows[std::size_t(k)] = ToLattice(j + (k + 0.5) / n - 0.5, step, lattice_h_);
+    for (int i = 0; i < w; ++i) {
+      double sum = 0, lo = 1e30, hi = -1e30;
+      for (int b = 0; b < n; ++b) {
+        for (int a = 0; a < n; ++a) {
+          const double v = radiance(ray_at(cols[std::size_t(i * n + a)], rows[std::size_t(b)]));
+          sum += v;
+          lo = std::min(lo, v);
+          hi = std::max(hi, v);
+        }
+      }
+      double mean = sum / (n * n);
+      if (m > n && hi > lo) {
+        // An edge crosses this pixel: resample finer for near-exact coverage.
+        sum = 0;
+        for (int b = 0; b < m; ++b) {
+          const LatticeCoord cy = ToLattice(j + (b + 0.5) / m - 0.5, step, lattice_h_);
+          for (int a = 0; a < m; ++a) {
+            sum += radiance(ray_at(ToLattice(i + (a + 0.5) / m - 0.5, step, lattice_w_), cy));
+          }
+        }
+        mean = sum / (m * m);
+      }
+      out->at(i, j) = float(mean * options_.illumination);
+    }
+  }
+}
+
+ImageF32 SimulatedCamera::RenderIrradiance() const {
+  const ImagerSize im = model_.imager();
+  ImageF32 out(im.width, im.height);
+  RenderRows(0, im.height, &out);
+  GaussianBlur(options_.blur_sigma_px, &out);
+  for (std::size_t p = 0; p < out.pixels.size(); ++p) out.pixels[p] *= vignetting_[p];
+  return out;
+}
+
+ImageU8 SimulatedCamera::ApplySensor(const ImageF32& irradiance, std::uint64_t seed) const {
+  ImageU8 out(irradiance.width, irradiance.height);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  const float read = float(options_.read_noise_sigma);
+  const double gain = options_.electrons_per_grey;
+  for (std::size_t p = 0; p < irradiance.pixels.size(); ++p) {
+    float v = irradiance.pixels[p];
+    if (gain > 0) v += float(std::sqrt(std::max(0.0f, v) / gain)) * normal(rng);
+    if (read > 0) v += read * normal(rng);
+    out.pixels[p] = std::uint8_t(std::clamp(std::lround(v), 0L, 255L));
+  }
+  return out;
+}
+
+Frame SimulatedCamera::Grab() {
+  if (!active_) Activate();
+  if (cached_irradiance_.pixels.empty()) cached_irradiance_ = RenderIrradiance();
+  Frame f;
+  f.sequence = sequence_++;
+  f.timestamp_s = double(f.sequence) / options_.frame_rate_hz;
+  f.image = ApplySensor(cached_irradiance_, options_.seed + f.sequence);
+  return f;
+}
+
+TrueCornerViews SimulatedCamera::TrueCorners(int object_index, double margin_px) const {
+  if (object_index < 0 || std::size_t(object_index) >= scene_.targets.size()) {
+    throw std::out_of_range("TrueCorners: no target " + std::to_string(object_index));
+  }
+  const Tracer tracer(scene_, options_);
+  const Target& target = scene_.targets[std::size_t(object_index)];
+  const int self = object_index;  // surfaces list targets first, in order
+  const ImagerSize im = model_.imager();
+  auto inside = [&](const Eigen::Vector2d& q) {
+    return q.x() >= -0.5 + margin_px && q.y() >= -0.5 + margin_px &&
+           q.x() <= im.width - 0.5 - margin_px && q.y() <= im.height - 0.5 - margin_px;
+  };
+  // Segment a -> b free of every surface but the two skipped ones.
+  auto clear = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, int skip1, int skip2) {
+    const Eigen::Vector3d d = b - a;
+    // Nearest() skips one surface; a second query past the first hit lets
+    // both be excluded.
+    const Tracer::Hit h1 = tracer.Nearest(a, d, skip1, 1 - 1e-9);
+    if (h1.surface < 0) return true;
+    if (h1.surface != skip2) return false;
+    const Tracer::Hit h2 = tracer.Nearest(a + h1.s * d, d, skip2, 1 - h1.s - 1e-9);
+    return h2.surface < 0 || h2.surface == skip1;
+  };
+  TrueCornerViews out;
+  const std::vector<Eigen::Vector3d> corners = CornerPoints(target.pattern);
+  out.direct.resize(corners.size());
+  out.via_mirror.assign(scene_.mirrors.size(), std::vector<CornerView>(corners.size()));
+  for (std::size_t c = 0; c < corners.size(); ++c) {
+    const Eigen::Vector3d p = target.T_camera_object * corners[c];
+    CornerView& v = out.direct[c];
+    v.pixel = model_.Project(p);
+    v.visible = p.z() > 0 && inside(v.pixel) && clear(Eigen::Vector3d::Zero(), p, self, self);
+    for (std::size_t mi = 0; mi < scene_.mirrors.size(); ++mi) {
+      const int mirror_surface = int(scene_.targets.size() + mi);
+      const MirrorImage img = ImageInMirror(scene_.mirrors[mi], p);
+      CornerView& vm = out.via_mirror[mi][c];
+      vm.pixel = model_.Project(img.virtual_point);
+      vm.visible = img.valid && img.virtual_point.z() > 0 && inside(vm.pixel) &&
+                   clear(Eigen::Vector3d::Zero(), img.front_hit, mirror_surface, mirror_surface) &&
+                   clear(img.exit_point, p, mirror_surface, self);
+    }
+  }
+  return out;
+}
+
+}  // namespace calbench

@@ -1,0 +1,3 @@
+foreach(t scene simulated_camera mirror pose_generator)
+  calbench_test(rigs_camera_${t}_test SOURCES ${t}_test.cc DEPS rigs_camera)
+endforeach()

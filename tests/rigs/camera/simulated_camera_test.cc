@@ -1,0 +1,95 @@
+// The twin against ground truth: OpenCV's chessboard detector on rendered
+// images must land on the twin's true corner projections, for a mild, a
+// strongly distorted and a splined lens.
+#include "rigs/camera/simulated_camera.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "libcal/camera/opencv_api.h"
+#include "tests/rigs/camera/test_util.h"
+
+namespace calbench {
+namespace {
+
+using test::Deg;
+
+const ChessboardPattern kBoard{10, 7, 30.0, 30.0};
+
+LensModel Opencv8Camera() {
+  return LensModel("LENSMODEL_OPENCV8",
+                   {800, 800, 639.5, 479.5, -0.3, 0.1, 0.001, -0.0005, -0.01, 0.05, 0.01, 0.0},
+                   {1280, 960});
+}
+
+// Pure stereographic plus a smooth perturbation of the spline deltas.
+LensModel SplinedCamera() {
+  const int nx = 12, ny = 9;
+  const std::string name = "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=" + std::to_string(nx) +
+                           "_Ny=" + std::to_string(ny) + "_fov_x_deg=120";
+  std::vector<double> in = {600, 600, 639.5, 479.5};
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      const double u = double(ix) / (nx - 1), v = double(iy) / (ny - 1);
+      in.push_back(0.004 * std::sin(3.14159 * u) * std::cos(2.0 * v));
+      in.push_back(-0.003 * std::cos(2.5 * u) * std::sin(3.14159 * v));
+    }
+  }
+  return LensModel(name, in, {1280, 960});
+}
+
+struct Result {
+  double rms = 0;
+  bool found = false;
+};
+
+Result DetectAndCompare(const LensModel& lens, const RigidTransform& T_camera_board,
+                        const RenderOptions& options, double* seconds = nullptr) {
+  SimulatedCamera cam("twin", lens, options);
+  Scene scene;
+  scene.AddTarget(kBoard, T_camera_board);
+  cam.SetScene(scene);
+  const auto t0 = std::chrono::steady_clock::now();
+  const ImageF32 irradiance = cam.RenderIrradiance();
+  if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const ImageU8 image = cam.ApplySensor(irradiance, 7);
+  const TrueCornerViews truth = cam.TrueCorners(0);
+  for (const CornerView& v : truth.direct) EXPECT_TRUE(v.visible);
+  const auto found = FindChessboardCorners(image, kBoard.inner_cols, kBoard.inner_rows);
+  if (!found) return {};
+  return {test::OrderedRms(*found, test::Pixels(truth.direct)), true};
+}
+
+TEST(SimulatedCamera, NeedlePaperCameraCornersWithinFiveHundredthsOfAPixel) {
+  const RigidTransform T = test::BoardPose(kBoard, {20, 10, 620}, Deg(15), Deg(-20), Deg(5));
+  double seconds = 0;
+  const Result r = DetectAndCompare(NeedlePaperCamera(), T, {}, &seconds);
+  ASSERT_TRUE(r.found);
+  RecordProperty("render_s", std::to_string(seconds));
+  std::printf("needle camera: rms %.4f px, render %.3f s\n", r.rms, seconds);
+  EXPECT_LT(r.rms, 0.05);
+}
+
+TEST(SimulatedCamera, StronglyDistortedOpencv8CornersWithinFiveHundredthsOfAPixel) {
+  // Close and off-centre so the board reaches the strongly distorted field.
+  const RigidTransform T = test::BoardPose(kBoard, {-60, 40, 380}, Deg(-20), Deg(25), Deg(-8));
+  const Result r = DetectAndCompare(Opencv8Camera(), T, {});
+  ASSERT_TRUE(r.found);
+  std::printf("opencv8 camera: rms %.4f px\n", r.rms);
+  EXPECT_LT(r.rms, 0.05);
+}
+
+TEST(SimulatedCamera, SplinedStereographicCornersWithinFiveHundredthsOfAPixel) {
+  const RigidTransform T = test::BoardPose(kBoard, {50, -30, 420}, Deg(25), Deg(15), Deg(10));
+  RenderOptions o;
+  o.vignetting_cos_power = 2;  // wide field: cos^4 would darken the corners too much
+  const Result r = DetectAndCompare(SplinedCamera(), T, o);
+  ASSERT_TRUE(r.found);
+  std::printf("splined camera: rms %.4f px\n", r.rms);
+  EXPECT_LT(r.rms, 0.05);
+}
+
+}  // namespace
+}  // namespace calbench
