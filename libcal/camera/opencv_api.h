@@ -44,4 +44,50 @@ std::optional<RigidTransform> SolvePnPNormalized(std::span<const Eigen::Vector3d
 // reject blurred views at the bench.
 double SharpnessScore(const ImageU8& image);
 
+// ---- Appended for the intrinsics module (cal_intrinsics) ----
+
+// Sub-pixel corner refinement (cornerSubPix) in a (2 half_window + 1)^2
+// search window; corners are updated in place. Needs corners at least
+// half_window + 1 px inside the image (others are left unchanged).
+void RefineCorners(const ImageU8& image, int half_window, std::vector<Eigen::Vector2d>* corners);
+
+// OpenCV's calibrateCamera, the classic comparison solver. One entry of
+// object_points / image_points per view (matching lengths per view).
+// num_distortion selects OpenCV's model: 4 (k1 k2 p1 p2), 5 (+ k3) or 8
+// (rational: + k4 k5 k6); the coefficients come back in OpenCV's order,
+// which is mrcal's LENSMODEL_OPENCV4/5/8 order.
+struct OpenCvCalibration {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::vector<double> distortion;
+  std::vector<RigidTransform> T_camera_board;  // per view
+  double rms_px = 0;                           // OpenCV's RMS over all points
+};
+std::optional<OpenCvCalibration> CalibrateCameraOpenCv(
+    const std::vector<std::vector<Eigen::Vector3d>>& object_points,
+    const std::vector<std::vector<Eigen::Vector2d>>& image_points, int width, int height,
+    int num_distortion, double focal_guess = 0);
+
+// The calibration YAML of OpenCV's calibration sample (samples/cpp/
+// calibration.cpp), written with cv::FileStorage so that OpenCV programs
+// read it back with the keys they expect. Throws ImageFileError (the
+// generic file error of this adapter) if the file cannot be written.
+struct OpenCvCalibrationYaml {
+  std::string calibration_time;  // free text, e.g. ISO 8601 UTC
+  int nr_of_frames = 0;
+  int image_width = 0, image_height = 0;
+  int board_width = 0, board_height = 0;
+  double square_size = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::vector<double> distortion;
+  double avg_reprojection_error = 0;
+};
+void WriteOpenCvCalibrationYaml(const std::string& path, const OpenCvCalibrationYaml& c);
+
+// The outline (pixel polygon, in grid-cell units: x = column, y = row) of
+// the largest 8-connected region of non-zero cells of a cols x rows mask
+// given row by row; empty if the mask is empty. Used for mrcal's
+// valid-intrinsics region.
+std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t>& mask, int cols,
+                                                  int rows);
+
 }  // namespace calbench

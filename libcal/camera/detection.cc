@@ -1,0 +1,90 @@
+#include "libcal/camera/detection.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "libcal/camera/apriltag_api.h"
+#include "libcal/camera/opencv_api.h"
+
+namespace calbench {
+
+int BoardDetection::NumValid() const {
+  return int(std::count_if(weights.begin(), weights.end(), [](double w) { return w > 0; }));
+}
+
+std::vector<Eigen::Vector3d> TargetPoints(const ChessboardSpec& board) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(std::size_t(board.cols * board.rows));
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c < board.cols; ++c) out.emplace_back(c * board.spacing_mm, r * board.spacing_mm, 0);
+  return out;
+}
+
+std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid) {
+  const double s = grid.tag_size_mm;
+  const double pitch = s * (1 + grid.spacing_ratio);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(std::size_t(grid.NumCorners()));
+  for (int t = 0; t < grid.tags_x * grid.tags_y; ++t) {
+    const double x0 = (t % grid.tags_x) * pitch;
+    const double y0 = (t / grid.tags_x) * pitch;
+    // Kalibr's corner order: bottom-left, bottom-right, top-right, top-left
+    // (y up).
+    out.emplace_back(x0, y0, 0);
+    out.emplace_back(x0 + s, y0, 0);
+    out.emplace_back(x0 + s, y0 + s, 0);
+    out.emplace_back(x0, y0 + s, 0);
+  }
+  return out;
+}
+
+std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board) {
+  auto corners = FindChessboardCorners(image, board.cols, board.rows);
+  if (!corners) return std::nullopt;
+  BoardDetection d;
+  d.imager = {image.width, image.height};
+  d.pixels = std::move(*corners);
+  d.weights.assign(d.pixels.size(), 1.0);
+  return d;
+}
+
+namespace {
+
+double ShortestEdge(const std::array<Eigen::Vector2d, 4>& c) {
+  double e = 1e300;
+  for (std::size_t k = 0; k < 4; ++k) e = std::min(e, (c[k] - c[(k + 1) % 4]).norm());
+  return e;
+}
+
+}  // namespace
+
+std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid) {
+  const int num_tags = grid.tags_x * grid.tags_y;
+  BoardDetection d;
+  d.imager = {image.width, image.height};
+  d.pixels.assign(std::size_t(grid.NumCorners()), Eigen::Vector2d::Zero());
+  d.weights.assign(d.pixels.size(), 0.0);
+  bool any = false;
+  for (const AprilTagDetection& tag : DetectTag36h11(image)) {
+    const int t = tag.id - grid.first_id;
+    if (t < 0 || t >= num_tags) continue;  // another target's tag
+    const double edge = ShortestEdge(tag.corners);
+    // A window of ~1/6 of the tag edge stays inside the tag's black border
+    // and the neighbouring corner square, which are each >= 1/8 of the edge.
+    const int half_window = std::clamp(int(edge / 6), 2, 8);
+    std::vector<Eigen::Vector2d> refined(tag.corners.begin(), tag.corners.end());
+    RefineCorners(image, half_window, &refined);
+    bool ok = true;
+    for (std::size_t k = 0; k < 4; ++k) ok = ok && (refined[k] - tag.corners[k]).norm() < edge / 4;
+    if (!ok) continue;
+    for (std::size_t k = 0; k < 4; ++k) {
+      d.pixels[std::size_t(4 * t) + k] = refined[k];
+      d.weights[std::size_t(4 * t) + k] = 1.0;
+    }
+    any = true;
+  }
+  if (!any) return std::nullopt;
+  return d;
+}
+
+}  // namespace calbench

@@ -1,0 +1,75 @@
+// Calibration-target detection: chessboards (OpenCV) and AprilGrids
+// (AprilTag 3.3), both reported as one BoardDetection, the form the
+// intrinsics solvers and mrcal's corners.vnl share.
+//
+// Object frame of every target: x along a row of corners, y along a
+// column, z = 0 on the target plane, millimetres. Corner i of a
+// BoardDetection is the object point TargetPoints(...)[i].
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "libcal/camera/image.h"
+#include "libcal/camera/lens_model.h"
+
+namespace calbench {
+
+// A chessboard with cols x rows INNER corners (OpenCV's and mrcal's
+// object_width_n x object_height_n), square edge spacing_mm.
+struct ChessboardSpec {
+  int cols = 0;
+  int rows = 0;
+  double spacing_mm = 0;
+};
+
+// A Kalibr AprilGrid of tag36h11 tags: tags_x x tags_y tags, ids row by row
+// from first_id, tag edge tag_size_mm (the black border's outer edge) and
+// a gap of spacing_ratio * tag_size_mm between tags. Corner id of corner k
+// (0..3: bottom-left, bottom-right, top-right, top-left) of tag t is
+// 4 * (t - first_id) + k, as in Kalibr.
+struct AprilGridSpec {
+  int tags_x = 0;
+  int tags_y = 0;
+  double tag_size_mm = 0;
+  double spacing_ratio = 0.3;
+  int first_id = 0;
+  int NumCorners() const { return 4 * tags_x * tags_y; }
+};
+
+// Detected corners of one view. pixels[i] is meaningful only if
+// weights[i] > 0; a weight is the inverse of the corner's expected noise
+// scale (1 = nominal, 0.5 = twice as noisy; mrcal's 2^-level).
+struct BoardDetection {
+  ImagerSize imager;
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> weights;
+
+  int NumValid() const;
+  bool IsValid(std::size_t i) const { return weights[i] > 0; }
+};
+
+// Object points of a chessboard, row by row (OpenCV's order).
+std::vector<Eigen::Vector3d> TargetPoints(const ChessboardSpec& board);
+// Object points of an AprilGrid, indexed by Kalibr corner id. Kalibr's
+// frame: origin at tag first_id's bottom-left corner, x right, y up.
+std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid);
+
+// Chessboard corners (findChessboardCornersSB, falling back to the classic
+// detector + cornerSubPix); all weights 1. nullopt if the whole board is
+// not found: a partial chessboard has no unambiguous corner labels.
+std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board);
+
+// AprilGrid corners indexed by Kalibr corner id (grid.NumCorners()
+// entries), partial views allowed: corners of undetected tags get weight 0.
+// Every tag corner is refined to sub-pixel with cornerSubPix, in a window
+// scaled to the tag's size in the image (AprilGrid tag corners are
+// saddle points against the grid's corner squares, which is what
+// cornerSubPix localises best). Tags whose refinement moves a corner by more
+// than a quarter of the tag edge are dropped as unreliable. nullopt if no
+// tag of the grid is found.
+std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid);
+
+}  // namespace calbench

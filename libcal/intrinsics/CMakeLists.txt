@@ -1,0 +1,7 @@
+# cal_intrinsics: camera intrinsics on mrcal (and OpenCV for comparison),
+# with mrcal's projection uncertainty. mrcal is called from
+# mrcal_solver.cc only (and libcal/camera/lens_model.cc).
+calbench_module(cal_intrinsics
+  SOURCES target.cc intrinsics_problem.cc corners_vnl.cc seed.cc mrcal_solver.cc
+          opencv_solver.cc uncertainty.cc
+  DEPS cal_camera cal_geometry mrcal::mrcal)

@@ -1,0 +1,85 @@
+// The monocular intrinsics calibration problem shared by the mrcal and
+// OpenCV solvers: views of one planar target by one camera.
+#pragma once
+
+#include <Eigen/Core>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "libcal/camera/detection.h"
+#include "libcal/camera/lens_model.h"
+#include "libcal/geometry/rigid_transform.h"
+#include "libcal/intrinsics/target.h"
+
+namespace calbench {
+
+// A problem that cannot be solved as posed (too few views, degenerate
+// geometry, a solver failure); what() says which and what to do.
+class IntrinsicsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct IntrinsicsView {
+  std::string name;  // image path or corners.vnl file name
+  BoardDetection detection;
+};
+
+struct IntrinsicsProblem {
+  CalibrationTarget target;
+  ImagerSize imager;
+  std::vector<IntrinsicsView> views;
+};
+
+struct IntrinsicsOptions {
+  // mrcal lens-model name, e.g. LENSMODEL_OPENCV5 or
+  // LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=16_Ny=12_fov_x_deg=100.
+  std::string lensmodel = "LENSMODEL_OPENCV5";
+  // Focal-length seed in pixels (mrcal-calibrate-cameras' --focal); 0
+  // estimates it from the views' homographies.
+  double focal_seed_px = 0;
+  bool reject_outliers = true;    // mrcal's do_apply_outlier_rejection
+  bool solve_board_warp = true;   // mrcal's calobject_warp in the final pass
+  bool regularization = true;     // mrcal's distortion/centre regularisation
+  // Views needed after dropping those with too few corners.
+  int min_views = 3;
+  // A view needs at least this many valid corners to be used (mrcal: > 3).
+  int min_corners_per_view = 4;
+  // If all board normals lie within this angle of each other the focal
+  // length is unobservable (Zhang 2000); the solve refuses.
+  double min_tilt_spread_deg = 4.0;
+};
+
+struct IntrinsicsSolution {
+  LensModel model{"LENSMODEL_PINHOLE", {1, 1, 0, 0}, {1, 1}};
+  // Pose of the target in each used view (mrcal's frames), in the order of
+  // used_views.
+  std::vector<RigidTransform> T_camera_target;
+  std::vector<int> used_views;            // indices into IntrinsicsProblem::views
+  Eigen::Vector2d board_warp = Eigen::Vector2d::Zero();  // mrcal calobject_warp, mm
+  double rms_px = 0;                      // over the inlier corners
+  int num_corners = 0;                    // valid corners used
+  int num_outliers = 0;                   // of those, rejected by the solver
+  std::vector<double> view_rms_px;        // per used view, inliers only
+  std::vector<int> view_outliers;         // per used view
+  // Per used view, per target corner: whether it was rejected.
+  std::vector<std::vector<char>> outlier;
+  // Observation noise estimated from the inlier residuals,
+  // sqrt(sum(x^2) / (Nmeasurements - Nstate)), px (weight-scaled).
+  double sigma_px = 0;
+  // Covariance of the state the uncertainty needs, in mrcal units: the full
+  // intrinsics vector (locked parameters have zero rows) followed by the
+  // 6 frame parameters (rotation vector, translation mm) of every used
+  // view. Empty if not computed (OpenCV solver).
+  Eigen::MatrixXd state_covariance;
+  Eigen::MatrixXd IntrinsicsCovariance() const;
+  std::vector<double> IntrinsicsSigma() const;
+  std::string solver;  // "mrcal" or "opencv"
+};
+
+// Views with at least min_corners_per_view valid corners; throws
+// IntrinsicsError if fewer than min_views remain.
+std::vector<int> UsableViews(const IntrinsicsProblem& problem, const IntrinsicsOptions& options);
+
+}  // namespace calbench

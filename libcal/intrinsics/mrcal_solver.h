@@ -1,0 +1,42 @@
+// The intrinsics solve on mrcal 2.2 (mrcal_optimize), following
+// mrcal-calibrate-cameras step by step so that the same corners give the
+// same model:
+//
+//  1. seed: LENSMODEL_STEREOGRAPHIC core (f, f, (W-1)/2, (H-1)/2), f from
+//     the homographies (or IntrinsicsOptions::focal_seed_px, = --focal),
+//     per-view PnP (seed.h);
+//  2. solve the frames only, then frames + core (stereographic, no
+//     regularisation, no outlier rejection);
+//  3. expand to the requested model with near-zero distortions and solve
+//     everything but the board warp, with outlier rejection and
+//     regularisation (the core stays locked for splined models: their
+//     spline already spans what the core would do);
+//  4. final solve adding the board warp.
+//
+// Then the observation noise and the state covariance for the projection
+// uncertainty (uncertainty.h) are computed from mrcal_optimizer_callback's
+// Jacobian: Var(b) = sigma^2 (J'J)^-1 (Jo'Jo) (J'J)^-1, J the full Jacobian
+// (observations and regularisation), Jo its observation rows - mrcal's
+// formula, in the unpacked (physical) state.
+//
+// This file and libcal/camera/lens_model.cc are the only callers of mrcal.
+#pragma once
+
+#include <string>
+
+#include "libcal/camera/lens_model.h"
+#include "libcal/intrinsics/intrinsics_problem.h"
+
+namespace calbench {
+
+// Throws IntrinsicsError (too few usable views, parallel views, seed or
+// solver failure) and std::invalid_argument (unknown lens model).
+IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
+                                        const IntrinsicsOptions& options);
+
+// mrcal .cameramodel files (camera at the reference: identity extrinsics).
+// Both throw std::runtime_error naming the file on failure.
+void WriteMrcalCameramodel(const std::string& path, const LensModel& model);
+LensModel ReadMrcalCameramodel(const std::string& path);
+
+}  // namespace calbench
