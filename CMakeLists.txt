@@ -54,8 +54,10 @@ function(calbench_module name)
 endfunction()
 
 function(calbench_warnings target)
+  # -Wrestrict: GCC 12 reports false positives inside libstdc++'s
+  # std::string at -O3 (GCC bug 105329), so it is off until GCC 13.
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
-      -Wno-missing-field-initializers)
+      -Wno-missing-field-initializers -Wno-restrict)
   if(CALBENCH_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
