@@ -51,11 +51,13 @@ nlohmann::json ParseJsonText(std::string_view text, const std::string& source) {
   try {
     return nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::parse_error& e) {
-    // e.byte is where parsing stopped; for a truncated file it is the end.
+    // e.byte is 1-based and points one past the end for a truncated file.
+    const std::string where =
+        e.byte > text.size()
+            ? "the text ends prematurely after " + std::to_string(text.size()) + " bytes"
+            : "error at byte " + std::to_string(e.byte) + " of " + std::to_string(text.size());
     throw DocumentError(source, "",
-                        "not valid JSON (truncated or corrupt file?) at byte " +
-                            std::to_string(e.byte) + " of " + std::to_string(text.size()) +
-                            ": " + e.what());
+                        "not valid JSON (truncated or corrupt file?): " + where + ": " + e.what());
   }
 }
 

@@ -92,10 +92,14 @@ std::string Expectation(const Json& schema) {
   AppendConstraint(schema, "maximum", "<= ", &parts);
   AppendConstraint(schema, "minItems", "minItems ", &parts);
   AppendConstraint(schema, "maxItems", "maxItems ", &parts);
-  AppendConstraint(schema, "required", "members ", &parts);
+  AppendConstraint(schema, "required", "required members ", &parts);
   std::string out;
   for (const std::string& p : parts) out += (out.empty() ? "" : ", ") + p;
-  if (auto d = schema.find("description"); d != schema.end() && d->is_string()) {
+  // Short descriptions are hints for the user; long ones are prose for the
+  // schema reader and would bury the message.
+  constexpr std::size_t kMaxDescription = 160;
+  if (auto d = schema.find("description");
+      d != schema.end() && d->is_string() && d->get<std::string>().size() <= kMaxDescription) {
     out += (out.empty() ? "" : " ") + ("(" + d->get<std::string>() + ")");
   }
   return out;
@@ -104,13 +108,23 @@ std::string Expectation(const Json& schema) {
 std::string Detail(const valijson::ValidationResults::Error& error,
                    const std::vector<std::string>& tokens, const Json& document,
                    const Json& schema) {
-  std::string detail = "schema violation: " + error.description;
+  std::string description = error.description;
+  if (!description.empty() && description.back() == '.') description.pop_back();
+  std::string detail = "schema violation: " + description;
   if (const Json* sub = SchemaAt(schema, tokens)) {
     const std::string expected = Expectation(*sub);
     if (!expected.empty()) detail += "; expected " + expected;
   }
   const Json::json_pointer pointer(ToPointer(tokens));
-  if (document.contains(pointer)) detail += "; got " + DescribeValue(document.at(pointer));
+  if (!document.contains(pointer)) return detail;
+  const Json& value = document.at(pointer);
+  // An object's dump is noise; the missing or unexpected member is named
+  // in the description already.
+  if (value.is_array()) {
+    detail += "; got an array of " + std::to_string(value.size()) + " elements";
+  } else if (!value.is_object()) {
+    detail += "; got " + DescribeValue(value);
+  }
   return detail;
 }
 
