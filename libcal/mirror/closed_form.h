@@ -1,0 +1,93 @@
+// The closed-form mirror calibration: per image, the mirror plane from the
+// mirror board and the transducer board's pose from its mirror image,
+// mirrored back across the effective reflecting plane; over images,
+// rotation averaging. It seeds the joint refinement (refinement.h).
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "libcal/camera/lens_model.h"
+#include "libcal/geometry/plane.h"
+#include "libcal/geometry/rigid_transform.h"
+#include "libcal/mirror/board_labelling.h"
+#include "libcal/mirror/mirror_optics.h"
+
+namespace calbench {
+
+// A prior on T_camera_transducerboard, e.g. from the camera mount's nominal
+// pose on the transducer. It resolves the square transducer board's four
+// equally good labellings: the labelling within tolerance_rad of the prior
+// rotation is taken; with none, the image is refused. The tolerance must be
+// below 45 degrees so that at most one labelling can pass.
+struct MountingPrior {
+  RigidTransform T_camera_transducerboard;
+  double tolerance_rad = 0.5235987755982988;  // 30 degrees
+};
+
+// Everything the solver needs besides the images.
+struct MirrorSetup {
+  LensModel lens;
+  ChessboardGrid mirror_board;      // on the mirror, seen directly
+  ChessboardGrid transducer_board;  // on the transducer, seen in the mirror
+  MirrorSpec mirror;
+  SlabModel slab = SlabModel::kRefraction;
+  std::optional<MountingPrior> prior;
+  // A mirror whose normal is within this angle of the optical axis is
+  // refused: the pose of a small fronto-parallel planar target has a
+  // near-degenerate tilt (two PnP minima of nearly equal cost), and every
+  // tilt error of the mirror plane doubles in the mirrored pose.
+  double min_mirror_tilt_rad = 0.08726646259971647;  // 5 degrees
+  int min_images = 3;
+};
+
+// One image's corners in detector order; nullopt where a board was not found.
+struct RawMirrorView {
+  std::string name;
+  std::optional<std::vector<Eigen::Vector2d>> mirror_board_px;
+  std::optional<std::vector<Eigen::Vector2d>> transducer_board_px;
+};
+
+// One image's corners labelled with physical ids and its closed-form
+// solution.
+struct MirrorView {
+  std::string name;
+  std::vector<Eigen::Vector2d> mirror_board_px;
+  std::vector<Eigen::Vector2d> transducer_board_px;
+  RigidTransform T_camera_mirrorboard;
+  RigidTransform T_camera_transducerboard;
+  Plane front_surface;  // mirror front glass surface (MirrorFrontSurface)
+  std::string labelling;  // transducer-board symmetry applied, for reports
+};
+
+// A labelled view, or the reason the image is unusable.
+struct ViewOutcome {
+  std::optional<MirrorView> view;
+  std::string message;  // empty when usable
+};
+
+// The plane the closed form reflects across for a board seen near the
+// camera-frame point `target`: the front surface pushed back by
+// delta(theta) at the viewing angle of that point.
+Plane ReflectingPlaneToward(const Plane& front_surface, const MirrorSpec& spec, SlabModel slab,
+                            const Eigen::Vector3d& target);
+
+// The transducer board's pose from its virtual pose (reflecting across the
+// plane at the viewing angle of the virtual board centre).
+RigidTransform UnmirrorBoardPose(const MirrorSetup& setup, const Plane& front_surface,
+                                 const RigidTransform& T_camera_virtual);
+
+// Labels both boards of one image and solves it in closed form. Refuses
+// (message set, view empty) when a board is missing, PnP fails, the mirror
+// is nearly parallel to the image plane, or the transducer labelling cannot
+// be resolved against the prior (or there is no prior for a symmetric board).
+ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw);
+
+// Combines per-image solutions: AverageTransforms of the per-image
+// T_camera_transducerboard (chordal/Karcher rotation mean). Requires views.
+RigidTransform CombineViews(std::span<const MirrorView> views);
+
+}  // namespace calbench

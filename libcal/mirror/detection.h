@@ -1,0 +1,28 @@
+// Finding both boards of a mirror image: the mirror board (seen directly)
+// and the transducer board (seen in the mirror, mirror-imaged). A
+// chessboard detector is indifferent to the mirror imaging; the labelling
+// that the flip implies is fixed later (board_labelling.h).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+
+#include "libcal/camera/image.h"
+#include "libcal/mirror/board_labelling.h"
+#include "libcal/mirror/closed_form.h"
+
+namespace calbench {
+
+// Detects the mirror board, masks it out, then detects the transducer
+// board: masking keeps the smaller board's search from locking onto a
+// sub-grid of the larger board. Corners are in detector order.
+RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirror_board,
+                               const ChessboardGrid& transducer_board, std::string name);
+
+// Paints the quadrilateral spanned by a detected cols x rows corner grid,
+// grown by margin_squares squares beyond the outer corners, with `value`.
+void MaskCornerGrid(std::span<const Eigen::Vector2d> corners, int cols, int rows,
+                    double margin_squares, std::uint8_t value, ImageU8* image);
+
+}  // namespace calbench

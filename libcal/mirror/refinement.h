@@ -1,0 +1,76 @@
+// Joint refinement of the mirror calibration (Ceres): T_camera_transducerboard
+// and one mirror-board pose per image, from the reprojection of the mirror
+// board's corners (seen directly) and of the transducer board's corners
+// (seen through the refraction-aware mirror, VirtualPoint), with a Huber
+// loss. Covariance by ceres::Covariance scaled by the residual variance,
+// propagation to a probe point, leave-one-image-out consistency.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "libcal/geometry/rigid_transform.h"
+#include "libcal/mirror/closed_form.h"
+
+namespace calbench {
+
+struct RefinementOptions {
+  double huber_px = 1.0;  // Huber loss scale
+  int max_iterations = 100;
+  bool leave_one_out = true;
+  // The needle paper's working depth: 60 mm along the optical axis.
+  Eigen::Vector3d probe_camera{0, 0, 60};
+};
+
+struct ResidualStats {
+  int count = 0;  // corners
+  double rms_px = 0;
+  double max_px = 0;
+};
+
+// The change of T_camera_transducerboard when one image is left out.
+struct LeaveOneOutChange {
+  std::string omitted;
+  TransformError change;
+};
+
+struct MirrorCalibration {
+  RigidTransform T_camera_transducerboard;
+  // 6x6 covariance of [omega (rad); t (mm)] with R = Exp(omega) R_hat and
+  // t = t_hat + dt (rotation perturbed on the left, camera frame), already
+  // scaled by residual_sigma_px^2: a 1-sigma statement.
+  Matrix6d covariance = Matrix6d::Zero();
+  std::vector<RigidTransform> T_camera_mirrorboard;  // per view
+  ResidualStats direct;     // mirror-board corners
+  ResidualStats reflected;  // transducer-board corners via the mirror
+  double residual_sigma_px = 0;  // sqrt(sum r^2 / (N - P))
+  // Covariance (mm^2) of the camera-frame position of the board-fixed point
+  // that lies at probe_camera, due to the calibration's uncertainty.
+  Eigen::Vector3d probe_camera = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d probe_covariance_mm2 = Eigen::Matrix3d::Zero();
+  std::vector<LeaveOneOutChange> leave_one_out;
+  int iterations = 0;
+  bool converged = false;
+
+  // 1-sigma per axis: rotation (rad) about camera x, y, z; translation (mm).
+  Eigen::Vector3d SigmaRotationRad() const;
+  Eigen::Vector3d SigmaTranslationMm() const;
+  // RMS 3-D 1-sigma of the probe point, sqrt(trace), mm.
+  double ProbeSigmaMm() const;
+};
+
+// Refines from the closed-form views (PrepareView). Throws
+// std::invalid_argument with fewer than setup.min_images views, and
+// std::runtime_error if the covariance is rank deficient.
+MirrorCalibration RefineMirrorCalibration(const MirrorSetup& setup,
+                                          std::span<const MirrorView> views,
+                                          const RefinementOptions& options = {});
+
+// [Log(R_e R_t^T); t_e - t_t]: the error in the covariance's convention.
+Vector6d PoseError(const RigidTransform& estimate, const RigidTransform& truth);
+// e^T C^-1 e; chi^2 with 6 degrees of freedom for a consistent covariance.
+double Mahalanobis2(const Vector6d& error, const Matrix6d& covariance);
+
+}  // namespace calbench
