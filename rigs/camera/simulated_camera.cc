@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <random>
 #include <stdexcept>
 
@@ -119,17 +122,14 @@ struct SimulatedCamera::Tracer {
 SimulatedCamera::SimulatedCamera(std::string id, LensModel model, RenderOptions options)
     : id_(std::move(id)), model_(std::move(model)), options_(options) {
   if (options_.samples_per_axis < 1) throw std::invalid_argument("samples_per_axis must be >= 1");
-  CacheRays();
 }
 
 void SimulatedCamera::SetOptions(const RenderOptions& options) {
   if (options.samples_per_axis < 1) throw std::invalid_argument("samples_per_axis must be >= 1");
-  const bool recache = options.ray_lattice_step_px != options_.ray_lattice_step_px ||
-                       options.vignetting_cos_power != options_.vignetting_cos_power ||
-                       options.vignetting_a != options_.vignetting_a ||
-                       options.vignetting_b != options_.vignetting_b;
+  const bool new_lattice = options.ray_lattice_step_px != options_.ray_lattice_step_px;
   options_ = options;
-  if (recache) CacheRays();
+  if (new_lattice) lattice_.reset();
+  if (lattice_) ComputeVignetting();
   cached_irradiance_ = {};
 }
 
@@ -154,34 +154,85 @@ LatticeCoord ToLattice(double u, double step, int lattice_n) {
 
 }  // namespace
 
-void SimulatedCamera::CacheRays() {
-  const ImagerSize im = model_.imager();
+// Unit rays at lattice positions -1/2 + k * step (pixel units), w x h,
+// covering the imager.
+struct SimulatedCamera::RayLattice {
+  int w = 0, h = 0;
+  double step = 1;
+  std::vector<Eigen::Vector3f> rays;
+
+  const Eigen::Vector3f& at(int a, int b) const {
+    return rays[std::size_t(b) * std::size_t(w) + std::size_t(a)];
+  }
+  // Bilinear in the lattice; not unit length (plane hits need no unit rays).
+  Eigen::Vector3f Interpolate(const LatticeCoord& cx, const LatticeCoord& cy) const {
+    const Eigen::Vector3f* r0 = &rays[std::size_t(cy.cell) * std::size_t(w) + std::size_t(cx.cell)];
+    const Eigen::Vector3f* r1 = r0 + w;
+    return (1 - cy.w) * ((1 - cx.w) * r0[0] + cx.w * r0[1]) +
+           cy.w * ((1 - cx.w) * r1[0] + cx.w * r1[1]);
+  }
+};
+
+namespace {
+
+std::string LatticeKey(const LensModel& model, double step) {
+  std::string key = model.name();
+  char buf[32];
+  for (double v : model.intrinsics()) {
+    std::snprintf(buf, sizeof buf, "|%.17g", v);
+    key += buf;
+  }
+  std::snprintf(buf, sizeof buf, "|%dx%d|%.17g", model.imager().width, model.imager().height, step);
+  return key + buf;
+}
+
+}  // namespace
+
+void SimulatedCamera::PrepareRays() const {
+  if (lattice_) return;
   const double step = options_.ray_lattice_step_px;
   if (!(step > 0)) throw std::invalid_argument("ray_lattice_step_px must be > 0");
-  // Lattice positions -1/2 + k step must reach past the far pixel edges.
-  lattice_w_ = int(std::ceil(im.width / step)) + 1;
-  lattice_h_ = int(std::ceil(im.height / step)) + 1;
+  // Process-wide share: tests and benches build many twins of one camera.
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const RayLattice>> shared;
+  const std::string key = LatticeKey(model_, step);
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (auto found = shared[key].lock()) {
+      lattice_ = found;
+      ComputeVignetting();
+      return;
+    }
+  }
+  auto lattice = std::make_shared<RayLattice>();
+  const ImagerSize im = model_.imager();
+  lattice->step = step;
+  lattice->w = int(std::ceil(im.width / step)) + 1;  // reaches past the far pixel edges
+  lattice->h = int(std::ceil(im.height / step)) + 1;
   std::vector<Eigen::Vector2d> q;
-  q.reserve(std::size_t(lattice_w_) * std::size_t(lattice_h_));
-  for (int b = 0; b < lattice_h_; ++b)
-    for (int a = 0; a < lattice_w_; ++a) q.emplace_back(-0.5 + a * step, -0.5 + b * step);
+  q.reserve(std::size_t(lattice->w) * std::size_t(lattice->h));
+  for (int b = 0; b < lattice->h; ++b)
+    for (int a = 0; a < lattice->w; ++a) q.emplace_back(-0.5 + a * step, -0.5 + b * step);
   const std::vector<Eigen::Vector3d> rays = model_.Unproject(q);
-  lattice_rays_.resize(rays.size());
-  for (std::size_t i = 0; i < rays.size(); ++i) lattice_rays_[i] = rays[i].cast<float>();
+  lattice->rays.resize(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) lattice->rays[i] = rays[i].cast<float>();
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    shared[key] = lattice;
+  }
+  lattice_ = std::move(lattice);
+  ComputeVignetting();
+}
 
-  // Vignetting from the pixel-centre rays.
+void SimulatedCamera::ComputeVignetting() const {
+  const ImagerSize im = model_.imager();
+  const RayLattice& L = *lattice_;
   vignetting_.assign(std::size_t(im.width) * std::size_t(im.height), 1.0f);
   const double half_diag = 0.5 * std::hypot(im.width, im.height);
   for (int j = 0; j < im.height; ++j) {
+    const LatticeCoord cy = ToLattice(j, L.step, L.h);
     for (int i = 0; i < im.width; ++i) {
-      const LatticeCoord cx = ToLattice(i, step, lattice_w_), cy = ToLattice(j, step, lattice_h_);
-      auto ray = [&](int a, int b) {
-        return lattice_rays_[std::size_t(b) * std::size_t(lattice_w_) + std::size_t(a)];
-      };
-      const Eigen::Vector3f d =
-          ((1 - cy.w) * ((1 - cx.w) * ray(cx.cell, cy.cell) + cx.w * ray(cx.cell + 1, cy.cell)) +
-           cy.w * ((1 - cx.w) * ray(cx.cell, cy.cell + 1) + cx.w * ray(cx.cell + 1, cy.cell + 1)))
-              .normalized();
+      const Eigen::Vector3f d = L.Interpolate(ToLattice(i, L.step, L.w), cy).normalized();
       const double r2 = (std::pow(i - model_.cx(), 2) + std::pow(j - model_.cy(), 2)) /
                         (half_diag * half_diag);
       const double cos_theta = std::max(0.0f, d.z());
@@ -230,26 +281,22 @@ void GaussianBlur(double sigma, ImageF32* img) {
 
 void SimulatedCamera::RenderRows(int y0, int y1, ImageF32* out) const {
   const Tracer tracer(scene_, options_);
+  const RayLattice& L = *lattice_;
   const int w = out->width, n = options_.samples_per_axis, m = options_.edge_samples_per_axis;
-  const double step = options_.ray_lattice_step_px;
   // Lattice coordinates of every sample column and row, once per render.
   std::vector<LatticeCoord> cols(std::size_t(w) * std::size_t(n));
   std::vector<LatticeCoord> rows(static_cast<std::size_t>(n));
   for (int i = 0; i < w; ++i)
     for (int k = 0; k < n; ++k)
-      cols[std::size_t(i * n + k)] = ToLattice(i + (k + 0.5) / n - 0.5, step, lattice_w_);
+      cols[std::size_t(i * n + k)] = ToLattice(i + (k + 0.5) / n - 0.5, L.step, L.w);
   auto ray_at = [&](const LatticeCoord& cx, const LatticeCoord& cy) {
-    const Eigen::Vector3f* r0 = &lattice_rays_[std::size_t(cy.cell) * std::size_t(lattice_w_) + std::size_t(cx.cell)];
-    const Eigen::Vector3f* r1 = r0 + lattice_w_;
-    const Eigen::Vector3f d = (1 - cy.w) * ((1 - cx.w) * r0[0] + cx.w * r0[1]) +
-                              cy.w * ((1 - cx.w) * r1[0] + cx.w * r1[1]);
-    return Eigen::Vector3d(d.cast<double>());  // direction only; need not be unit
+    return Eigen::Vector3d(L.Interpolate(cx, cy).cast<double>());
   };
   auto radiance = [&](const Eigen::Vector3d& d) {
     return tracer.Radiance(Eigen::Vector3d::Zero(), d, -1, 0, true);
   };
   for (int j = y0; j < y1; ++j) {
-    for (int k = 0; k < n; ++k) rows[std::size_t(k)] = ToLattice(j + (k + 0.5) / n - 0.5, step, lattice_h_);
+    for (int k = 0; k < n; ++k) rows[std::size_t(k)] = ToLattice(j + (k + 0.5) / n - 0.5, L.step, L.h);
     for (int i = 0; i < w; ++i) {
       double sum = 0, lo = 1e30, hi = -1e30;
       for (int b = 0; b < n; ++b) {
@@ -265,9 +312,9 @@ void SimulatedCamera::RenderRows(int y0, int y1, ImageF32* out) const {
         // An edge crosses this pixel: resample finer for near-exact coverage.
         sum = 0;
         for (int b = 0; b < m; ++b) {
-          const LatticeCoord cy = ToLattice(j + (b + 0.5) / m - 0.5, step, lattice_h_);
+          const LatticeCoord cy = ToLattice(j + (b + 0.5) / m - 0.5, L.step, L.h);
           for (int a = 0; a < m; ++a) {
-            sum += radiance(ray_at(ToLattice(i + (a + 0.5) / m - 0.5, step, lattice_w_), cy));
+            sum += radiance(ray_at(ToLattice(i + (a + 0.5) / m - 0.5, L.step, L.w), cy));
           }
         }
         mean = sum / (m * m);
@@ -278,6 +325,7 @@ void SimulatedCamera::RenderRows(int y0, int y1, ImageF32* out) const {
 }
 
 ImageF32 SimulatedCamera::RenderIrradiance() const {
+  PrepareRays();
   const ImagerSize im = model_.imager();
   ImageF32 out(im.width, im.height);
   RenderRows(0, im.height, &out);

@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -79,15 +80,22 @@ struct TrueCornerViews {
 
 class SimulatedCamera : public Camera {
  public:
-  // Unprojects the ray lattice (the one-off cost: ~1 s for a megapixel
-  // camera with an iterative-unprojection model).
+  // Cheap: the ray lattice is unprojected by PrepareRays() or the first
+  // render, not here (TrueCorners needs no rays).
   SimulatedCamera(std::string id, LensModel model, RenderOptions options = {});
+
+  // Unprojects the ray lattice now: the one-off cost (~1 s for a megapixel
+  // camera with an iteratively unprojected model). Twins with the same lens
+  // model, intrinsics, imager and lattice step share one immutable lattice
+  // within the process. Not thread-safe; call it before rendering from
+  // several threads.
+  void PrepareRays() const;
 
   std::string id() const override { return id_; }
   ImagerSize imager() const override { return model_.imager(); }
   const LensModel& model() const { return model_; }
   const RenderOptions& options() const { return options_; }
-  // Changes rendering options; the ray cache is kept unless
+  // Changes rendering options; the ray lattice is kept unless
   // ray_lattice_step_px changes.
   void SetOptions(const RenderOptions& options);
 
@@ -110,18 +118,16 @@ class SimulatedCamera : public Camera {
 
  private:
   struct Tracer;
-  void CacheRays();
+  struct RayLattice;
+  void ComputeVignetting() const;
   void RenderRows(int y0, int y1, ImageF32* out) const;
 
   std::string id_;
   LensModel model_;
   RenderOptions options_;
   Scene scene_;
-  // Unit rays on the lattice (lattice_w x lattice_h), positions
-  // -1/2 + k * step (pixel units), covering the imager.
-  int lattice_w_ = 0, lattice_h_ = 0;
-  std::vector<Eigen::Vector3f> lattice_rays_;
-  std::vector<float> vignetting_;  // per pixel gain
+  mutable std::shared_ptr<const RayLattice> lattice_;  // null until PrepareRays
+  mutable std::vector<float> vignetting_;             // per-pixel gain, with the lattice
   ImageF32 cached_irradiance_;
   std::uint64_t sequence_ = 0;
 };
