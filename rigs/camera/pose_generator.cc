@@ -99,10 +99,14 @@ std::vector<RigidTransform> GeneratePoses(const LensModel& camera,
     for (int attempt = 0; attempt < 400; ++attempt) {
       const double pull = std::min(1.0, attempt / 200.0);
       double fx = anchor[0], fy = anchor[1];
-      if (partial) {  // push past the image edge so part of the board is cut
-        fx = 0.5 + (fx - 0.5) * 1.6 + 0.15 * unit(rng);
-        fy = 0.5 + (fy - 0.5) * 1.6 + 0.15 * unit(rng);
-        if (std::abs(fx - 0.5) < 0.1 && std::abs(fy - 0.5) < 0.1) fx = 1.1;
+      if (partial) {
+        // Push past the image edge, less far as attempts fail, so part of
+        // the board is cut. The centre anchor borrows an edge direction.
+        double ox = fx - 0.5, oy = fy - 0.5;
+        if (ox == 0 && oy == 0) ox = (k % 2 ? -0.4 : 0.4);
+        const double push = 1.7 - 0.8 * pull + 0.1 * unit(rng);
+        fx = 0.5 + ox * push;
+        fy = 0.5 + oy * push;
       } else {
         fx = 0.5 + (fx - 0.5) * (1 - 0.7 * pull) + 0.04 * unit(rng);
         fy = 0.5 + (fy - 0.5) * (1 - 0.7 * pull) + 0.04 * unit(rng);
