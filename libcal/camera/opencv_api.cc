@@ -173,10 +173,10 @@ std::optional<OpenCvCalibration> CalibrateCameraOpenCv(
   return out;
 }
 
-void WriteOpenCvCalibrationYaml(const std::string& path, const OpenCvCalibrationYaml& c) {
-  try {
-    cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) throw ImageFileError(path + ": cannot be written");
+std::string OpenCvCalibrationYamlText(const OpenCvCalibrationYaml& c) {
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
+                                  cv::FileStorage::FORMAT_YAML);
+  {
     const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
     cv::Mat dist(int(c.distortion.size()), 1, CV_64F);
     for (std::size_t i = 0; i < c.distortion.size(); ++i) dist.at<double>(int(i)) = c.distortion[i];
@@ -187,9 +187,8 @@ void WriteOpenCvCalibrationYaml(const std::string& path, const OpenCvCalibration
     fs << "square_size" << c.square_size;
     fs << "camera_matrix" << K << "distortion_coefficients" << dist;
     fs << "avg_reprojection_error" << c.avg_reprojection_error;
-  } catch (const cv::Exception& e) {
-    throw ImageFileError(path + ": cannot be written (" + e.what() + ")");
   }
+  return fs.releaseAndGetString();
 }
 
 std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t>& mask, int cols,

@@ -68,9 +68,9 @@ std::optional<OpenCvCalibration> CalibrateCameraOpenCv(
     int num_distortion, double focal_guess = 0);
 
 // The calibration YAML of OpenCV's calibration sample (samples/cpp/
-// calibration.cpp), written with cv::FileStorage so that OpenCV programs
-// read it back with the keys they expect. Throws ImageFileError (the
-// generic file error of this adapter) if the file cannot be written.
+// calibration.cpp), produced by cv::FileStorage (in memory, so the caller
+// writes it atomically) so that OpenCV programs read it back with the keys
+// they expect.
 struct OpenCvCalibrationYaml {
   std::string calibration_time;  // free text, e.g. ISO 8601 UTC
   int nr_of_frames = 0;
@@ -81,7 +81,7 @@ struct OpenCvCalibrationYaml {
   std::vector<double> distortion;
   double avg_reprojection_error = 0;
 };
-void WriteOpenCvCalibrationYaml(const std::string& path, const OpenCvCalibrationYaml& c);
+std::string OpenCvCalibrationYamlText(const OpenCvCalibrationYaml& c);
 
 // The outline (pixel polygon, in grid-cell units: x = column, y = row) of
 // the largest 8-connected region of non-zero cells of a cols x rows mask

@@ -1,0 +1,419 @@
+// cal-intrinsics: camera intrinsics from images or pre-detected corners, on
+// mrcal (or OpenCV for comparison), with mrcal's projection uncertainty.
+//
+//   cal-intrinsics --target chessboard-9x6-25mm --images 'data/*.jpg' -o cam.json
+//   cal-intrinsics --target chessboard-9x6-25mm --corners corners.vnl
+//                  --imagersize 640 480 --lensmodel LENSMODEL_OPENCV5 -o cam.json
+//
+// Exit status: 0 written, 1 input or solve error (nothing written), 2 usage.
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+#include <glob.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "libcal/camera/opencv_api.h"
+#include "libcal/intrinsics/corners_vnl.h"
+#include "libcal/intrinsics/cross_check.h"
+#include "libcal/intrinsics/exports.h"
+#include "libcal/intrinsics/mrcal_solver.h"
+#include "libcal/intrinsics/opencv_solver.h"
+#include "libcal/intrinsics/uncertainty.h"
+#include "libcal/io/calibration_document.h"
+#include "libcal/io/fixtures.h"
+#include "libcal/io/provenance.h"
+#include "libcal/io/utc_time.h"
+
+namespace fs = std::filesystem;
+using namespace calbench;
+
+namespace {
+
+struct Args {
+  std::string target;
+  std::vector<std::string> images;
+  std::string corners;
+  std::vector<int> imagersize;
+  int width_n = 0, height_n = 0;
+  double spacing = 0;
+  std::string lensmodel = "LENSMODEL_OPENCV5";
+  std::string solver = "mrcal";
+  double focal = 0;
+  bool no_outliers = false, no_warp = false, cross_check = false, force = false;
+  std::string out, cameramodel, opencv_yaml, ros_yaml, write_corners;
+  int grid_cols = 32, grid_rows = 24;
+  double distance_mm = 0;
+};
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// --- target -----------------------------------------------------------------
+
+CalibrationTarget TargetFromFixture(const Target& t) {
+  if (const auto* c = std::get_if<Chessboard>(&t)) {
+    return MakeTarget(ChessboardSpec{c->inner_cols, c->inner_rows, c->square_size});
+  }
+  const auto& g = std::get<AprilGrid>(t);
+  if (g.family != "tag36h11") throw UsageError("AprilGrid family " + g.family + " unsupported (tag36h11 only)");
+  return MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size, g.tag_spacing, g.first_tag_id});
+}
+
+// A fixture id resolves under fixtures/targets; anything with a '/' or a
+// .json suffix is a path. The --object-* options override (mrcal's names).
+CalibrationTarget LoadTargetArg(const Args& a, std::string* id) {
+  if (a.width_n > 0 || a.height_n > 0 || a.spacing > 0) {
+    if (a.width_n <= 0 || a.height_n <= 0 || a.spacing <= 0) {
+      throw UsageError("--object-width-n, --object-height-n and --object-spacing go together");
+    }
+    *id = fmt::format("chessboard-{}x{}-{}mm", a.width_n, a.height_n, a.spacing);
+    return MakeTarget(ChessboardSpec{a.width_n, a.height_n, a.spacing});
+  }
+  if (a.target.empty()) throw UsageError("--target (or the --object-* options) is required");
+  const bool is_path = a.target.find('/') != std::string::npos || a.target.ends_with(".json");
+  const Target t = is_path ? LoadTarget(a.target) : LoadTargetById(CALBENCH_FIXTURES_DIR, a.target);
+  *id = TargetId(t);
+  return TargetFromFixture(t);
+}
+
+// --- image input ------------------------------------------------------------
+
+bool IsImageFile(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  for (const char* e : {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"})
+    if (ext == e) return true;
+  return false;
+}
+
+std::vector<std::string> ExpandImages(const std::vector<std::string>& patterns) {
+  std::vector<std::string> out;
+  for (const auto& pattern : patterns) {
+    if (fs::is_directory(pattern)) {
+      std::vector<std::string> dir;
+      for (const auto& e : fs::directory_iterator(pattern))
+        if (e.is_regular_file() && IsImageFile(e.path())) dir.push_back(e.path().string());
+      std::sort(dir.begin(), dir.end());
+      out.insert(out.end(), dir.begin(), dir.end());
+      continue;
+    }
+    glob_t g{};
+    if (glob(pattern.c_str(), GLOB_NOCHECK, nullptr, &g) == 0) {
+      for (std::size_t i = 0; i < g.gl_pathc; ++i) out.emplace_back(g.gl_pathv[i]);
+    }
+    globfree(&g);
+  }
+  return out;
+}
+
+std::optional<BoardDetection> Detect(const ImageU8& image, const CalibrationTarget& target) {
+  if (const auto* c = std::get_if<ChessboardSpec>(&target.spec)) return DetectChessboard(image, *c);
+  return DetectAprilGrid(image, std::get<AprilGridSpec>(target.spec));
+}
+
+// Reads and detects every image, reporting each; unreadable images and
+// views without the target are listed and skipped.
+std::vector<CornersVnlView> DetectImages(const std::vector<std::string>& paths,
+                                         const CalibrationTarget& target, ImagerSize* imager) {
+  std::vector<CornersVnlView> views;
+  for (const auto& path : paths) {
+    ImageU8 image;
+    try {
+      image = ReadImage(path);
+    } catch (const ImageFileError& e) {
+      fmt::print("  {}: SKIPPED, {}\n", path, e.what());
+      continue;
+    }
+    if (imager->width == 0) *imager = {image.width, image.height};
+    if (image.width != imager->width || image.height != imager->height) {
+      fmt::print("  {}: SKIPPED, {}x{} differs from the first image's {}x{}\n", path, image.width,
+                 image.height, imager->width, imager->height);
+      continue;
+    }
+    auto d = Detect(image, target);
+    if (d) fmt::print("  {}: {}/{} corners\n", path, d->NumValid(), target.NumCorners());
+    else fmt::print("  {}: target NOT FOUND\n", path);
+    views.push_back({path, std::move(d)});
+  }
+  return views;
+}
+
+ImagerSize ImagerForCorners(const Args& a, const std::vector<CornersVnlView>& views) {
+  if (a.imagersize.size() == 2) return {a.imagersize[0], a.imagersize[1]};
+  for (const auto& v : views) {
+    for (const fs::path& p : {fs::path(v.filename), fs::path(a.corners).parent_path() / v.filename}) {
+      if (!fs::exists(p)) continue;
+      const ImageU8 image = ReadImage(p.string());
+      return {image.width, image.height};
+    }
+  }
+  throw UsageError("cannot find an image named in " + a.corners + " to get the imager size; give --imagersize W H");
+}
+
+std::vector<CornersVnlView> LoadCorners(const Args& a, const CalibrationTarget& target, ImagerSize* imager) {
+  auto views = ReadCornersVnlFile(a.corners, target.NumCorners(), {0, 0});
+  *imager = ImagerForCorners(a, views);
+  for (auto& v : views) {
+    if (v.detection) v.detection->imager = *imager;
+    if (v.detection) fmt::print("  {}: {}/{} corners\n", v.filename, v.detection->NumValid(), target.NumCorners());
+    else fmt::print("  {}: target NOT FOUND\n", v.filename);
+  }
+  return views;
+}
+
+// --- solve and report -------------------------------------------------------
+
+IntrinsicsOptions SolveOptions(const Args& a) {
+  IntrinsicsOptions o;
+  o.lensmodel = a.lensmodel;
+  o.focal_seed_px = a.focal;
+  o.reject_outliers = !a.no_outliers;
+  o.solve_board_warp = !a.no_warp;
+  return o;
+}
+
+IntrinsicsProblem MakeProblem(const CalibrationTarget& target, ImagerSize imager,
+                              const std::vector<CornersVnlView>& views) {
+  IntrinsicsProblem p{target, imager, {}};
+  for (const auto& v : views)
+    if (v.detection) p.views.push_back({v.filename, *v.detection});
+  return p;
+}
+
+void PrintSolution(const IntrinsicsProblem& p, const IntrinsicsSolution& s) {
+  fmt::print("\nper-view RMS ({} solver):\n", s.solver);
+  for (std::size_t k = 0; k < s.used_views.size(); ++k) {
+    fmt::print("  {}: {:.3f} px, {} outlier(s)\n", p.views[std::size_t(s.used_views[k])].name,
+               s.view_rms_px[k], s.view_outliers[k]);
+  }
+  fmt::print("views used: {}, corners: {}, outliers: {}\n", s.used_views.size(), s.num_corners, s.num_outliers);
+  fmt::print("RMS reprojection error: {:.4f} px\n", s.rms_px);
+  const auto sigma = s.IntrinsicsSigma();
+  fmt::print("{} intrinsics{}:\n", s.model.name(), sigma.empty() ? "" : " (+- 1 sigma)");
+  for (std::size_t i = 0; i < s.model.intrinsics().size(); ++i) {
+    static const char* core[] = {"fx", "fy", "cx", "cy"};
+    const std::string label = i < 4 ? core[i] : fmt::format("d[{}]", i - 4);
+    if (sigma.empty()) fmt::print("  {:>6} = {:.6g}\n", label, s.model.intrinsics()[i]);
+    else fmt::print("  {:>6} = {:.6g} +- {:.3g}\n", label, s.model.intrinsics()[i], sigma[i]);
+  }
+  if (s.solver == "mrcal") fmt::print("board warp: {:.4f} {:.4f} mm\n", s.board_warp.x(), s.board_warp.y());
+}
+
+double Fraction(const std::vector<std::uint8_t>& v) {
+  return v.empty() ? 0.0 : double(std::count(v.begin(), v.end(), 1)) / double(v.size());
+}
+
+nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a) {
+  const UncertaintyOptions u{a.distance_mm, UncertaintyMethod::kMeanFrames};
+  const UncertaintyMap m = ComputeUncertaintyMap(s, a.grid_cols, a.grid_rows, 0, u);
+  std::vector<double> sorted = m.sigma_px;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  fmt::print("\nprojection uncertainty (mrcal mean-frames, {}), observation sigma {:.3f} px:\n",
+             a.distance_mm > 0 ? fmt::format("at {} mm", a.distance_mm) : "at infinity", s.sigma_px);
+  fmt::print("  centre {:.4f} px, grid {}x{} median {:.4f} px, max {:.4f} px\n", m.centre_sigma_px,
+             m.cols, m.rows, median, sorted.back());
+  fmt::print("  valid-intrinsics region (sigma < {:.3f} px): {:.0f}% of the imager\n",
+             m.threshold_px, 100 * Fraction(m.valid));
+  nlohmann::json region = nlohmann::json::array();
+  for (const auto& q : m.valid_region_px) region.push_back({q.x(), q.y()});
+  return {{"method", "mrcal mean-frames"},
+          {"distance_mm", a.distance_mm > 0 ? nlohmann::json(a.distance_mm) : nlohmann::json("infinity")},
+          {"observation_sigma_px", s.sigma_px},
+          {"centre_px", m.centre_sigma_px},
+          {"grid", {{"cols", m.cols}, {"rows", m.rows}, {"sigma_px", m.sigma_px}}},
+          {"median_px", median},
+          {"max_px", sorted.back()},
+          {"valid_region", {{"threshold_px", m.threshold_px}, {"polygon_px", region},
+                            {"fraction", Fraction(m.valid)}}}};
+}
+
+nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOptions& o, const Args& a) {
+  const HalvesCrossCheck c = CrossCheckHalves(p, o, a.grid_cols, a.grid_rows, a.distance_mm);
+  fmt::print("  cross-check (even vs odd views, implied transform fitted out): RMS {:.4f} px, max {:.4f} px\n",
+             c.diff.rms_px, c.diff.max_px);
+  return {{"rms_px", c.diff.rms_px}, {"max_px", c.diff.max_px},
+          {"fx_even", c.even.model.fx()}, {"fx_odd", c.odd.model.fx()}};
+}
+
+// --- outputs ------------------------------------------------------------------
+
+CalibrationDocument MakeDocument(const IntrinsicsProblem& p, const IntrinsicsSolution& s,
+                                 const std::string& target_id, const std::vector<std::string>& inputs,
+                                 int argc, char** argv) {
+  CalibrationDocument doc;
+  doc.kind = DocumentKind::kCameraIntrinsics;
+  doc.frames.push_back({"camera", "optical frame of the calibrated camera: x right, y down, z forward"});
+  Camera cam;
+  cam.name = "camera";
+  cam.frame = "camera";
+  cam.lensmodel = s.model.name();
+  cam.intrinsics = s.model.intrinsics();
+  cam.imager_size = {p.imager.width, p.imager.height};
+  if (s.state_covariance.size() > 0) cam.intrinsics_covariance = s.IntrinsicsCovariance();
+  cam.rms_px = s.rms_px;
+  doc.cameras.push_back(cam);
+  ResidualSummary r;
+  r.name = "reprojection";
+  r.units = "px";
+  r.count = s.num_corners - s.num_outliers;
+  r.rms = s.rms_px;
+  r.max = *std::max_element(s.view_rms_px.begin(), s.view_rms_px.end());
+  r.extra = {{"max_is", "worst per-view RMS"}, {"outliers", s.num_outliers}};
+  doc.residuals.push_back(r);
+  ProvenanceRequest req;
+  req.tool = "cal-intrinsics";
+  for (const auto& i : inputs) req.inputs.emplace_back(i);
+  req.fixture_ids = {target_id};
+  req.command_line = CommandLine(argc, argv);
+  doc.provenance = MakeProvenance(req);
+  return doc;
+}
+
+WriteOptions Write(const Args& a) {
+  WriteOptions w;
+  w.force = a.force;
+  return w;
+}
+
+std::string TempName(const std::string& path) {
+  const fs::path p(path);
+  return (p.parent_path() / ("." + p.filename().string() + ".mrcal-tmp")).string();
+}
+
+// mrcal writes the file itself; write it aside, then move the content in
+// atomically with the same overwrite rule as every other output.
+void ExportCameramodel(const Args& a, const LensModel& model) {
+  const std::string tmp = TempName(a.cameramodel);
+  WriteMrcalCameramodel(tmp, model);
+  std::ifstream in(tmp);
+  std::stringstream text;
+  text << in.rdbuf();
+  fs::remove(tmp);
+  WriteFileAtomically(a.cameramodel, text.str(), Write(a));
+}
+
+void ExportOpenCv(const Args& a, const IntrinsicsProblem& p, const IntrinsicsSolution& s) {
+  const auto d = OpenCvDistortion(s.model);
+  if (!d) throw UsageError(s.model.name() + " has no OpenCV equivalent; --opencv-yaml needs OPENCV4/5/8");
+  OpenCvCalibrationYaml y;
+  y.calibration_time = FormatUtcIso8601(std::chrono::system_clock::now());
+  y.nr_of_frames = int(s.used_views.size());
+  y.image_width = p.imager.width;
+  y.image_height = p.imager.height;
+  y.board_width = p.target.grid_width_n;
+  y.board_height = p.target.grid_height_n;
+  y.square_size = p.target.grid_spacing_mm;
+  y.fx = s.model.fx(), y.fy = s.model.fy(), y.cx = s.model.cx(), y.cy = s.model.cy();
+  y.distortion = *d;
+  y.avg_reprojection_error = s.rms_px;
+  WriteFileAtomically(a.opencv_yaml, OpenCvCalibrationYamlText(y), Write(a));
+}
+
+void ExportRos(const Args& a, const LensModel& model) {
+  const auto y = RosCameraInfoYaml(model, "camera");
+  if (!y) throw UsageError(model.name() + " has no ROS camera_info equivalent");
+  WriteFileAtomically(a.ros_yaml, *y, Write(a));
+}
+
+void ExportCorners(const Args& a, const std::vector<CornersVnlView>& views, int n) {
+  std::ostringstream s;
+  WriteCornersVnl(s, views, n);
+  WriteFileAtomically(a.write_corners, s.str(), Write(a));
+}
+
+// Refuses before any output is written, so a later refusal cannot leave
+// half the outputs behind.
+void CheckOutputs(const Args& a) {
+  for (const auto& p : {a.out, a.cameramodel, a.opencv_yaml, a.ros_yaml, a.write_corners}) {
+    if (!p.empty() && fs::exists(p) && !a.force) {
+      throw UsageError(p + " exists; pass --force to replace it (the old file is kept as a backup)");
+    }
+  }
+}
+
+int Run(const Args& a, int argc, char** argv) {
+  if (a.images.empty() == a.corners.empty()) throw UsageError("give exactly one of --images and --corners");
+  if (a.solver != "mrcal" && a.solver != "opencv") throw UsageError("--solver is mrcal or opencv");
+  if (!LensModel::IsValidName(a.lensmodel)) throw UsageError("unknown --lensmodel " + a.lensmodel);
+  CheckOutputs(a);
+  std::string target_id;
+  const CalibrationTarget target = LoadTargetArg(a, &target_id);
+  ImagerSize imager;
+  std::vector<std::string> inputs;
+  std::vector<CornersVnlView> views;
+  fmt::print("detections ({}):\n", target_id);
+  if (!a.images.empty()) {
+    inputs = ExpandImages(a.images);
+    views = DetectImages(inputs, target, &imager);
+    std::erase_if(inputs, [](const std::string& p) { return !fs::is_regular_file(p); });
+  } else {
+    views = LoadCorners(a, target, &imager);
+    inputs = {a.corners};
+  }
+  const IntrinsicsProblem problem = MakeProblem(target, imager, views);
+  const IntrinsicsOptions options = SolveOptions(a);
+  const IntrinsicsSolution s = a.solver == "mrcal" ? SolveIntrinsicsMrcal(problem, options)
+                                                   : SolveIntrinsicsOpenCv(problem, options);
+  PrintSolution(problem, s);
+  CalibrationDocument doc = MakeDocument(problem, s, target_id, inputs, argc, argv);
+  doc.results = {{"solver", s.solver}, {"views_used", s.used_views.size()},
+                 {"outliers", s.num_outliers}, {"board_warp_mm", {s.board_warp.x(), s.board_warp.y()}}};
+  if (s.solver == "mrcal") {
+    doc.results["uncertainty"] = ReportUncertainty(s, a);
+    if (a.cross_check) doc.results["cross_check_halves"] = ReportCrossCheck(problem, options, a);
+  }
+  WriteDocument(a.out, doc, Write(a));
+  fmt::print("\nwrote {}\n", a.out);
+  if (!a.cameramodel.empty()) ExportCameramodel(a, s.model);
+  if (!a.opencv_yaml.empty()) ExportOpenCv(a, problem, s);
+  if (!a.ros_yaml.empty()) ExportRos(a, s.model);
+  if (!a.write_corners.empty()) ExportCorners(a, views, target.NumCorners());
+  return 0;
+}
+
+void AddOptions(CLI::App& app, Args& a) {
+  app.add_option("--target", a.target, "target fixture id (fixtures/targets/<id>.json) or path");
+  app.add_option("--images", a.images, "image globs or folders")->expected(1, -1);
+  app.add_option("--corners", a.corners, "pre-detected corners, mrcal corners.vnl");
+  app.add_option("--imagersize", a.imagersize, "W H (for --corners when the images are absent)")->expected(2);
+  app.add_option("--object-width-n", a.width_n, "chessboard inner corners per row (overrides --target)");
+  app.add_option("--object-height-n", a.height_n, "chessboard inner corners per column");
+  app.add_option("--object-spacing", a.spacing, "chessboard square size, mm");
+  app.add_option("--lensmodel", a.lensmodel, "mrcal lens model")->capture_default_str();
+  app.add_option("--solver", a.solver, "mrcal or opencv")->capture_default_str();
+  app.add_option("--focal", a.focal, "focal-length seed, px (default: from homographies)");
+  app.add_flag("--skip-outlier-rejection", a.no_outliers, "keep every corner");
+  app.add_flag("--skip-calobject-warp-solve", a.no_warp, "assume a flat target");
+  app.add_flag("--cross-check", a.cross_check, "also solve even/odd halves and compare");
+  app.add_option("--uncertainty-distance", a.distance_mm, "mm; 0 = infinity")->capture_default_str();
+  app.add_option("-o,--output", a.out, "calibration document (JSON)")->required();
+  app.add_flag("--force", a.force, "replace existing outputs (old ones kept as backups)");
+  app.add_option("--cameramodel", a.cameramodel, "also write an mrcal .cameramodel");
+  app.add_option("--opencv-yaml", a.opencv_yaml, "also write OpenCV calibration YAML");
+  app.add_option("--ros-yaml", a.ros_yaml, "also write ROS camera_info YAML");
+  app.add_option("--write-corners", a.write_corners, "also write the detections as corners.vnl");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cal-intrinsics: camera intrinsics on mrcal, with uncertainty"};
+  Args a;
+  AddOptions(app, a);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return Run(a, argc, argv);
+  } catch (const UsageError& e) {
+    fmt::print(stderr, "cal-intrinsics: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "cal-intrinsics: error: {}\n", e.what());
+    return 1;
+  }
+}
