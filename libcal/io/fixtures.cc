@@ -61,9 +61,11 @@ std::array<int, 2> ReadColsRows(const JsonNode& node) {
 }
 
 Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
+  // Kind first: loading the wrong file type must say so, not complain
+  // about the other type's members.
+  RequireKind(root, "chessboard");
   CheckMembers(root, {"inner_corners", "squares", "square_size", "margin", "thickness", "symmetric"});
   CheckCommon(root, file);
-  RequireKind(root, "chessboard");
   Chessboard b;
   b.id = root.At("id").String();
   b.description = root.At("description").String();
@@ -93,10 +95,10 @@ Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
 }
 
 AprilGrid AprilGridFrom(const JsonNode& root, const fs::path& file) {
+  RequireKind(root, "aprilgrid");
   CheckMembers(root, {"tag_cols", "tag_rows", "tag_size", "tag_spacing", "family", "first_tag_id",
                       "margin", "thickness"});
   CheckCommon(root, file);
-  RequireKind(root, "aprilgrid");
   AprilGrid g;
   g.id = root.At("id").String();
   g.description = root.At("description").String();
@@ -114,12 +116,15 @@ AprilGrid AprilGridFrom(const JsonNode& root, const fs::path& file) {
 }
 
 MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
+  const std::string kind = Kind(root);
+  if (kind != "back-silvered" && kind != "first-surface") {
+    root.At("kind").FailExpected("\"back-silvered\" or \"first-surface\"");
+  }
   CheckMembers(root, {"glass_thickness", "refractive_index", "board_thickness", "board_id"});
   CheckCommon(root, file);
   MirrorFixture m;
   m.id = root.At("id").String();
   m.description = root.At("description").String();
-  const std::string kind = Kind(root);
   if (kind == "back-silvered") {
     m.kind = MirrorKind::kBackSilvered;
     m.glass_thickness = root.At("glass_thickness").PositiveNumber();
@@ -129,7 +134,7 @@ MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
     if (!(*m.refractive_index >= 1.3 && *m.refractive_index <= 2.5)) {
       n.FailExpected("a refractive index of glass (1.3 .. 2.5)");
     }
-  } else if (kind == "first-surface") {
+  } else {
     m.kind = MirrorKind::kFirstSurface;
     for (const char* key : {"glass_thickness", "refractive_index"}) {
       if (auto node = root.Find(key)) {
@@ -137,8 +142,6 @@ MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
                    "\" for a first-surface mirror (the glass is not on the light path)");
       }
     }
-  } else {
-    root.At("kind").FailExpected("\"back-silvered\" or \"first-surface\"");
   }
   m.board_thickness = root.At("board_thickness").NonNegativeNumber();
   m.board_id = root.At("board_id").NonEmptyString();

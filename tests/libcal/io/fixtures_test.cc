@@ -1,0 +1,311 @@
+#include "libcal/io/fixtures.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "libcal/io/document_error.h"
+#include "tests/libcal/io/test_util.h"
+
+namespace calbench {
+namespace {
+
+using ::calbench::testing::ReadFile;
+using ::calbench::testing::TempDir;
+using ::calbench::testing::WriteFile;
+using ::testing::HasSubstr;
+using Json = nlohmann::json;
+namespace fs = std::filesystem;
+
+const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
+
+std::vector<fs::path> JsonFilesIn(const fs::path& dir) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() == ".json") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+void ExpectPoint(const Eigen::Vector3d& p, double x, double y) {
+  EXPECT_DOUBLE_EQ(p.x(), x);
+  EXPECT_DOUBLE_EQ(p.y(), y);
+  EXPECT_EQ(p.z(), 0.0);
+}
+
+// ---- The shipped fixtures ------------------------------------------------------
+
+TEST(Fixtures, EveryTargetFileLoadsAndResolvesById) {
+  const std::vector<fs::path> files = JsonFilesIn(kFixtures / "targets");
+  ASSERT_GE(files.size(), 5u);
+  for (const fs::path& file : files) {
+    SCOPED_TRACE(file.string());
+    const Target target = LoadTarget(file);
+    EXPECT_EQ(TargetId(target), file.stem().string());
+    EXPECT_EQ(ResolveFixture(kFixtures, TargetId(target)), file);
+    EXPECT_FALSE(TargetPoints(target).empty());
+  }
+}
+
+TEST(Fixtures, EveryMirrorFileLoadsAndItsBoardExists) {
+  const std::vector<fs::path> files = JsonFilesIn(kFixtures / "mirrors");
+  ASSERT_GE(files.size(), 2u);
+  for (const fs::path& file : files) {
+    SCOPED_TRACE(file.string());
+    const MirrorFixture mirror = LoadMirror(file);
+    EXPECT_EQ(mirror.id, file.stem().string());
+    EXPECT_EQ(ResolveFixture(kFixtures, mirror.id), file);
+    const Target board = LoadTargetById(kFixtures, mirror.board_id);
+    EXPECT_TRUE(std::holds_alternative<Chessboard>(board)) << mirror.board_id;
+  }
+}
+
+TEST(Fixtures, RequiredIdsExistWithTheirDocumentedGeometry) {
+  const Chessboard c10 = LoadChessboard(ResolveFixture(kFixtures, "chessboard-10x7-30mm"));
+  EXPECT_EQ(c10.inner_cols, 10);
+  EXPECT_EQ(c10.inner_rows, 7);
+  EXPECT_EQ(c10.square_size, 30.0);
+  EXPECT_FALSE(c10.symmetric);
+
+  const Chessboard mirror_board = LoadChessboard(ResolveFixture(kFixtures, "mirror-board-6x8-5mm"));
+  EXPECT_EQ(mirror_board.square_cols(), 6);
+  EXPECT_EQ(mirror_board.square_rows(), 8);
+  EXPECT_EQ(mirror_board.num_corners(), 5 * 7);
+  EXPECT_EQ(mirror_board.square_size, 5.0);
+
+  const Chessboard transducer = LoadChessboard(ResolveFixture(kFixtures, "transducer-board-5x5-10mm"));
+  EXPECT_EQ(transducer.inner_cols, 4);
+  EXPECT_EQ(transducer.inner_rows, 4);
+  EXPECT_EQ(transducer.square_size, 10.0);
+  EXPECT_TRUE(transducer.symmetric);
+
+  const Chessboard opencv = LoadChessboard(ResolveFixture(kFixtures, "chessboard-9x6-25mm"));
+  EXPECT_EQ(opencv.inner_cols, 9);
+  EXPECT_EQ(opencv.inner_rows, 6);
+
+  const AprilGrid grid = LoadAprilGrid(ResolveFixture(kFixtures, "aprilgrid-6x6-tag36h11"));
+  EXPECT_EQ(grid.tag_cols, 6);
+  EXPECT_EQ(grid.tag_rows, 6);
+  EXPECT_EQ(grid.family, "tag36h11");
+  EXPECT_EQ(grid.first_tag_id, 0);
+  EXPECT_DOUBLE_EQ(grid.tag_pitch(), 39.0);
+
+  const MirrorFixture back = LoadMirrorById(kFixtures, "mirror-back-silvered-2mm");
+  EXPECT_EQ(back.kind, MirrorKind::kBackSilvered);
+  EXPECT_EQ(back.glass_thickness, 2.0);
+  EXPECT_EQ(back.refractive_index, 1.52);
+  EXPECT_EQ(back.board_id, "mirror-board-6x8-5mm");
+  const MirrorFixture front = LoadMirrorById(kFixtures, "mirror-first-surface");
+  EXPECT_EQ(front.kind, MirrorKind::kFirstSurface);
+  EXPECT_FALSE(front.glass_thickness);
+  EXPECT_FALSE(front.refractive_index);
+}
+
+// ---- Target points -------------------------------------------------------------
+
+TEST(Fixtures, ChessboardCornersFollowOpenCvOrder) {
+  const Chessboard board = LoadChessboard(ResolveFixture(kFixtures, "chessboard-9x6-25mm"));
+  const std::vector<Eigen::Vector3d> corners = ChessboardCorners(board);
+  ASSERT_EQ(corners.size(), 54u);
+  ExpectPoint(corners[0], 0, 0);
+  ExpectPoint(corners[1], 25, 0);     // x along a row first
+  ExpectPoint(corners[9], 0, 25);     // index = row * cols + col
+  ExpectPoint(corners[9 * 2 + 4], 100, 50);
+  ExpectPoint(corners[53], 200, 125); // far corner: (cols-1, rows-1) * square
+  const std::vector<TargetPoint> points = TargetPoints(board);
+  ASSERT_EQ(points.size(), 54u);
+  EXPECT_EQ(points[20].id, 20);
+  EXPECT_EQ(points[20].tag_id, -1);
+  EXPECT_EQ(points[20].position, corners[20]);
+}
+
+TEST(Fixtures, AprilGridCornersFollowKalibrOrder) {
+  const AprilGrid grid = LoadAprilGrid(ResolveFixture(kFixtures, "aprilgrid-6x6-tag36h11"));
+  const std::vector<TargetPoint> points = AprilGridCorners(grid);
+  ASSERT_EQ(points.size(), 6u * 6u * 4u);
+  // Tag 0, corners counter-clockwise from the origin (x right, y up).
+  ExpectPoint(points[0].position, 0, 0);
+  ExpectPoint(points[1].position, 30, 0);
+  ExpectPoint(points[2].position, 30, 30);
+  ExpectPoint(points[3].position, 0, 30);
+  // Tag 7 is column 1, row 1: origin at one pitch (30 * 1.3 = 39 mm).
+  const TargetPoint& p = points[4 * 7 + 2];
+  EXPECT_EQ(p.tag_id, 7);
+  EXPECT_EQ(p.id, 30);
+  ExpectPoint(p.position, 39 + 30, 39 + 30);
+  // Tag 6 starts row 1 (tags run along x first).
+  ExpectPoint(points[4 * 6].position, 0, 39);
+  // Last tag, corner 2: the far corner of the grid; corner 3 is above its origin.
+  ExpectPoint(points[4 * 35 + 2].position, 5 * 39 + 30, 5 * 39 + 30);
+  ExpectPoint(points.back().position, 5 * 39, 5 * 39 + 30);
+  EXPECT_EQ(points.back().id, 4 * 35 + 3);
+  EXPECT_EQ(points.back().tag_id, 35);
+}
+
+TEST(Fixtures, AprilGridIdsStartAtFirstTagId) {
+  AprilGrid grid;
+  grid.tag_cols = 2;
+  grid.tag_rows = 1;
+  grid.tag_size = 10;
+  grid.tag_spacing = 0.5;
+  grid.first_tag_id = 100;
+  const std::vector<TargetPoint> points = AprilGridCorners(grid);
+  ASSERT_EQ(points.size(), 8u);
+  EXPECT_EQ(points[0].tag_id, 100);
+  EXPECT_EQ(points[0].id, 400);
+  EXPECT_EQ(points[5].id, 4 * 101 + 1);
+  ExpectPoint(points[5].position, 15 + 10, 0);
+}
+
+TEST(Fixtures, ChessboardSymmetryOrder) {
+  EXPECT_EQ(ChessboardSymmetryOrder(5, 5), 4);  // transducer board
+  EXPECT_EQ(ChessboardSymmetryOrder(6, 8), 2);  // mirror board
+  EXPECT_EQ(ChessboardSymmetryOrder(6, 6), 2);  // 90 deg swaps the colours
+  EXPECT_EQ(ChessboardSymmetryOrder(11, 8), 1);
+  EXPECT_EQ(ChessboardSymmetryOrder(10, 7), 1);
+}
+
+// ---- Broken fixtures -------------------------------------------------------------
+
+class BrokenFixture : public ::testing::Test {
+ protected:
+  // Copies a shipped fixture into a temp dir after an edit and returns the
+  // DocumentError that loading it raises.
+  DocumentError LoadEdited(const std::string& id, const std::function<void(Json&)>& edit,
+                           const std::string& file_name = "") {
+    const fs::path source = ResolveFixture(kFixtures, id);
+    Json json = Json::parse(ReadFile(source));
+    edit(json);
+    fs::create_directories(dir_.path() / source.parent_path().filename());
+    path_ = dir_.path() / source.parent_path().filename() / (file_name.empty() ? id + ".json" : file_name);
+    WriteFile(path_, json.dump(2));
+    try {
+      if (source.parent_path().filename() == "mirrors") {
+        LoadMirror(path_);
+      } else {
+        LoadTarget(path_);
+      }
+    } catch (const DocumentError& e) {
+      EXPECT_EQ(e.file(), path_.string());
+      EXPECT_THAT(e.what(), HasSubstr(path_.string() + ": " + (e.pointer().empty() ? "<root>" : e.pointer())));
+      return e;
+    }
+    ADD_FAILURE() << "broken fixture loaded: " << json.dump();
+    return DocumentError("", "", "");
+  }
+
+  TempDir dir_;
+  fs::path path_;
+};
+
+TEST_F(BrokenFixture, WrongTypeNamesFileAndPath) {
+  const DocumentError e = LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["square_size"] = "30"; });
+  EXPECT_EQ(e.pointer(), "/square_size");
+  EXPECT_THAT(e.detail(), HasSubstr("expected a number"));
+}
+
+TEST_F(BrokenFixture, NestedWrongValue) {
+  const DocumentError e = LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["inner_corners"]["rows"] = 0; });
+  EXPECT_EQ(e.pointer(), "/inner_corners/rows");
+  EXPECT_THAT(e.detail(), HasSubstr("positive integer"));
+}
+
+TEST_F(BrokenFixture, MissingMember) {
+  const DocumentError e = LoadEdited("chessboard-9x6-25mm", [](Json& j) { j.erase("inner_corners"); });
+  EXPECT_EQ(e.pointer(), "");
+  EXPECT_THAT(e.detail(), HasSubstr("\"inner_corners\""));
+}
+
+TEST_F(BrokenFixture, SquaresInconsistentWithInnerCorners) {
+  // The classic squares-versus-corners confusion.
+  const DocumentError e = LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["squares"] = {{"cols", 10}, {"rows", 7}}; });
+  EXPECT_EQ(e.pointer(), "/squares/cols");
+  EXPECT_THAT(e.detail(), HasSubstr("11 (inner corners + 1)"));
+}
+
+TEST_F(BrokenFixture, UnknownMemberIsATypo) {
+  const DocumentError e = LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["square_szie"] = 30; });
+  EXPECT_EQ(e.pointer(), "/square_szie");
+  EXPECT_THAT(e.detail(), HasSubstr("unexpected member"));
+}
+
+TEST_F(BrokenFixture, WrongUnits) {
+  EXPECT_EQ(LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["units"]["length"] = "cm"; }).pointer(),
+            "/units/length");
+  EXPECT_EQ(LoadEdited("aprilgrid-6x6-tag36h11", [](Json& j) { j["units"]["angle"] = "rad"; }).pointer(),
+            "/units");
+}
+
+TEST_F(BrokenFixture, IdMustMatchFileName) {
+  const DocumentError e = LoadEdited("chessboard-9x6-25mm", [](Json&) {}, "chessboard-9x6-20mm.json");
+  EXPECT_EQ(e.pointer(), "/id");
+  EXPECT_THAT(e.detail(), HasSubstr("chessboard-9x6-20mm"));
+}
+
+TEST_F(BrokenFixture, SymmetricFlagMustMatchGeometry) {
+  const DocumentError e = LoadEdited("transducer-board-5x5-10mm", [](Json& j) { j["symmetric"] = false; });
+  EXPECT_EQ(e.pointer(), "/symmetric");
+  EXPECT_THAT(e.detail(), HasSubstr("symmetry order 4"));
+}
+
+TEST_F(BrokenFixture, AprilGridFields) {
+  EXPECT_EQ(LoadEdited("aprilgrid-6x6-tag36h11", [](Json& j) { j["tag_spacing"] = -0.3; }).pointer(),
+            "/tag_spacing");
+  EXPECT_EQ(LoadEdited("aprilgrid-6x6-tag36h11", [](Json& j) { j["first_tag_id"] = 1.5; }).pointer(),
+            "/first_tag_id");
+  EXPECT_EQ(LoadEdited("aprilgrid-6x6-tag36h11", [](Json& j) { j["kind"] = "checkerboard"; }).pointer(),
+            "/kind");
+}
+
+TEST_F(BrokenFixture, MirrorFields) {
+  EXPECT_EQ(LoadEdited("mirror-back-silvered-2mm", [](Json& j) { j.erase("refractive_index"); }).pointer(), "");
+  EXPECT_EQ(LoadEdited("mirror-back-silvered-2mm", [](Json& j) { j["refractive_index"] = 15.2; }).pointer(),
+            "/refractive_index");
+  EXPECT_EQ(LoadEdited("mirror-back-silvered-2mm", [](Json& j) { j["kind"] = "silvered"; }).pointer(), "/kind");
+  const DocumentError e = LoadEdited("mirror-first-surface", [](Json& j) { j["refractive_index"] = 1.5; });
+  EXPECT_EQ(e.pointer(), "/refractive_index");
+  EXPECT_THAT(e.detail(), HasSubstr("first-surface"));
+}
+
+TEST_F(BrokenFixture, CorruptFileNamesTheFile) {
+  fs::create_directories(dir_.path() / "targets");
+  const fs::path file = dir_.path() / "targets" / "chessboard-9x6-25mm.json";
+  const std::string text = ReadFile(ResolveFixture(kFixtures, "chessboard-9x6-25mm"));
+  WriteFile(file, text.substr(0, text.size() - 10));
+  try {
+    LoadChessboard(file);
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(file.string()));
+    EXPECT_THAT(e.detail(), HasSubstr("not valid JSON"));
+  }
+}
+
+TEST(Fixtures, LoaderOfTheWrongKindSaysSo) {
+  try {
+    LoadChessboard(ResolveFixture(kFixtures, "aprilgrid-6x6-tag36h11"));
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.pointer(), "/kind");
+    EXPECT_THAT(e.detail(), HasSubstr("expected \"chessboard\""));
+  }
+  EXPECT_THROW(LoadAprilGrid(ResolveFixture(kFixtures, "chessboard-9x6-25mm")), DocumentError);
+  EXPECT_THROW(LoadMirror(ResolveFixture(kFixtures, "chessboard-9x6-25mm")), DocumentError);
+  EXPECT_THROW(LoadTarget(ResolveFixture(kFixtures, "mirror-first-surface")), DocumentError);
+}
+
+TEST(Fixtures, ResolveRejectsPathsAndUnknownIds) {
+  EXPECT_THROW(ResolveFixture(kFixtures, "../targets/chessboard-9x6-25mm"), std::invalid_argument);
+  EXPECT_THROW(ResolveFixture(kFixtures, "targets/chessboard-9x6-25mm"), std::invalid_argument);
+  EXPECT_THROW(ResolveFixture(kFixtures, ""), std::invalid_argument);
+  EXPECT_THROW(ResolveFixture(kFixtures, "Chessboard"), std::invalid_argument);
+  try {
+    ResolveFixture(kFixtures, "chessboard-1x1-1mm");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("chessboard-1x1-1mm.json"));
+  }
+}
+
+}  // namespace
+}  // namespace calbench
