@@ -81,7 +81,7 @@ bool IsBlack(const ChessboardPattern& p, double x, double y);
 bool IsBlack(const AprilGridPattern& p, double x, double y);
 
 // A calibration target in the scene.
-struct Target {
+struct SceneTarget {
   TargetPattern pattern;
   RigidTransform T_camera_object;
 };
@@ -114,7 +114,7 @@ struct Mirror {
 // What the camera looks at. Object indices are positions in targets /
 // mirrors.
 struct Scene {
-  std::vector<Target> targets;
+  std::vector<SceneTarget> targets;
   std::vector<Mirror> mirrors;
   double background_albedo = 0.3;  // rays that hit nothing
 

@@ -37,7 +37,7 @@ struct SimulatedCamera::Tracer {
 
   Tracer(const Scene& sc, const RenderOptions& opt) : scene(sc), options(opt) {
     for (std::size_t i = 0; i < scene.targets.size(); ++i) {
-      const Target& t = scene.targets[i];
+      const SceneTarget& t = scene.targets[i];
       const Type type = std::holds_alternative<ChessboardPattern>(t.pattern) ? kChessboard
                                                                             : kAprilGrid;
       Add(t.T_camera_object, Extent(t.pattern), type, int(i));
@@ -364,7 +364,7 @@ TrueCornerViews SimulatedCamera::TrueCorners(int object_index, double margin_px)
     throw std::out_of_range("TrueCorners: no target " + std::to_string(object_index));
   }
   const Tracer tracer(scene_, options_);
-  const Target& target = scene_.targets[std::size_t(object_index)];
+  const SceneTarget& target = scene_.targets[std::size_t(object_index)];
   const int self = object_index;  // surfaces list targets first, in order
   const ImagerSize im = model_.imager();
   auto inside = [&](const Eigen::Vector2d& q) {
