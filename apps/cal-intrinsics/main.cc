@@ -249,7 +249,7 @@ CalibrationDocument MakeDocument(const IntrinsicsProblem& p, const IntrinsicsSol
   CalibrationDocument doc;
   doc.kind = DocumentKind::kCameraIntrinsics;
   doc.frames.push_back({"camera", "optical frame of the calibrated camera: x right, y down, z forward"});
-  Camera cam;
+  CameraRecord cam;
   cam.name = "camera";
   cam.frame = "camera";
   cam.lensmodel = s.model.name();

@@ -65,7 +65,7 @@ Json TransformToJson(const NamedTransform& t) {
   return j;
 }
 
-Json CameraToJson(const Camera& c) {
+Json CameraToJson(const CameraRecord& c) {
   Json j = {{"name", c.name},
             {"frame", c.frame},
             {"lensmodel", c.lensmodel},
@@ -259,8 +259,8 @@ std::vector<double> ReadIntrinsics(const JsonNode& node, const std::string& lens
   return values;
 }
 
-Camera ReadCamera(const JsonNode& node, const FrameSet& frames, NameSet* names) {
-  Camera c;
+CameraRecord ReadCamera(const JsonNode& node, const FrameSet& frames, NameSet* names) {
+  CameraRecord c;
   c.name = names->Add(node.At("name"));
   c.frame = frames.Require(node.At("frame"));
   c.lensmodel = node.At("lensmodel").String();
@@ -348,8 +348,8 @@ std::optional<DocumentKind> ParseDocumentKind(std::string_view text) {
   return std::nullopt;
 }
 
-const Frame* CalibrationDocument::FindFrame(std::string_view name) const {
-  for (const Frame& f : frames) {
+const FrameRecord* CalibrationDocument::FindFrame(std::string_view name) const {
+  for (const FrameRecord& f : frames) {
     if (f.name == name) return &f;
   }
   return nullptr;
@@ -362,8 +362,8 @@ const NamedTransform* CalibrationDocument::FindTransform(std::string_view name) 
   return nullptr;
 }
 
-const Camera* CalibrationDocument::FindCamera(std::string_view name) const {
-  for (const Camera& c : cameras) {
+const CameraRecord* CalibrationDocument::FindCamera(std::string_view name) const {
+  for (const CameraRecord& c : cameras) {
     if (c.name == name) return &c;
   }
   return nullptr;
@@ -373,7 +373,7 @@ Json ToJson(const CalibrationDocument& doc) {
   return {{"schema_version", doc.schema_version},
           {"kind", ToString(doc.kind)},
           {"units", {{"length", "mm"}, {"angle", "rad"}}},
-          {"frames", ArrayToJson(doc.frames, [](const Frame& f) {
+          {"frames", ArrayToJson(doc.frames, [](const FrameRecord& f) {
              return Json{{"name", f.name}, {"description", f.description}};
            })},
           {"transforms", ArrayToJson(doc.transforms, TransformToJson)},
@@ -391,15 +391,15 @@ CalibrationDocument FromJson(const Json& json, const std::string& source) {
   doc.schema_version = int(root.At("schema_version").Integer());
   doc.kind = *ParseDocumentKind(root.At("kind").String());  // enum checked by the schema
   FrameSet frame_set;
-  doc.frames = ReadArray<Frame>(root.At("frames"), [&](const JsonNode& f) {
+  doc.frames = ReadArray<FrameRecord>(root.At("frames"), [&](const JsonNode& f) {
     frame_set.Add(f.At("name"));
-    return Frame{f.At("name").String(), f.At("description").String()};
+    return FrameRecord{f.At("name").String(), f.At("description").String()};
   });
   NameSet transform_names, camera_names, residual_names;
   doc.transforms = ReadArray<NamedTransform>(root.At("transforms"), [&](const JsonNode& t) {
     return ReadTransform(t, frame_set, &transform_names);
   });
-  doc.cameras = ReadArray<Camera>(root.At("cameras"), [&](const JsonNode& c) {
+  doc.cameras = ReadArray<CameraRecord>(root.At("cameras"), [&](const JsonNode& c) {
     return ReadCamera(c, frame_set, &camera_names);
   });
   doc.residuals = ReadArray<ResidualSummary>(root.At("residuals"), [&](const JsonNode& r) {

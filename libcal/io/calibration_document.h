@@ -63,7 +63,7 @@ enum class DocumentKind {
 std::string_view ToString(DocumentKind kind);
 std::optional<DocumentKind> ParseDocumentKind(std::string_view text);
 
-struct Frame {
+struct FrameRecord {
   std::string name;         // identifier: [A-Za-z][A-Za-z0-9_]*
   std::string description;  // what it is attached to, how its axes point
 };
@@ -90,7 +90,7 @@ struct NamedTransform {
   std::optional<TransformCovariance> covariance;
 };
 
-struct Camera {
+struct CameraRecord {
   std::string name;
   std::string frame;      // the camera's optical frame; must be listed in frames
   std::string lensmodel;  // mrcal name, e.g. "LENSMODEL_OPENCV5"
@@ -145,17 +145,17 @@ struct CalibrationDocument {
   DocumentKind kind = DocumentKind::kCameraIntrinsics;
   // units are not a field: they are always mm and rad, written as such and
   // anything else is rejected on reading.
-  std::vector<Frame> frames;
+  std::vector<FrameRecord> frames;
   std::vector<NamedTransform> transforms;
-  std::vector<Camera> cameras;
+  std::vector<CameraRecord> cameras;
   std::vector<ResidualSummary> residuals;
   nlohmann::json results = nlohmann::json::object();  // kind-specific, free form
   Provenance provenance;
 
   // Look-ups by name; nullptr if absent.
-  const Frame* FindFrame(std::string_view name) const;
+  const FrameRecord* FindFrame(std::string_view name) const;
   const NamedTransform* FindTransform(std::string_view name) const;
-  const Camera* FindCamera(std::string_view name) const;
+  const CameraRecord* FindCamera(std::string_view name) const;
 };
 
 // Tolerance on |R^T R - I| (max abs entry) and |det R - 1|.

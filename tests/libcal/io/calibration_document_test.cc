@@ -38,7 +38,7 @@ void ExpectEqual(const NamedTransform& a, const NamedTransform& b) {
   }
 }
 
-void ExpectEqual(const Camera& a, const Camera& b) {
+void ExpectEqual(const CameraRecord& a, const CameraRecord& b) {
   EXPECT_EQ(a.name, b.name);
   EXPECT_EQ(a.frame, b.frame);
   EXPECT_EQ(a.lensmodel, b.lensmodel);

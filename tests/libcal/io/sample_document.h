@@ -47,7 +47,7 @@ inline CalibrationDocument SampleDocument() {
   plain.transform = board.transform.inverse() * image.transform.inverse();
   doc.transforms = {board, image, plain};
 
-  Camera cam;
+  CameraRecord cam;
   cam.name = "cam0";
   cam.frame = "camera";
   cam.lensmodel = "LENSMODEL_OPENCV5";
@@ -60,7 +60,7 @@ inline CalibrationDocument SampleDocument() {
   cam.intrinsics_covariance = 0.5 * (cov + cov.transpose());
   cam.rms_px = 0.2175;
 
-  Camera pinhole;
+  CameraRecord pinhole;
   pinhole.name = "cam1";
   pinhole.frame = "camera";
   pinhole.lensmodel = "LENSMODEL_PINHOLE";
