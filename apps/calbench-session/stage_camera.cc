@@ -1,0 +1,84 @@
+// Stage 1: camera intrinsics session. Renders a calibration set of the
+// needle paper's camera looking at the 10x7 30 mm board, writes the images
+// and the ground truth (true model, true board poses, true corner pixels).
+#include <fstream>
+
+#include "apps/calbench-session/session.h"
+#include "apps/calbench-session/sim_targets.h"
+#include "libcal/camera/lens_model.h"
+#include "libcal/camera/opencv_api.h"
+#include "libcal/io/fixtures.h"
+#include "rigs/camera/pose_generator.h"
+#include "rigs/camera/simulated_camera.h"
+
+namespace calbench::session {
+namespace {
+
+constexpr int kNumViews = 25;
+constexpr char kTargetId[] = "chessboard-10x7-30mm";
+
+nlohmann::json ModelJson(const LensModel& m) {
+  return {{"lensmodel", m.name()},
+          {"intrinsics", m.intrinsics()},
+          {"imager_size", {m.imager().width, m.imager().height}}};
+}
+
+nlohmann::json PoseJson(const RigidTransform& T) {
+  nlohmann::json rows = nlohmann::json::array();
+  const Eigen::Matrix4d M = T.matrix();
+  for (int r = 0; r < 4; ++r) rows.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
+  return rows;
+}
+
+}  // namespace
+
+StageResult RunCameraSessionStage(const Context& ctx) {
+  StageResult result;
+  const auto dir = ctx.out_dir / "camera-intrinsics";
+  std::filesystem::create_directories(dir / "images");
+  const Target target = LoadTargetById(ctx.fixtures_dir, kTargetId);
+  const TargetPattern pattern = ToPattern(target);
+
+  const LensModel truth = NeedlePaperCamera();
+  RenderOptions render;
+  render.read_noise_sigma = 2.0;
+  render.seed = ctx.seed;
+  SimulatedCamera camera("sim-needle-camera", truth, render);
+  PoseGeneratorOptions poses_options;
+  poses_options.num_poses = kNumViews;
+  poses_options.seed = ctx.seed;
+  const auto poses = GeneratePoses(truth, pattern, poses_options);
+
+  nlohmann::json gt;
+  gt["units"] = {{"length", "mm"}, {"angle", "rad"}, {"pixel", "px, centres at integers"}};
+  gt["camera"] = ModelJson(truth);
+  gt["target"] = kTargetId;
+  gt["views"] = nlohmann::json::array();
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    Scene scene;
+    scene.AddTarget(pattern, poses[i]);
+    camera.SetScene(scene);
+    const Frame frame = camera.Grab();
+    char name[32];
+    std::snprintf(name, sizeof name, "view-%02zu.png", i);
+    WriteImage((dir / "images" / name).string(), frame.image);
+    nlohmann::json view;
+    view["image"] = std::string("images/") + name;
+    view["T_camera_board"] = PoseJson(poses[i]);
+    nlohmann::json corners = nlohmann::json::array();
+    for (const CornerView& c : camera.TrueCorners(0).direct) {
+      corners.push_back({c.pixel.x(), c.pixel.y(), c.visible});
+    }
+    view["true_corners_px"] = corners;
+    gt["views"].push_back(view);
+  }
+  std::ofstream(dir / "ground-truth.json") << gt.dump(1) << "\n";
+  result.files.push_back(dir / "ground-truth.json");
+  result.lines.push_back("rendered " + std::to_string(poses.size()) + " views of " + kTargetId +
+                         " through the needle paper's camera (LENSMODEL_OPENCV5, 1288x964), "
+                         "noise sigma 2 grey levels");
+  result.numbers["views"] = poses.size();
+  return result;
+}
+
+}  // namespace calbench::session
