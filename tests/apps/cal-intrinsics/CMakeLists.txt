@@ -1,0 +1,2 @@
+calbench_test(cal_intrinsics_app_test SOURCES cal_intrinsics_app_test.cc DEPS cal_intrinsics)
+add_dependencies(cal_intrinsics_app_test cal-intrinsics)

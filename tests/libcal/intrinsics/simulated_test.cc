@@ -1,0 +1,155 @@
+// Acceptance on the ray-traced twin: the needle paper's camera
+// (NeedlePaperCamera, 1288 x 964, OPENCV5) viewing a 10 x 7 (inner
+// corners) 30 mm chessboard and a 6 x 6 tag36h11 AprilGrid, read noise
+// sigma = 2 grey levels. The noise-free irradiance of each view is rendered
+// once; noise seeds are drawn with ApplySensor.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "libcal/intrinsics/mrcal_solver.h"
+#include "libcal/intrinsics/uncertainty.h"
+#include "rigs/camera/pose_generator.h"
+#include "rigs/camera/simulated_camera.h"
+
+namespace calbench {
+namespace {
+
+constexpr int kViews = 25;
+
+struct Rendered {
+  std::vector<ImageF32> irradiance;
+  std::vector<TrueCornerViews> truth;
+};
+
+Rendered Render(const TargetPattern& pattern, const PoseGeneratorOptions& poses) {
+  SimulatedCamera cam("sim", NeedlePaperCamera());
+  Rendered r;
+  for (const RigidTransform& T : GeneratePoses(cam.model(), pattern, poses)) {
+    Scene scene;
+    scene.AddTarget(pattern, T);
+    cam.SetScene(scene);
+    r.irradiance.push_back(cam.RenderIrradiance());
+    r.truth.push_back(cam.TrueCorners(0));
+  }
+  return r;
+}
+
+const Rendered& Chessboards() {
+  static const Rendered r = [] {
+    PoseGeneratorOptions o;
+    o.num_poses = kViews;
+    o.seed = 7;
+    return Render(ChessboardPattern{10, 7, 30, 30}, o);
+  }();
+  return r;
+}
+
+// Kalibr's printed AprilGrid has black squares in the gaps' corners, which
+// make every tag corner a saddle point.
+AprilGridPattern Grid() {
+  AprilGridPattern g;
+  g.corner_squares = true;
+  return g;
+}
+
+const Rendered& AprilGrids() {
+  static const Rendered r = [] {
+    PoseGeneratorOptions o;
+    o.num_poses = kViews;
+    o.seed = 11;
+    o.require_full_view = false;  // a third partly outside the image
+    o.view_from_plus_z = true;    // Kalibr's front face: tags read correctly
+    return Render(Grid(), o);
+  }();
+  return r;
+}
+
+IntrinsicsProblem Detect(const Rendered& r, const CalibrationTarget& target, std::uint64_t seed) {
+  SimulatedCamera cam("sim", NeedlePaperCamera());
+  IntrinsicsProblem p{target, cam.imager(), {}};
+  for (std::size_t v = 0; v < r.irradiance.size(); ++v) {
+    const ImageU8 image = cam.ApplySensor(r.irradiance[v], seed * 1000 + v);
+    std::optional<BoardDetection> d;
+    if (target.IsChessboard()) d = DetectChessboard(image, std::get<ChessboardSpec>(target.spec));
+    else d = DetectAprilGrid(image, std::get<AprilGridSpec>(target.spec));
+    if (d) p.views.push_back({"view" + std::to_string(v), *d});
+  }
+  return p;
+}
+
+void ExpectWithin3Sigma(const IntrinsicsSolution& s) {
+  const LensModel truth = NeedlePaperCamera();
+  const auto sigma = s.IntrinsicsSigma();
+  for (std::size_t i = 0; i < sigma.size(); ++i) {
+    EXPECT_LT(std::abs(s.model.intrinsics()[i] - truth.intrinsics()[i]), 3 * sigma[i])
+        << "intrinsic " << i << ": " << s.model.intrinsics()[i] << " vs " << truth.intrinsics()[i]
+        << " +- " << sigma[i];
+  }
+}
+
+TEST(SimulatedChessboard, WithinUncertaintyAndSpreadMatchesSigma) {
+  const CalibrationTarget target = MakeTarget(ChessboardSpec{10, 7, 30});
+  IntrinsicsOptions o;
+  constexpr int kSeeds = 20;
+  std::vector<std::vector<double>> estimates(4), sigmas(4);
+  for (int seed = 0; seed < kSeeds; ++seed) {
+    const IntrinsicsProblem p = Detect(Chessboards(), target, std::uint64_t(seed) + 1);
+    ASSERT_GE(p.views.size(), 20u);
+    const IntrinsicsSolution s = SolveIntrinsicsMrcal(p, o);
+    if (seed == 0) {
+      ExpectWithin3Sigma(s);
+      const UncertaintyMap map = ComputeUncertaintyMap(s, 32, 24);
+      const ProjectionDiff d = CompareProjections(s.model, NeedlePaperCamera(), 32, 24, map.valid, 0, false);
+      EXPECT_GT(std::count(map.valid.begin(), map.valid.end(), 1), 0);
+      EXPECT_LT(d.max_px, 0.1) << "over the valid region";
+    }
+    for (std::size_t i = 0; i < 4; ++i) {
+      estimates[i].push_back(s.model.intrinsics()[i]);
+      sigmas[i].push_back(s.IntrinsicsSigma()[i]);
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double mean = std::accumulate(estimates[i].begin(), estimates[i].end(), 0.0) / kSeeds;
+    double var = 0;
+    for (double e : estimates[i]) var += (e - mean) * (e - mean);
+    const double spread = std::sqrt(var / (kSeeds - 1));
+    const double reported = std::accumulate(sigmas[i].begin(), sigmas[i].end(), 0.0) / kSeeds;
+    EXPECT_NEAR(spread / reported, 1.0, 0.3) << "core " << i << ": spread " << spread
+                                             << " reported " << reported;
+  }
+}
+
+TEST(SimulatedAprilGrid, CornersAccurateAndIntrinsicsWithinUncertainty) {
+  const AprilGridPattern g = Grid();
+  const CalibrationTarget target = MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+  const IntrinsicsProblem p = Detect(AprilGrids(), target, 1);
+  ASSERT_GE(p.views.size(), 20u);
+  // Per tag: RMS of its 4 corners against the ray-traced truth.
+  int tags = 0, partial_views = 0;
+  double worst = 0;
+  for (const auto& view : p.views) {
+    const int v = std::stoi(view.name.substr(4));
+    const auto& truth = AprilGrids().truth[std::size_t(v)].direct;
+    if (view.detection.NumValid() < target.NumCorners()) ++partial_views;
+    for (int t = 0; t < target.NumCorners() / 4; ++t) {
+      if (!view.detection.IsValid(std::size_t(4 * t))) continue;
+      double sum = 0;
+      for (int k = 0; k < 4; ++k) {
+        const std::size_t c = std::size_t(4 * t + k);
+        sum += (view.detection.pixels[c] - truth[c].pixel).squaredNorm();
+      }
+      worst = std::max(worst, std::sqrt(sum / 4));
+      ++tags;
+    }
+  }
+  EXPECT_GT(tags, 500);
+  EXPECT_GE(partial_views, 5);
+  EXPECT_LT(worst, 0.1) << "worst per-tag corner RMS, px";
+  const IntrinsicsSolution s = SolveIntrinsicsMrcal(p, IntrinsicsOptions{});
+  ExpectWithin3Sigma(s);
+}
+
+}  // namespace
+}  // namespace calbench
