@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/mrcal_solver.h"
 #include "libcal/intrinsics/uncertainty.h"
 #include "rigs/camera/pose_generator.h"
@@ -79,6 +80,21 @@ IntrinsicsProblem Detect(const Rendered& r, const CalibrationTarget& target, std
   return p;
 }
 
+// The same views under another noise seed, corners re-found by
+// cornerSubPix from the first seed's detections: the full chessboard
+// detector costs ~1 s per 1288 x 964 view, 20 seeds x 25 views of it would
+// not fit the test budget, and the uncertainty check needs only corners
+// with the noise of each seed and a consistent detector.
+IntrinsicsProblem Redetect(const Rendered& r, const IntrinsicsProblem& first, std::uint64_t seed) {
+  SimulatedCamera cam("sim", NeedlePaperCamera());
+  IntrinsicsProblem p = first;
+  for (auto& view : p.views) {
+    const auto v = std::size_t(std::stoi(view.name.substr(4)));
+    RefineCorners(cam.ApplySensor(r.irradiance[v], seed * 1000 + v), 5, &view.detection.pixels);
+  }
+  return p;
+}
+
 void ExpectWithin3Sigma(const IntrinsicsSolution& s) {
   const LensModel truth = NeedlePaperCamera();
   const auto sigma = s.IntrinsicsSigma();
@@ -94,17 +110,22 @@ TEST(SimulatedChessboard, WithinUncertaintyAndSpreadMatchesSigma) {
   IntrinsicsOptions o;
   constexpr int kSeeds = 20;
   std::vector<std::vector<double>> estimates(4), sigmas(4);
+  const IntrinsicsProblem first = Detect(Chessboards(), target, 1);
+  ASSERT_GE(first.views.size(), 20u);
+  {
+    const IntrinsicsSolution s = SolveIntrinsicsMrcal(first, o);
+    ExpectWithin3Sigma(s);
+    const UncertaintyMap map = ComputeUncertaintyMap(s, 32, 24);
+    const ProjectionDiff d =
+        CompareProjections(s.model, NeedlePaperCamera(), 32, 24, map.valid, 0, false);
+    EXPECT_GT(std::count(map.valid.begin(), map.valid.end(), 1), 0);
+    EXPECT_LT(d.max_px, 0.1) << "over the valid region";
+  }
+  // Every seed's corners through the same (cornerSubPix) path, so the
+  // spread is of the noise only.
   for (int seed = 0; seed < kSeeds; ++seed) {
-    const IntrinsicsProblem p = Detect(Chessboards(), target, std::uint64_t(seed) + 1);
-    ASSERT_GE(p.views.size(), 20u);
-    const IntrinsicsSolution s = SolveIntrinsicsMrcal(p, o);
-    if (seed == 0) {
-      ExpectWithin3Sigma(s);
-      const UncertaintyMap map = ComputeUncertaintyMap(s, 32, 24);
-      const ProjectionDiff d = CompareProjections(s.model, NeedlePaperCamera(), 32, 24, map.valid, 0, false);
-      EXPECT_GT(std::count(map.valid.begin(), map.valid.end(), 1), 0);
-      EXPECT_LT(d.max_px, 0.1) << "over the valid region";
-    }
+    const IntrinsicsSolution s =
+        SolveIntrinsicsMrcal(Redetect(Chessboards(), first, std::uint64_t(seed) + 1), o);
     for (std::size_t i = 0; i < 4; ++i) {
       estimates[i].push_back(s.model.intrinsics()[i]);
       sigmas[i].push_back(s.IntrinsicsSigma()[i]);
