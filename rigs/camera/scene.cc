@@ -76,8 +76,10 @@ std::vector<Eigen::Vector3d> CornerPoints(const TargetPattern& p) {
 }
 
 Rect2 Extent(const ChessboardPattern& p) {
+  // Squares span [-1, inner_cols] x [-1, inner_rows] square units.
   const double e = p.square_mm + p.margin_mm;
-  return {-e, -e, p.inner_cols * p.square_mm + e, p.inner_rows * p.square_mm + e};
+  return {-e, -e, p.inner_cols * p.square_mm + p.margin_mm,
+          p.inner_rows * p.square_mm + p.margin_mm};
 }
 
 Rect2 Extent(const AprilGridPattern& p) {
