@@ -1,0 +1,285 @@
+#include "rigs/protocol/bench.h"
+
+#include <fstream>
+
+#include "libcal/io/sha256.h"
+#include "rigs/gpiod/gpiod_stage.h"
+
+namespace calbench::rigs {
+
+namespace {
+
+using nlohmann::json;
+
+// A JSON value and where it is, for error messages.
+class Node {
+ public:
+  Node(const json& j, std::string path, const std::string& source)
+      : j_(j), path_(std::move(path)), source_(source) {}
+
+  [[noreturn]] void fail(const std::string& m) const {
+    throw BenchError(source_ + ": " + (path_.empty() ? "/" : path_) + ": " + m);
+  }
+  bool has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
+  Node at(const std::string& key) const {
+    if (!has(key)) fail("missing \"" + key + "\"");
+    return {j_.at(key), path_ + "/" + key, source_};
+  }
+  Node at(size_t i) const {
+    if (!j_.is_array() || i >= j_.size()) fail("missing element " + std::to_string(i));
+    return {j_.at(i), path_ + "/" + std::to_string(i), source_};
+  }
+  double number() const {
+    if (!j_.is_number()) fail("expected a number");
+    return j_.get<double>();
+  }
+  double number(const std::string& key, double fallback) const {
+    return has(key) ? at(key).number() : fallback;
+  }
+  double number(const std::string& key) const { return at(key).number(); }
+  int64_t integer(const std::string& key, int64_t fallback) const {
+    if (!has(key)) return fallback;
+    if (!j_.at(key).is_number_integer()) at(key).fail("expected an integer");
+    return j_.at(key).get<int64_t>();
+  }
+  bool boolean(const std::string& key, bool fallback) const {
+    if (!has(key)) return fallback;
+    if (!j_.at(key).is_boolean()) at(key).fail("expected true or false");
+    return j_.at(key).get<bool>();
+  }
+  std::string string(const std::string& key) const {
+    const Node n = at(key);
+    if (!n.j_.is_string()) n.fail("expected a string");
+    return n.j_.get<std::string>();
+  }
+  std::string string(const std::string& key, const std::string& fallback) const {
+    return has(key) ? string(key) : fallback;
+  }
+  size_t size(size_t expected) const {
+    if (!j_.is_array() || j_.size() != expected)
+      fail("expected an array of " + std::to_string(expected));
+    return expected;
+  }
+  const json& raw() const { return j_; }
+  const std::string& path() const { return path_; }
+  const std::string& source() const { return source_; }
+
+ private:
+  const json& j_;
+  std::string path_;
+  const std::string& source_;
+};
+
+StepperConfig ParseCalibration(const Node& d) {
+  StepperConfig c;
+  c.steps_per_unit = d.number("steps_per_unit");
+  const Node soft = d.at("soft_limits");
+  soft.size(2);
+  c.limits = {soft.at(0).number(), soft.at(1).number(), d.number("max_speed"), d.number("max_accel")};
+  c.settle_time_s = d.number("settle_time_s", 0);
+  if (d.has("homing")) {
+    const Node h = d.at("homing");
+    HomingConfig& o = c.homing;
+    o.direction = static_cast<int>(h.integer("direction", o.direction));
+    o.seek_speed = h.number("seek_speed", o.seek_speed);
+    o.approach_speed = h.number("approach_speed", o.approach_speed);
+    o.backoff = h.number("backoff", o.backoff);
+    o.retract = h.number("retract", o.retract);
+    o.max_seek = h.number("max_seek", o.max_seek);
+    o.home_position = h.number("home_position", o.home_position);
+  }
+  if (d.has("backlash_compensation")) {
+    const Node b = d.at("backlash_compensation");
+    c.backlash = {b.boolean("enabled", false),
+                  static_cast<int>(b.integer("final_direction", 1)), b.number("takeup", 0)};
+  }
+  return c;
+}
+
+SimStageConfig ParseSimStage(const Node& s, double calibrated_steps_per_unit) {
+  SimStageConfig p;
+  p.steps_per_unit = s.number("steps_per_unit", calibrated_steps_per_unit);
+  p.backlash = s.number("backlash", 0);
+  p.speed_limit = s.number("speed_limit", 0);
+  p.lost_step_fraction = s.number("lost_step_fraction", 1);
+  p.position_noise = s.number("position_noise", 0);
+  p.home_switch = s.number("home_switch", 0);
+  p.home_side = static_cast<int>(s.integer("home_side", -1));
+  p.limit_min = s.number("limit_min", p.limit_min);
+  p.limit_max = s.number("limit_max", p.limit_max);
+  p.start_position = s.number("start_position", 0);
+  p.estop = s.boolean("estop", false);
+  p.estop_after_steps = s.integer("estop_after_steps", 0);
+  p.absent = s.boolean("absent", false);
+  p.seed = static_cast<uint64_t>(s.integer("seed", 1));
+  return p;
+}
+
+GpiodStageConfig ParseGpiod(const Node& g) {
+  GpiodStageConfig c;
+  c.chip = g.string("chip");
+  const Node lines = g.at("lines");
+  const auto line = [&](const char* key) {
+    const int64_t v = lines.integer(key, -1);
+    if (v < 0) lines.at(key).fail("expected a line offset >= 0");
+    return static_cast<unsigned>(v);
+  };
+  c.lines = {line("step"), line("dir"), line("enable"), line("limit_min"), line("limit_max"),
+             line("home"), line("estop")};
+  if (g.has("active_low")) {
+    const Node al = g.at("active_low");
+    if (!al.raw().is_array()) al.fail("expected an array of line names");
+    for (const json& n : al.raw()) {
+      const std::string name = n.is_string() ? n.get<std::string>() : "";
+      if (!c.set_active_low(name)) al.fail("unknown line name \"" + name + "\"");
+    }
+  }
+  if (g.has("pulse")) {
+    const Node p = g.at("pulse");
+    c.pulse.step_high = Nanos{p.integer("step_high_ns", c.pulse.step_high.count())};
+    c.pulse.step_low = Nanos{p.integer("step_low_ns", c.pulse.step_low.count())};
+    c.pulse.dir_setup = Nanos{p.integer("dir_setup_ns", c.pulse.dir_setup.count())};
+  }
+  return c;
+}
+
+template <class Base>
+void AddStage(Bench& b, const std::string& name, const Node& d, const std::string& backend) {
+  const StepperConfig cal = ParseCalibration(d);
+  std::shared_ptr<Axis> axis;
+  try {
+    if (backend == "sim") {
+      static const json kNoFaults = json::object();
+      const Node sim = d.has("sim") ? d.at("sim") : Node(kNoFaults, d.path() + "/sim", d.source());
+      auto stage = MakeSimStage<Base>(name, cal, ParseSimStage(sim, cal.steps_per_unit),
+                                      b.devices.clock);
+      b.carriages[name] = stage.carriage;
+      axis = std::move(stage.axis);
+    } else {
+      axis = std::make_shared<StepperAxis<Base>>(
+          name, cal, MakeGpiodStepDriver(name, ParseGpiod(d.at("gpiod")), b.devices.clock),
+          b.devices.clock);
+    }
+  } catch (const DeviceError& e) {
+    d.fail(e.what());
+  }
+  b.devices.axes[name] = axis;
+}
+
+void AddInterferometer(Bench& b, const std::string& name, const Node& d) {
+  const std::string axis = d.string("measures");
+  if (!b.carriages.count(axis))
+    d.at("measures").fail("\"" + axis + "\" is not a simulated axis of this bench "
+                          "(a simulated interferometer can only observe a simulated stage)");
+  b.devices.references[name] = std::make_shared<SimInterferometer>(
+      name, b.carriages.at(axis), d.number("noise", 0), static_cast<uint64_t>(d.integer("seed", 1)));
+}
+
+Joints ParseJoints(const Node& n) {
+  n.size(6);
+  Joints q;
+  for (size_t k = 0; k < 6; ++k) q[static_cast<int>(k)] = n.at(k).number();
+  return q;
+}
+
+void AddRobot(Bench& b, const std::string& name, const Node& d) {
+  SimRobotConfig c;
+  const Node dh = d.at("dh");
+  dh.size(6);
+  for (size_t k = 0; k < 6; ++k) {
+    const Node l = dh.at(k);
+    l.size(4);
+    c.dh[k] = {l.at(0).number(), l.at(1).number(), l.at(2).number(), l.at(3).number()};
+  }
+  if (d.has("joint_min")) c.joint_min = ParseJoints(d.at("joint_min"));
+  if (d.has("joint_max")) c.joint_max = ParseJoints(d.at("joint_max"));
+  if (d.has("joint_offset_error")) c.joint_offset_error = ParseJoints(d.at("joint_offset_error"));
+  if (d.has("start")) c.start = ParseJoints(d.at("start"));
+  c.max_joint_speed = d.number("max_joint_speed", c.max_joint_speed);
+  c.encoder_noise = d.number("encoder_noise", 0);
+  c.repeatability = d.number("repeatability", c.repeatability);
+  c.absent = d.boolean("absent", false);
+  c.seed = static_cast<uint64_t>(d.integer("seed", 1));
+  b.devices.robots[name] = std::make_shared<SimRobot>(name, c, b.devices.clock);
+}
+
+void AddDevice(Bench& b, const std::string& name, const Node& d) {
+  const std::string type = d.string("type");
+  const std::string backend = d.string("backend");
+  const bool stage = type == "linear_axis" || type == "rotary_axis";
+  if (backend != "sim" && !(stage && backend == "gpiod"))
+    d.at("backend").fail("backend \"" + backend + "\" is not available for a " + type +
+                         " (sim" + (stage ? ", gpiod)" : ")"));
+  if (d.has("calibration_id")) b.devices.calibration_ids[name] = d.string("calibration_id");
+  if (type == "linear_axis") return AddStage<LinearAxis>(b, name, d, backend);
+  if (type == "rotary_axis") return AddStage<RotaryAxis>(b, name, d, backend);
+  if (type == "interferometer") return AddInterferometer(b, name, d);
+  if (type == "robot") return AddRobot(b, name, d);
+  if (type == "digital_input" || type == "digital_output") {
+    b.devices.lines[name] = std::make_shared<SimDigitalLine>(
+        name, type == "digital_input" ? DigitalLine::Direction::input : DigitalLine::Direction::output);
+    return;
+  }
+  d.at("type").fail("unknown device type \"" + type + "\"");
+}
+
+std::shared_ptr<Clock> MakeClock(const Node& root) {
+  bool all_sim = true;
+  for (const auto& [name, d] : root.at("devices").raw().items())
+    all_sim &= d.is_object() && d.value("backend", "") == "sim";
+  const std::string kind = root.string("clock", all_sim ? "sim" : "steady");
+  if (kind == "sim") {
+    if (!all_sim) root.at("clock").fail("a simulated clock cannot drive hardware devices");
+    return std::make_shared<SimClock>();
+  }
+  if (kind != "steady") root.at("clock").fail("expected \"sim\" or \"steady\"");
+  return std::make_shared<SteadyClock>();
+}
+
+// Order matters: an interferometer refers to the stage it observes.
+void AddDevices(Bench& b, const Node& root) {
+  const Node devices = root.at("devices");
+  if (!devices.raw().is_object()) devices.fail("expected an object of devices");
+  for (int pass = 0; pass < 2; ++pass) {
+    for (const auto& [name, d] : devices.raw().items()) {
+      const bool reference = d.is_object() && d.value("type", "") == "interferometer";
+      if (reference == (pass == 1)) AddDevice(b, name, devices.at(name));
+    }
+  }
+}
+
+void ConfigureAll(Bench& b, const Node& root) {
+  for (const auto& [name, device] : b.devices.all()) {
+    try {
+      device->configure();
+    } catch (const DeviceError& e) {
+      root.at("devices").at(name).fail(std::string("device not available: ") + e.what());
+    }
+  }
+}
+
+}  // namespace
+
+Bench LoadBenchJson(const nlohmann::json& j, const std::string& source, const BenchOptions& o) {
+  Bench b;
+  b.source = source;
+  const Node root(j, "", b.source);
+  if (!j.is_object()) root.fail("expected a JSON object");
+  b.name = root.string("bench");
+  b.devices.clock = MakeClock(root);
+  AddDevices(b, root);
+  if (o.configure) ConfigureAll(b, root);
+  return b;
+}
+
+Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) {
+  std::ifstream in(file);
+  if (!in) throw BenchError(file.string() + ": cannot open bench file");
+  json j = json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) throw BenchError(file.string() + ": not valid JSON");
+  Bench b = LoadBenchJson(j, file.string(), o);
+  b.sha256 = Sha256File(file);
+  return b;
+}
+
+}  // namespace calbench::rigs

@@ -1,0 +1,102 @@
+#include "rigs/protocol/bench.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/rigs/protocol/test_bench.h"
+
+namespace calbench::rigs::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string LoadError(const nlohmann::json& j) {
+  try {
+    LoadBenchJson(j, "test.json");
+  } catch (const BenchError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Bench, DefaultSimulatedBenchLoadsEveryDeviceWithoutHardware) {
+  const Bench b = LoadBench(std::string(CALBENCH_FIXTURES_DIR) + "/benches/sim-default.json");
+  EXPECT_EQ(b.name, "sim-default");
+  EXPECT_EQ(b.sha256.size(), 64u);
+  EXPECT_EQ(b.devices.axes.size(), 3u);  // phantom stage, needle stage, rotary
+  EXPECT_TRUE(b.devices.robots.count("robot"));
+  EXPECT_TRUE(b.devices.references.count("phantom_interferometer"));
+  EXPECT_TRUE(dynamic_cast<RotaryAxis*>(b.devices.axes.at("marker_rotary").get()));
+  EXPECT_TRUE(dynamic_cast<LinearAxis*>(b.devices.axes.at("needle_stage").get()));
+  EXPECT_TRUE(dynamic_cast<SimClock*>(b.devices.clock.get()));
+  for (const auto& [name, d] : b.devices.all()) EXPECT_EQ(d->lifecycle(), Lifecycle::inactive) << name;
+  EXPECT_EQ(b.devices.calibration_ids.at("phantom_stage"), "sim-phantom-stage-v1");
+  EXPECT_DOUBLE_EQ(b.devices.axes.at("phantom_stage")->limits().soft_max, 199);
+  EXPECT_DOUBLE_EQ(b.carriages.at("phantom_stage")->config().backlash, 0.02);
+}
+
+TEST(Bench, AllDevicesOfDefaultBenchWork) {
+  Bench b = LoadBench(std::string(CALBENCH_FIXTURES_DIR) + "/benches/sim-default.json");
+  for (const auto& [name, d] : b.devices.all()) d->activate();
+  Axis& rot = b.devices.axis("marker_rotary");
+  rot.home();
+  rot.move_absolute(3.14159);
+  EXPECT_NEAR(b.carriages.at("marker_rotary")->position(), 3.14159, 2.0 / 5093);
+  Robot& robot = *b.devices.robots.at("robot");
+  Joints q = robot.joint_positions();
+  q[0] += 0.2;
+  robot.move_joints(q);
+  EXPECT_NEAR(robot.joint_positions()[0], q[0], 1e-4);
+}
+
+TEST(Bench, ErrorsNameFileAndJsonPath) {
+  nlohmann::json j = DefaultBenchJson();
+  j["devices"]["phantom_stage"].erase("max_speed");
+  EXPECT_THAT(LoadError(j), HasSubstr("test.json: /devices/phantom_stage: missing \"max_speed\""));
+  j = DefaultBenchJson();
+  j["devices"]["phantom_stage"]["soft_limits"][1] = "far";
+  EXPECT_THAT(LoadError(j), HasSubstr("test.json: /devices/phantom_stage/soft_limits/1: expected a number"));
+  j = DefaultBenchJson();
+  j["clock"] = "steady";
+  j["devices"]["robot"]["backend"] = "gpiod";
+  EXPECT_THAT(LoadError(j), HasSubstr("/devices/robot/backend: backend \"gpiod\" is not available"));
+  j = DefaultBenchJson();
+  j["devices"]["phantom_interferometer"]["measures"] = "nothing";
+  EXPECT_THAT(LoadError(j), HasSubstr("/devices/phantom_interferometer/measures:"));
+  j = DefaultBenchJson();
+  j["devices"]["phantom_stage"]["steps_per_unit"] = 0;
+  EXPECT_THAT(LoadError(j), HasSubstr("phantom_stage: invalid configuration: steps per unit"));
+}
+
+TEST(Bench, AbsentSimulatedDeviceFailsAtLoadNamingIt) {
+  nlohmann::json j = DefaultBenchJson();
+  j["devices"]["needle_stage"]["sim"]["absent"] = true;
+  EXPECT_THAT(LoadError(j), HasSubstr("/devices/needle_stage: device not available: needle_stage:"));
+}
+
+// No LD_PRELOAD stand-in here: the real libgpiod looks for the chip and the
+// container has none, so the load must fail, naming the device and chip.
+TEST(Bench, AbsentGpiochipFailsBeforeAnythingMovesNamingTheChip) {
+  nlohmann::json j = DefaultBenchJson();
+  j["clock"] = "steady";
+  j["devices"]["phantom_stage"]["backend"] = "gpiod";
+  j["devices"]["phantom_stage"]["gpiod"] = {
+      {"chip", "gpiochip-calbench-missing"},
+      {"lines", {{"step", 17}, {"dir", 27}, {"enable", 22}, {"limit_min", 5},
+                 {"limit_max", 6}, {"home", 13}, {"estop", 19}}}};
+  j["devices"].erase("phantom_interferometer");  // observes only simulated stages
+  for (auto& [name, d] : j["devices"].items())
+    if (name != "phantom_stage") d["backend"] = "sim";
+  const std::string e = LoadError(j);
+  EXPECT_THAT(e, HasSubstr("/devices/phantom_stage: device not available: phantom_stage: "
+                           "gpiochip \"gpiochip-calbench-missing\" not available"));
+}
+
+TEST(Bench, SimulatedClockRefusedForHardware) {
+  nlohmann::json j = DefaultBenchJson();
+  j["devices"]["needle_stage"]["backend"] = "gpiod";
+  EXPECT_THAT(LoadError(j), HasSubstr("/clock: a simulated clock cannot drive hardware devices"));
+}
+
+}  // namespace
+}  // namespace calbench::rigs::testing
