@@ -1,6 +1,7 @@
 #include "libcal/io/document_error.h"
 
 #include <climits>
+#include <filesystem>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -62,6 +63,10 @@ nlohmann::json ParseJsonText(std::string_view text, const std::string& source) {
 }
 
 nlohmann::json ReadJsonFile(const std::string& path) {
+  // An ifstream "opens" a directory and then reads nothing, which would be
+  // misreported as an empty (truncated) file.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw DocumentError(path, "", "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw DocumentError(path, "", "cannot open file for reading");
   std::ostringstream buffer;

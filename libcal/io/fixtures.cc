@@ -13,15 +13,18 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-// The members every fixture has, plus the kind-specific ones.
-const std::set<std::string> kCommonMembers = {"id", "kind", "units", "description", "notes"};
+// The members every fixture has; each kind adds its own.
+constexpr std::array<std::string_view, 5> kCommonMembers = {"id", "kind", "units", "description",
+                                                            "notes"};
 
 void CheckMembers(const JsonNode& root, const std::set<std::string>& specific) {
   root.RequireObject();
   for (const auto& [key, value] : root.value().items()) {
-    if (kCommonMembers.contains(key) || specific.contains(key)) continue;
+    const bool common =
+        std::find(kCommonMembers.begin(), kCommonMembers.end(), key) != kCommonMembers.end();
+    if (common || specific.contains(key)) continue;
     std::string allowed;
-    for (const auto& k : kCommonMembers) allowed += (allowed.empty() ? "" : ", ") + k;
+    for (std::string_view k : kCommonMembers) allowed += (allowed.empty() ? "" : ", ") + std::string(k);
     for (const auto& k : specific) allowed += ", " + k;
     root.At(key).Fail("unexpected member \"" + key + "\" (a typo?); allowed: " + allowed);
   }

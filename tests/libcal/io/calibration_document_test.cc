@@ -450,6 +450,25 @@ TEST(CalibrationDocument, WriteDocumentRefusesInvalidDocumentAndWritesNothing) {
   EXPECT_TRUE(dir.List().empty());
 }
 
+TEST(CalibrationDocument, WriteDocumentRefusesNonFiniteNumbers) {
+  // JSON has no NaN (nlohmann writes null); a failed fit must not become a
+  // file that reads back as something else.
+  TempDir dir;
+  CalibrationDocument doc = SampleDocument();
+  doc.transforms[2].transform = RigidTransform(doc.transforms[2].transform.rotation(),
+                                               Eigen::Vector3d(0, std::nan(""), 0));
+  try {
+    WriteDocument(dir / "cal.json", doc);
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.pointer(), "/transforms/2/matrix/1/3");
+  }
+  doc = SampleDocument();
+  doc.residuals[0].rms = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(WriteDocument(dir / "cal.json", doc), DocumentError);
+  EXPECT_TRUE(dir.List().empty());
+}
+
 TEST(CalibrationDocument, WriteDocumentRefusesExistingAndBacksUpWithForce) {
   TempDir dir;
   CalibrationDocument first = SampleDocument();

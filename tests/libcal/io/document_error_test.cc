@@ -103,6 +103,7 @@ TEST(DocumentError, ReadJsonFileNamesFileOnEveryFailure) {
   WriteFile(dir / "junk.json", R"({"a": 1} trailing)");
   EXPECT_THAT(Catch([&] { ReadJsonFile((dir / "junk.json").string()); }).detail(),
               HasSubstr("error at byte 12 of 17"));
+  EXPECT_THAT(Catch([&] { ReadJsonFile(dir.path().string()); }).detail(), HasSubstr("directory"));
   WriteFile(dir / "good.json", R"({"a": 1})");
   EXPECT_EQ(ReadJsonFile((dir / "good.json").string())["a"], 1);
 }
