@@ -171,6 +171,7 @@ void AddInterferometer(Bench& b, const std::string& name, const Node& d) {
   if (!b.carriages.count(axis))
     d.at("measures").fail("\"" + axis + "\" is not a simulated axis of this bench "
                           "(a simulated interferometer can only observe a simulated stage)");
+  b.measures[name] = axis;
   b.devices.references[name] = std::make_shared<SimInterferometer>(
       name, b.carriages.at(axis), d.number("noise", 0), static_cast<uint64_t>(d.integer("seed", 1)));
 }
@@ -259,6 +260,12 @@ void ConfigureAll(Bench& b, const Node& root) {
 }
 
 }  // namespace
+
+std::string Bench::reference_for(const std::string& axis) const {
+  for (const auto& [reference, measured] : measures)
+    if (measured == axis) return reference;
+  throw BenchError(source + ": no reference measurement (interferometer) measures \"" + axis + "\"");
+}
 
 Bench LoadBenchJson(const nlohmann::json& j, const std::string& source, const BenchOptions& o) {
   Bench b;

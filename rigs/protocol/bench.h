@@ -53,6 +53,11 @@ struct Bench {
   DeviceSet devices;
   // Ground truth of simulated stages, by axis name (tests, twins).
   std::map<std::string, std::shared_ptr<SimCarriage>> carriages;
+  // Reference measurement name -> the axis it measures.
+  std::map<std::string, std::string> measures;
+
+  // The reference measuring `axis`; throws BenchError naming both when none.
+  std::string reference_for(const std::string& axis) const;
 };
 
 struct BenchOptions {

@@ -1,0 +1,1 @@
+calbench_app(cal-axis-test SOURCES main.cc DEPS rigs_protocol cal_io)
