@@ -129,6 +129,51 @@ int Scene::AddMirror(const Mirror& mirror) {
   return int(mirrors.size()) - 1;
 }
 
+RigidTransform BoardOnMirror(const Mirror& mirror, const ChessboardPattern& board,
+                             const Eigen::Vector2d& extent_origin, double board_thickness_mm) {
+  // Board x along mirror x, board z into the glass: the camera sees the
+  // print from the board's -z side, the mrcal/OpenCV view, so detectors
+  // label the corners as for a free-standing board.
+  const Rect2 e = Extent(board);
+  const Eigen::Matrix3d R_mirror_board = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  const Eigen::Vector3d t_mirror_board(extent_origin.x() - e.x_min, extent_origin.y() + e.y_max,
+                                       board_thickness_mm);
+  return mirror.T_camera_mirror * RigidTransform(R_mirror_board, t_mirror_board);
+}
+
+void ValidateScene(const Scene& scene) {
+  for (std::size_t mi = 0; mi < scene.mirrors.size(); ++mi) {
+    const Mirror& m = scene.mirrors[mi];
+    const Rect2 glass = m.GlassRect(), refl = m.ReflectiveRect();
+    if (refl.x_min < glass.x_min || refl.y_min < glass.y_min || refl.x_max > glass.x_max ||
+        refl.y_max > glass.y_max) {
+      throw std::invalid_argument("mirror " + std::to_string(mi) +
+                                  ": reflective region extends past the glass");
+    }
+    const RigidTransform T_mirror_camera = m.T_camera_mirror.inverse();
+    for (std::size_t ti = 0; ti < scene.targets.size(); ++ti) {
+      const RigidTransform T_mirror_target = T_mirror_camera * scene.targets[ti].T_camera_object;
+      const bool parallel = std::abs(T_mirror_target.rotation()(2, 2)) > 1 - 1e-9;
+      const bool mounted = std::abs(T_mirror_target.translation().z()) < 20;
+      if (!parallel || !mounted) continue;
+      // The target's printed area as a mirror-frame bounding rectangle.
+      const Rect2 e = Extent(scene.targets[ti].pattern);
+      Rect2 box{1e300, 1e300, -1e300, -1e300};
+      for (double x : {e.x_min, e.x_max}) {
+        for (double y : {e.y_min, e.y_max}) {
+          const Eigen::Vector3d q = T_mirror_target * Eigen::Vector3d(x, y, 0);
+          box = {std::min(box.x_min, q.x()), std::min(box.y_min, q.y()),
+                 std::max(box.x_max, q.x()), std::max(box.y_max, q.y())};
+        }
+      }
+      if (box.Overlaps(refl)) {
+        throw std::invalid_argument("target " + std::to_string(ti) + " mounted on mirror " +
+                                    std::to_string(mi) + " overlaps its reflective region");
+      }
+    }
+  }
+}
+
 namespace {
 
 // Depth behind the front surface of the plain mirror that reflects a ray

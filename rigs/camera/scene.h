@@ -122,6 +122,21 @@ struct Scene {
   int AddMirror(const Mirror& mirror);
 };
 
+// Pose of a chessboard glued flat on a mirror's front (the needle paper's
+// mirror carries a 6x8-square 5 mm board beside its reflective area): board
+// x along mirror x, board y along mirror -y, board z into the glass (the
+// camera sees the print from the board's -z side, as a free-standing
+// board); the print lies at z = +board_thickness_mm of the mirror frame and
+// its mirror-frame bounding box starts at extent_origin (mm). Add it to the
+// scene as a normal target.
+RigidTransform BoardOnMirror(const Mirror& mirror, const ChessboardPattern& board,
+                             const Eigen::Vector2d& extent_origin, double board_thickness_mm);
+
+// Throws std::invalid_argument if a target mounted on a mirror (parallel
+// and within 20 mm of its front) overlaps the mirror's reflective region,
+// or if a mirror's reflective region leaves its glass. SetScene calls it.
+void ValidateScene(const Scene& scene);
+
 // Where a mirror shows a point. For a first-surface mirror the virtual
 // point is the reflection across z = 0. A back-silvered mirror displaces the
 // reflected ray as a plain mirror at the angle-dependent depth

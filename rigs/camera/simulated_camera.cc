@@ -134,6 +134,7 @@ void SimulatedCamera::SetOptions(const RenderOptions& options) {
 }
 
 void SimulatedCamera::SetScene(Scene scene) {
+  ValidateScene(scene);
   scene_ = std::move(scene);
   cached_irradiance_ = {};
 }

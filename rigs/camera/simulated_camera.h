@@ -99,6 +99,7 @@ class SimulatedCamera : public Camera {
   // ray_lattice_step_px changes.
   void SetOptions(const RenderOptions& options);
 
+  // Throws std::invalid_argument for an invalid scene (ValidateScene).
   void SetScene(Scene scene);
   const Scene& scene() const { return scene_; }
 
