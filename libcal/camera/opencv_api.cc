@@ -212,4 +212,17 @@ std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t
   return out;
 }
 
+// ---- Appended for the mirror module (cal_mirror) ----
+
+std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const ImageU8& image,
+                                                                       int cols, int rows) {
+  std::vector<cv::Point2f> corners;
+  if (!cv::findChessboardCorners(View(image), cv::Size(cols, rows), corners,
+                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+                                     cv::CALIB_CB_FAST_CHECK)) {
+    return std::nullopt;
+  }
+  return ToEigen(corners);
+}
+
 }  // namespace calbench

@@ -90,4 +90,14 @@ std::string OpenCvCalibrationYamlText(const OpenCvCalibrationYaml& c);
 std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t>& mask, int cols,
                                                   int rows);
 
+// ---- Appended for the mirror module (cal_mirror) ----
+
+// OpenCV's classic findChessboardCorners (adaptive threshold, normalised
+// image, fast check) without sub-pixel refinement: an order of magnitude
+// faster than FindChessboardCorners' exhaustive findChessboardCornersSB, for
+// callers that refine with RefineCorners themselves. Same corner order;
+// nullopt if the board is not found.
+std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const ImageU8& image,
+                                                                       int cols, int rows);
+
 }  // namespace calbench

@@ -24,7 +24,30 @@ bool InsideConvex(const std::array<Eigen::Vector2d, 4>& q, const Eigen::Vector2d
   return true;
 }
 
+// Half the smallest spacing between grid neighbours, in px.
+double HalfSpacing(std::span<const Eigen::Vector2d> corners, int cols, int rows) {
+  double spacing = 1e18;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const Eigen::Vector2d& p = corners[std::size_t(r * cols + c)];
+      if (c + 1 < cols) spacing = std::min(spacing, (corners[std::size_t(r * cols + c + 1)] - p).norm());
+      if (r + 1 < rows) spacing = std::min(spacing, (corners[std::size_t((r + 1) * cols + c)] - p).norm());
+    }
+  return 0.5 * spacing;
+}
+
 }  // namespace
+
+std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
+                                                             int rows) {
+  auto corners = FindChessboardCornersQuick(image, cols, rows);
+  if (!corners) return FindChessboardCorners(image, cols, rows);
+  // cornerSubPix's window must stay inside one square (the saddle point's
+  // neighbourhood) yet see enough edge pixels: ~40 % of the square.
+  const int half_window = std::clamp(int(0.8 * HalfSpacing(*corners, cols, rows)), 3, 15);
+  RefineCorners(image, half_window, &*corners);
+  return corners;
+}
 
 void MaskCornerGrid(std::span<const Eigen::Vector2d> corners, int cols, int rows,
                     double margin_squares, std::uint8_t value, ImageU8* image) {
@@ -53,16 +76,14 @@ RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirro
                                const ChessboardGrid& transducer_board, std::string name) {
   RawMirrorView raw;
   raw.name = std::move(name);
-  raw.mirror_board_px = FindChessboardCorners(image, mirror_board.cols, mirror_board.rows);
+  raw.mirror_board_px = FindBoardCorners(image, mirror_board.cols, mirror_board.rows);
   if (!raw.mirror_board_px) {
-    raw.transducer_board_px =
-        FindChessboardCorners(image, transducer_board.cols, transducer_board.rows);
+    raw.transducer_board_px = FindBoardCorners(image, transducer_board.cols, transducer_board.rows);
     return raw;
   }
   ImageU8 masked = image;
   MaskCornerGrid(*raw.mirror_board_px, mirror_board.cols, mirror_board.rows, 1.5, 128, &masked);
-  raw.transducer_board_px =
-      FindChessboardCorners(masked, transducer_board.cols, transducer_board.rows);
+  raw.transducer_board_px = FindBoardCorners(masked, transducer_board.cols, transducer_board.rows);
   return raw;
 }
 

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <vector>
 #include <span>
 #include <string>
 
@@ -19,6 +21,14 @@ namespace calbench {
 // sub-grid of the larger board. Corners are in detector order.
 RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirror_board,
                                const ChessboardGrid& transducer_board, std::string name);
+
+// One board's corners in detector order: OpenCV's quick classic detector
+// refined by cornerSubPix with a window scaled to the squares, falling back
+// to the exhaustive FindChessboardCorners when the quick one fails (the
+// exhaustive search costs ~1-2 s per megapixel image; benches detect
+// hundreds).
+std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
+                                                             int rows);
 
 // Paints the quadrilateral spanned by a detected cols x rows corner grid,
 // grown by margin_squares squares beyond the outer corners, with `value`.

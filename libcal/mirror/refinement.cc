@@ -205,6 +205,12 @@ MirrorCalibration RefineMirrorCalibration(const MirrorSetup& setup,
   return out;
 }
 
+Matrix6d ToLeftTwistCovariance(const Matrix6d& covariance_omega_dt, const Eigen::Vector3d& t) {
+  Matrix6d A = Matrix6d::Identity();
+  A.bottomLeftCorner<3, 3>() = Hat(t);
+  return A * covariance_omega_dt * A.transpose();
+}
+
 Vector6d PoseError(const RigidTransform& estimate, const RigidTransform& truth) {
   Vector6d e;
   e << LogSO3(estimate.rotation() * truth.rotation().transpose()),

@@ -68,6 +68,13 @@ MirrorCalibration RefineMirrorCalibration(const MirrorSetup& setup,
                                           std::span<const MirrorView> views,
                                           const RefinementOptions& options = {});
 
+// The covariance of MirrorCalibration::covariance ([omega; dt]) re-expressed
+// for the twist xi = [omega; v] of T_true = Exp(xi) * T (RigidTransform::Exp
+// order, left perturbation; the calibration document's convention):
+// dt = v + omega x t, so v = dt + [t]x omega. It also holds unchanged for
+// T * T_fixed (a left twist ignores right factors).
+Matrix6d ToLeftTwistCovariance(const Matrix6d& covariance_omega_dt, const Eigen::Vector3d& t);
+
 // [Log(R_e R_t^T); t_e - t_t]: the error in the covariance's convention.
 Vector6d PoseError(const RigidTransform& estimate, const RigidTransform& truth);
 // e^T C^-1 e; chi^2 with 6 degrees of freedom for a consistent covariance.

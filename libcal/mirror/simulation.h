@@ -47,6 +47,10 @@ struct MirrorRig {
   // The silvered area that stays visible beside the board; reflections of
   // the transducer board must land inside it.
   MirrorRect reflective_region{-18, -55, 70, 55};
+  // White borders of the printed boards beyond their outer squares (only
+  // rendering needs them).
+  double mirror_board_margin_mm = 2;
+  double transducer_board_margin_mm = 5;
 
   // T_mirror_mirrorboard from the layout above.
   RigidTransform T_mirror_mirrorboard() const;

@@ -1,0 +1,1 @@
+calbench_test(cal_mirror_acceptance_test SOURCES acceptance_test.cc DEPS cal_mirror_app_support)
