@@ -1,4 +1,5 @@
-foreach(t corners_vnl real_data simulated)
+foreach(t corners_vnl real_data simulated uncertainty)
   calbench_test(intrinsics_${t}_test SOURCES ${t}_test.cc DEPS cal_intrinsics)
 endforeach()
 target_link_libraries(intrinsics_simulated_test PRIVATE rigs_camera)
+target_link_libraries(intrinsics_uncertainty_test PRIVATE rigs_camera)
