@@ -18,7 +18,7 @@ configure_file(embedded_schema.cc.in
 calbench_module(cal_io
   SOURCES document_error.cc lens_model.cc schema_validation.cc
           calibration_document.cc atomic_file.cc sha256.cc provenance.cc
-          utc_time.cc fixtures.cc
+          utc_time.cc fixtures.cc json_format.cc
           ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_schema.cc
   DEPS cal_geometry nlohmann_json::nlohmann_json OpenSSL::Crypto)
 # valijson is header-only with no CMake package on Debian 12; it is an

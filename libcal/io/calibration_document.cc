@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "libcal/io/document_error.h"
+#include "libcal/io/json_format.h"
 #include "libcal/io/lens_model.h"
 #include "libcal/io/schema_validation.h"
 
@@ -25,6 +26,15 @@ constexpr std::array<std::pair<DocumentKind, std::string_view>, 6> kKindNames = 
     {DocumentKind::kChainEvaluation, "chain-evaluation"},
     {DocumentKind::kAxisTest, "axis-test"},
 }};
+
+// Member order in written files: what a reader looks for first comes first.
+constexpr std::array<std::string_view, 43> kKeyOrder = {
+    "schema_version", "kind", "units", "length", "angle", "frames", "transforms", "cameras",
+    "residuals", "results", "provenance", "name", "description", "to", "from", "frame",
+    "twist_order", "perturbation", "matrix", "covariance", "lensmodel", "intrinsics",
+    "imager_size", "rms_px", "intrinsics_covariance", "count", "rms", "mean", "max",
+    "percentiles", "p", "value", "tool", "tool_version", "git_hash", "utc_time", "operator",
+    "host", "inputs", "path", "sha256", "fixture_ids", "command_line"};
 
 constexpr std::array<std::string_view, 7> kResidualFixedMembers = {
     "name", "units", "count", "rms", "mean", "max", "percentiles"};
@@ -418,13 +428,13 @@ CalibrationDocument ReadDocument(const std::filesystem::path& path) {
   return FromJson(ReadJsonFile(path.string()), path.string());
 }
 
-std::string SerializeDocument(const CalibrationDocument& doc) { return ToJson(doc).dump(2) + "\n"; }
+std::string SerializeDocument(const CalibrationDocument& doc) { return FormatJson(ToJson(doc), kKeyOrder); }
 
 WriteResult WriteDocument(const std::filesystem::path& path, const CalibrationDocument& doc,
                           const WriteOptions& options) {
   const Json json = ToJson(doc);
   FromJson(json, path.string());  // never write a file the reader would reject
-  return WriteFileAtomically(path, json.dump(2) + "\n", options);
+  return WriteFileAtomically(path, FormatJson(json, kKeyOrder), options);
 }
 
 }  // namespace calbench
