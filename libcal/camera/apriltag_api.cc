@@ -45,7 +45,11 @@ std::vector<AprilTagDetection> DetectTag36h11(const ImageU8& image,
     t.id = det->id;
     t.hamming = det->hamming;
     t.decision_margin = det->decision_margin;
-    for (int k = 0; k < 4; ++k) t.corners[std::size_t(k)] = {det->p[k][0], det->p[k][1]};
+    // libapriltag puts pixel centres at +0.5 (pixel i covers [i, i + 1]);
+    // calbench (mrcal, OpenCV) at integers.
+    for (int k = 0; k < 4; ++k) {
+      t.corners[std::size_t(k)] = {det->p[k][0] - 0.5, det->p[k][1] - 0.5};
+    }
     out.push_back(t);
   }
   apriltag_detections_destroy(detections);

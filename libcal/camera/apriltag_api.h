@@ -13,7 +13,8 @@ namespace calbench {
 // One decoded tag. corners are in the AprilTag library's order, which is
 // also Kalibr's: bottom-left, bottom-right, top-right, top-left as seen on
 // an upright tag (counter-clockwise in the tag frame with y up). They are
-// the library's own (edge-refined) estimates, not yet sub-pixel refined.
+// the library's own (edge-refined) estimates, not yet sub-pixel refined,
+// converted to calbench's pixel convention (centres at integers).
 struct AprilTagDetection {
   int id = -1;
   std::array<Eigen::Vector2d, 4> corners;

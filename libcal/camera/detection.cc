@@ -58,14 +58,17 @@ double ShortestEdge(const std::array<Eigen::Vector2d, 4>& c) {
 
 }  // namespace
 
-std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid) {
+std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid,
+                                             const AprilGridDetectOptions& options) {
   const int num_tags = grid.tags_x * grid.tags_y;
   BoardDetection d;
   d.imager = {image.width, image.height};
   d.pixels.assign(std::size_t(grid.NumCorners()), Eigen::Vector2d::Zero());
   d.weights.assign(d.pixels.size(), 0.0);
   bool any = false;
-  for (const AprilTagDetection& tag : DetectTag36h11(image)) {
+  AprilTagOptions tag_options;
+  tag_options.quad_decimate = options.quad_decimate;
+  for (const AprilTagDetection& tag : DetectTag36h11(image, tag_options)) {
     const int t = tag.id - grid.first_id;
     if (t < 0 || t >= num_tags) continue;  // another target's tag
     const double edge = ShortestEdge(tag.corners);
@@ -73,7 +76,7 @@ std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilG
     // and the neighbouring corner square, which are each >= 1/8 of the edge.
     const int half_window = std::clamp(int(edge / 6), 2, 8);
     std::vector<Eigen::Vector2d> refined(tag.corners.begin(), tag.corners.end());
-    RefineCorners(image, half_window, &refined);
+    if (options.subpixel_saddles) RefineCorners(image, half_window, &refined);
     bool ok = true;
     for (std::size_t k = 0; k < 4; ++k) ok = ok && (refined[k] - tag.corners[k]).norm() < edge / 4;
     if (!ok) continue;

@@ -64,12 +64,20 @@ std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const Chess
 
 // AprilGrid corners indexed by Kalibr corner id (grid.NumCorners()
 // entries), partial views allowed: corners of undetected tags get weight 0.
-// Every tag corner is refined to sub-pixel with cornerSubPix, in a window
-// scaled to the tag's size in the image (AprilGrid tag corners are
-// saddle points against the grid's corner squares, which is what
-// cornerSubPix localises best). Tags whose refinement moves a corner by more
-// than a quarter of the tag edge are dropped as unreliable. nullopt if no
-// tag of the grid is found.
-std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid);
+// By default the corners are libapriltag's own (quads fitted to the
+// edge-refined tag border at full resolution): on a grid without corner
+// squares a tag corner is an L-corner, which cornerSubPix pulls towards
+// the black square under blur (measured on the ray-traced twin: 0.07-0.1 px
+// RMS unrefined, 0.2-0.3 px after cornerSubPix). For grids printed with
+// Kalibr's corner squares, where every tag corner is a saddle point,
+// subpixel_saddles refines with cornerSubPix in a window scaled to the
+// tag's size, dropping tags whose corners move by more than a quarter of
+// the tag edge. nullopt if no tag of the grid is found.
+struct AprilGridDetectOptions {
+  bool subpixel_saddles = false;
+  double quad_decimate = 1.0;  // 2 is ~3x faster, ~0.02 px less accurate
+};
+std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid,
+                                             const AprilGridDetectOptions& options = {});
 
 }  // namespace calbench

@@ -28,11 +28,7 @@ LensModel Camera(int width) {
   return LensModel(full.name(), k, {width, int(std::lround(full.imager().height * s))});
 }
 
-AprilGridPattern Grid() {
-  AprilGridPattern g;
-  g.corner_squares = true;
-  return g;
-}
+AprilGridPattern Grid() { return AprilGridPattern{}; }
 
 ImageU8 View(int width, const TargetPattern& pattern) {
   SimulatedCamera cam("bench", Camera(width));
