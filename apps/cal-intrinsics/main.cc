@@ -15,6 +15,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bench_session.h"
 #include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/corners_vnl.h"
 #include "libcal/intrinsics/cross_check.h"
@@ -45,6 +46,8 @@ struct Args {
   bool no_outliers = false, no_warp = false, cross_check = false, force = false;
   std::string out, cameramodel, opencv_yaml, ros_yaml, write_corners;
   int grid_cols = 32, grid_rows = 24;
+  std::string bench;
+  double bench_target_px = 0.15;
   double distance_mm = 0;
 };
 
@@ -338,7 +341,10 @@ void CheckOutputs(const Args& a) {
 }
 
 int Run(const Args& a, int argc, char** argv) {
-  if (a.images.empty() == a.corners.empty()) throw UsageError("give exactly one of --images and --corners");
+  if (int(a.images.empty()) + int(a.corners.empty()) + int(a.bench.empty()) != 2) {
+    throw UsageError("give exactly one of --images, --corners and --bench");
+  }
+  if (!a.bench.empty() && a.bench != "sim") throw UsageError("--bench supports 'sim' (the simulated twin) only");
   if (a.solver != "mrcal" && a.solver != "opencv") throw UsageError("--solver is mrcal or opencv");
   if (!LensModel::IsValidName(a.lensmodel)) throw UsageError("unknown --lensmodel " + a.lensmodel);
   CheckOutputs(a);
@@ -352,9 +358,15 @@ int Run(const Args& a, int argc, char** argv) {
     inputs = ExpandImages(a.images);
     views = DetectImages(inputs, target, &imager);
     std::erase_if(inputs, [](const std::string& p) { return !fs::is_regular_file(p); });
-  } else {
+  } else if (!a.corners.empty()) {
     views = LoadCorners(a, target, &imager);
     inputs = {a.corners};
+  } else {
+    BenchOptions b;
+    b.target_sigma_px = a.bench_target_px;
+    const IntrinsicsProblem bench = RunSimulatedBench(target, SolveOptions(a), b);
+    imager = bench.imager;
+    for (const auto& v : bench.views) views.push_back({v.name, v.detection});
   }
   const IntrinsicsProblem problem = MakeProblem(target, imager, views);
   const IntrinsicsOptions options = SolveOptions(a);
@@ -392,6 +404,8 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_flag("--skip-calobject-warp-solve", a.no_warp, "assume a flat target");
   app.add_flag("--cross-check", a.cross_check, "also solve even/odd halves and compare");
   app.add_option("--uncertainty-distance", a.distance_mm, "mm; 0 = infinity")->capture_default_str();
+  app.add_option("--bench", a.bench, "guided bench session with a camera device: 'sim' = simulated twin");
+  app.add_option("--bench-target", a.bench_target_px, "bench: stop at this centre uncertainty, px")->capture_default_str();
   app.add_option("-o,--output", a.out, "calibration document (JSON)")->required();
   app.add_flag("--force", a.force, "replace existing outputs (old ones kept as backups)");
   app.add_option("--cameramodel", a.cameramodel, "also write an mrcal .cameramodel");

@@ -1,0 +1,143 @@
+#include "bench_session.h"
+
+#include <fmt/core.h>
+
+#include <cmath>
+
+#include "libcal/camera/opencv_api.h"
+#include "libcal/intrinsics/mrcal_solver.h"
+#include "libcal/intrinsics/uncertainty.h"
+#include "rigs/camera/pose_generator.h"
+#include "rigs/camera/simulated_camera.h"
+
+namespace calbench {
+namespace {
+
+constexpr int kCoverCols = 6, kCoverRows = 4;
+
+TargetPattern PatternFor(const CalibrationTarget& t) {
+  if (const auto* c = std::get_if<ChessboardSpec>(&t.spec)) {
+    return ChessboardPattern{c->cols, c->rows, c->spacing_mm, c->spacing_mm};
+  }
+  const auto& g = std::get<AprilGridSpec>(t.spec);
+  AprilGridPattern p;
+  p.tag_cols = g.tags_x;
+  p.tag_rows = g.tags_y;
+  p.tag_size_mm = g.tag_size_mm;
+  p.tag_spacing_ratio = g.spacing_ratio;
+  p.first_id = g.first_id;
+  return p;
+}
+
+// Where the operator should put the board: the image region of its centre
+// and its tilt, in words.
+std::string Instruction(const LensModel& cam, const CalibrationTarget& t, const RigidTransform& T) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : t.points) centre += p;
+  const Eigen::Vector2d q = cam.Project(T * (centre / double(t.points.size())));
+  const char* col[] = {"left", "centre", "right"};
+  const char* row[] = {"top", "middle", "bottom"};
+  const int c = std::clamp(int(3 * q.x() / cam.imager().width), 0, 2);
+  const int r = std::clamp(int(3 * q.y() / cam.imager().height), 0, 2);
+  return fmt::format("board centre at {} {}, tilted {:.0f} deg, {:.0f} mm away", row[r], col[c],
+                     TiltAngle(T) * 180 / M_PI, T.translation().norm());
+}
+
+void Cover(const BoardDetection& d, std::vector<int>* cells) {
+  for (std::size_t i = 0; i < d.pixels.size(); ++i) {
+    if (!d.IsValid(i)) continue;
+    const int c = std::clamp(int(kCoverCols * d.pixels[i].x() / d.imager.width), 0, kCoverCols - 1);
+    const int r = std::clamp(int(kCoverRows * d.pixels[i].y() / d.imager.height), 0, kCoverRows - 1);
+    ++(*cells)[std::size_t(r * kCoverCols + c)];
+  }
+}
+
+double PrintCoverage(const std::vector<int>& cells) {
+  int covered = 0;
+  for (int r = 0; r < kCoverRows; ++r) {
+    std::string line = "    |";
+    for (int c = 0; c < kCoverCols; ++c) {
+      const int n = cells[std::size_t(r * kCoverCols + c)];
+      covered += n > 0;
+      line += n == 0 ? " . " : n < 50 ? " o " : " # ";
+    }
+    fmt::print("{}|\n", line);
+  }
+  return double(covered) / double(cells.size());
+}
+
+// Mean motion of the corners both views saw; large if they share none.
+double MeanMotion(const BoardDetection& a, const BoardDetection& b) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    if (!a.IsValid(i) || !b.IsValid(i)) continue;
+    sum += (a.pixels[i] - b.pixels[i]).norm();
+    ++n;
+  }
+  return n ? sum / n : 1e9;
+}
+
+std::optional<BoardDetection> Detect(const ImageU8& image, const CalibrationTarget& t) {
+  if (const auto* c = std::get_if<ChessboardSpec>(&t.spec)) return DetectChessboard(image, *c);
+  return DetectAprilGrid(image, std::get<AprilGridSpec>(t.spec));
+}
+
+}  // namespace
+
+IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const IntrinsicsOptions& solve,
+                                    const BenchOptions& options) {
+  SimulatedCamera cam("bench-twin", NeedlePaperCamera());
+  const TargetPattern pattern = PatternFor(target);
+  PoseGeneratorOptions po;
+  po.num_poses = options.max_views;
+  po.seed = options.seed;
+  po.view_from_plus_z = std::holds_alternative<AprilGridPattern>(pattern);
+  IntrinsicsProblem problem{target, cam.imager(), {}};
+  std::vector<int> cells(kCoverCols * kCoverRows, 0);
+  double first_sharpness = 0;
+  int shown = 0;
+  for (const RigidTransform& T : GeneratePoses(cam.model(), pattern, po)) {
+    ++shown;
+    fmt::print("\n[{}] please show: {}\n", shown, Instruction(cam.model(), target, T));
+    Scene scene;
+    scene.AddTarget(pattern, T);
+    cam.SetScene(scene);
+    const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), options.seed * 1000 + std::uint64_t(shown));
+    const double sharpness = SharpnessScore(image);
+    if (first_sharpness > 0 && sharpness < options.blur_fraction * first_sharpness) {
+      fmt::print("    rejected: blurred (sharpness {:.0f}, first view {:.0f}); hold still\n", sharpness, first_sharpness);
+      continue;
+    }
+    auto d = Detect(image, target);
+    if (!d) {
+      fmt::print("    target not found; bring it fully into view\n");
+      continue;
+    }
+    bool duplicate = false;
+    for (const auto& v : problem.views) duplicate = duplicate || MeanMotion(v.detection, *d) < options.duplicate_px;
+    if (duplicate) {
+      fmt::print("    rejected: nearly the same as an earlier view; move or tilt the board\n");
+      continue;
+    }
+    if (first_sharpness == 0) first_sharpness = sharpness;
+    problem.views.push_back({"bench-" + std::to_string(shown), *d});
+    Cover(*d, &cells);
+    fmt::print("    accepted: {} corners; coverage:\n", d->NumValid());
+    const double coverage = PrintCoverage(cells);
+    if (int(problem.views.size()) < options.min_views) continue;
+    const IntrinsicsSolution s = SolveIntrinsicsMrcal(problem, solve);
+    const double centre = WorstDirectionSigma(ProjectionCovariance(
+        s, {(cam.imager().width - 1) / 2.0, (cam.imager().height - 1) / 2.0}));
+    fmt::print("    progress: {} views, RMS {:.3f} px, centre uncertainty {:.3f} px (target {:.3f}), coverage {:.0f}%\n",
+               problem.views.size(), s.rms_px, centre, options.target_sigma_px, 100 * coverage);
+    if (centre < options.target_sigma_px && coverage >= options.min_coverage) {
+      fmt::print("    target reached: done\n");
+      return problem;
+    }
+  }
+  fmt::print("\npose list exhausted before the target was reached\n");
+  return problem;
+}
+
+}  // namespace calbench
