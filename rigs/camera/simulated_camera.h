@@ -10,7 +10,7 @@
 // the edge coverage near-exact. Rays are unprojected once per camera with
 // LensModel::Unproject on a lattice of pixel positions; sample rays are
 // bilinear in that lattice (the lens is smooth: the interpolation error is
-// below 1e-3 px, see simulated_camera_test). Rays are traced through the
+// below 1e-3 px, see scene_test.cc). Rays are traced through the
 // scene (nearest hit, mirrors reflect, back-silvered glass refracts),
 // shaded with black/white albedo, averaged, blurred (Gaussian optics),
 // vignetted; the sensor then adds shot and read noise and quantises to 8 bit.

@@ -1,6 +1,14 @@
 // The twin against ground truth: OpenCV's chessboard detector on rendered
 // images must land on the twin's true corner projections, for a mild, a
 // strongly distorted and a splined lens.
+//
+// What limits the agreement is findChessboardCornersSB itself, not the
+// render (sampling is exactly symmetric, rays are exact to < 1e-3 px, see
+// scene_test.cc): on a frontal pinhole view it is biased by ~+0.01 px in x
+// and y (0.022 px RMS); strong tilts raise it to ~0.05 px and a steep
+// brightness gradient across the corners (cos^4 vignetting of a wide lens)
+// to ~0.1 px. Supersampling beyond 4x4, edge resampling at 16x16 and blur
+// sigma 0..1.2 px change it by < 0.005 px.
 #include "rigs/camera/simulated_camera.h"
 
 #include <gtest/gtest.h>
