@@ -36,7 +36,8 @@ void ValidateStepperConfig(const std::string& name, const StepperConfig& c) {
   need(c.limits.max_speed > 0 && c.limits.max_accel > 0, "max speed and acceleration must be > 0");
   need(std::abs(c.homing.direction) == 1, "homing direction must be +1 or -1");
   need(c.homing.seek_speed > 0 && c.homing.approach_speed > 0, "homing speeds must be > 0");
-  need(c.homing.seek_speed <= c.limits.max_speed, "homing seek speed exceeds max speed");
+  need(c.homing.seek_speed <= c.limits.max_speed && c.homing.approach_speed <= c.homing.seek_speed,
+       "homing speeds must satisfy approach <= seek <= max speed");
   need(c.homing.retract > 0 && c.homing.backoff >= 0, "homing retract must be > 0");
   need(std::abs(c.backlash.final_direction) == 1, "backlash final direction must be +1 or -1");
   need(!c.backlash.compensate || c.backlash.takeup > 0, "backlash takeup must be > 0");
@@ -201,40 +202,49 @@ void StepperAxis<Base>::home() {
   if (state_ == AxisState::alarm)
     this->fail("cannot home: alarm latched (" + alarm_reason_ + "); reset_alarm() first");
   if (state_ == AxisState::moving) this->fail("cannot home: axis is moving");
+  state_ = AxisState::moving;
+  stop_requested_ = false;
+  if (!run_homing()) {  // stopped part-way: the zero is still unknown
+    state_ = AxisState::unhomed;
+    return;
+  }
+  steps_ = to_steps(config_.homing.home_position);  // latch
+  settle();
+  state_ = AxisState::idle;
+}
+
+template <class Base>
+bool StepperAxis<Base>::run_homing() {
   const HomingConfig& h = config_.homing;
   const AxisLimits& l = config_.limits;
   const double accel = l.max_accel;
   const int d = h.direction;
   const auto on_switch = [](const AxisInputs& in) { return in.home; };
   const auto off_switch = [](const AxisInputs& in) { return !in.home; };
-  const double range = h.max_seek > 0 ? h.max_seek : 1.1 * (l.soft_max - l.soft_min);
-  state_ = AxisState::moving;
-  stop_requested_ = false;
-
+  const int64_t range = to_steps(h.max_seek > 0 ? h.max_seek : 1.1 * (l.soft_max - l.soft_min));
+  // Each phase returns the steps done; a phase that ran its full length
+  // without meeting its condition is a fault.
+  const auto phase = [&](int dir, int64_t n, double speed, const StopWhen& until,
+                         const char* fault) {
+    const bool completed = run_steps(dir, n, speed, accel, until) == n;
+    if (stop_requested_) return false;
+    if (completed && fault) raise_alarm(fault);
+    return true;
+  };
   // 1. Starting on the switch: leave it, then go a little further.
   if (driver_->inputs().home) {
-    if (run_steps(-d, to_steps(range), h.seek_speed, accel, off_switch) == to_steps(range))
-      raise_alarm("homing: home switch does not release (stuck?)");
-    run_steps(-d, to_steps(h.backoff), h.seek_speed, accel, nullptr);
+    if (!phase(-d, range, h.seek_speed, off_switch, "homing: home switch does not release (stuck?)") ||
+        !phase(-d, to_steps(h.backoff), h.seek_speed, nullptr, nullptr))
+      return false;
   }
-  // 2. Fast seek.
-  if (run_steps(d, to_steps(range), h.seek_speed, accel, on_switch) == to_steps(range))
-    raise_alarm("homing: home switch not found within " + Num(range));
-  // 3. Retract off the switch.
-  run_steps(-d, to_steps(h.retract), h.seek_speed, accel, nullptr);
+  // 2. Fast seek, 3. retract, 4. slow approach: the step that makes the
+  // switch active is the edge.
+  if (!phase(d, range, h.seek_speed, on_switch, "homing: home switch not found") ||
+      !phase(-d, to_steps(h.retract), h.seek_speed, nullptr, nullptr))
+    return false;
   if (driver_->inputs().home) raise_alarm("homing: home switch still active after retract");
-  // 4. Slow approach; the step that makes the switch active is the edge.
-  const int64_t approach = to_steps(2 * h.retract);
-  if (run_steps(d, approach, h.approach_speed, accel, on_switch) == approach)
-    raise_alarm("homing: home switch not found on slow approach");
-  if (stop_requested_) {
-    state_ = AxisState::unhomed;
-    return;
-  }
-  // 5. Latch.
-  steps_ = to_steps(h.home_position);
-  settle();
-  state_ = AxisState::idle;
+  return phase(d, to_steps(2 * h.retract), h.approach_speed, on_switch,
+               "homing: home switch not found on slow approach");
 }
 
 template class StepperAxis<LinearAxis>;

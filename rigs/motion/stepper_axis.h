@@ -85,6 +85,8 @@ class StepperAxis final : public Base {
   void check_inputs(int dir, const AxisInputs& in);
   [[noreturn]] void raise_alarm(const std::string& reason);
   void settle();
+  // Homing phases 1-4; false if stop() interrupted them.
+  bool run_homing();
   int64_t to_steps(double units) const;
 
   StepperConfig config_;

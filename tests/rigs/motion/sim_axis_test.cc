@@ -126,6 +126,47 @@ TEST(SimStage, HomeSwitchNeverFoundLatchesAlarm) {
   EXPECT_THAT(rig.axis->alarm_reason(), ::testing::HasSubstr("home switch not found"));
 }
 
+TEST(SimStage, StopEndsMoveAtNextStep) {
+  // Stop once the carriage passes 30 mm (the twin is driven from this thread,
+  // so stop() is called from inside the step loop, as another thread would).
+  SimStageConfig p = TestPhysics();
+  struct StopAt : StepDriver {
+    StepDriver* inner;
+    Axis* axis;
+    std::function<double()> where;
+    bool armed = false;
+    void open() override { inner->open(); }
+    void close() override {}
+    void enable(bool on) override { inner->enable(on); }
+    void set_direction(int d) override { inner->set_direction(d); }
+    void step() override {
+      inner->step();
+      if (armed && where() >= 30) axis->stop();
+    }
+    AxisInputs inputs() override { return inner->inputs(); }
+  };
+  auto clock = std::make_shared<SimClock>();
+  auto carriage = std::make_shared<SimCarriage>(p);
+  SimStepDriver sim("stage", carriage, clock);
+  auto wrapper = std::make_unique<StopAt>();
+  StopAt* w = wrapper.get();
+  w->inner = &sim;
+  w->where = [carriage] { return carriage->position(); };
+  StepperLinearAxis axis("stage", TestCalibration(), std::move(wrapper), clock);
+  w->axis = &axis;
+  axis.configure();
+  axis.activate();
+  axis.home();
+  w->armed = true;
+  axis.move_absolute(60);
+  EXPECT_EQ(axis.state(), AxisState::idle);
+  EXPECT_NEAR(axis.position(), 30, 1e-9);
+  EXPECT_NEAR(carriage->position(), 30, 1e-9);
+  w->armed = false;
+  axis.move_absolute(50);  // the next move runs normally
+  EXPECT_NEAR(carriage->position(), 50, 1e-9);
+}
+
 TEST(SimStage, ConfigValidationNamesDevice) {
   StepperConfig c = TestCalibration();
   c.steps_per_unit = 0;
