@@ -85,19 +85,21 @@ RigidTransform UnmirrorBoardPose(const MirrorSetup& setup, const Plane& front_su
 
 ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw) {
   if (!raw.mirror_board_px) return Refuse(raw.name, "mirror board not found");
-  if (!raw.transducer_board_px) {
-    return Refuse(raw.name, "transducer board not found in the mirror");
-  }
   const auto mirror = LabelBoardSide(setup.lens, setup.mirror_board, *raw.mirror_board_px,
                                      BoardFacing::kDirect);
   if (!mirror) return Refuse(raw.name, "pose of the mirror board could not be estimated");
   const LabelledBoard mirror_board = CanonicalDirectBoard(setup.mirror_board, *mirror);
   const Plane front = MirrorFrontSurface(mirror_board.T_camera_board, setup.mirror);
+  // Checked before the transducer board: a mirror facing the camera often
+  // shows no transducer board at all, and the tilt is the thing to fix.
   const double tilt = std::acos(std::clamp(front.normal.z(), -1.0, 1.0));
   if (tilt < setup.min_mirror_tilt_rad) {
     return Refuse(raw.name, "mirror nearly parallel to the image plane (normal " +
                                 Fixed(Degrees(tilt)) + " deg from the optical axis, need >= " +
                                 Fixed(Degrees(setup.min_mirror_tilt_rad)) + " deg): tilt it");
+  }
+  if (!raw.transducer_board_px) {
+    return Refuse(raw.name, "transducer board not found in the mirror");
   }
   const auto virtual_board = LabelBoardSide(setup.lens, setup.transducer_board,
                                             *raw.transducer_board_px, BoardFacing::kMirrored);

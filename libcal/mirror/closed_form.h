@@ -81,8 +81,9 @@ RigidTransform UnmirrorBoardPose(const MirrorSetup& setup, const Plane& front_su
                                  const RigidTransform& T_camera_virtual);
 
 // Labels both boards of one image and solves it in closed form. Refuses
-// (message set, view empty) when a board is missing, PnP fails, the mirror
-// is nearly parallel to the image plane, or the transducer labelling cannot
+// (message set, view empty), checking in this order: mirror board missing,
+// its PnP failing, the mirror nearly parallel to the image plane, the
+// transducer board missing or its PnP failing, or the transducer labelling cannot
 // be resolved against the prior (or there is no prior for a symmetric board).
 ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw);
 

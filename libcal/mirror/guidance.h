@@ -30,6 +30,6 @@ struct MirrorPoseAdvice {
 // camera) of the accepted images so far. target_spread_rad: the range of
 // tilts wanted about each axis.
 MirrorPoseAdvice AdviseNextMirrorPose(std::span<const Eigen::Vector3d> normals, int min_images,
-                                      double target_spread_rad = 0.3490658503988659 /* 20 deg */);
+                                      double target_spread_rad = 0.17453292519943295 /* 10 deg */);
 
 }  // namespace calbench

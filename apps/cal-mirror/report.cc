@@ -1,0 +1,108 @@
+#include "apps/cal-mirror/report.h"
+
+#include <cmath>
+
+namespace calbench {
+namespace {
+
+using nlohmann::json;
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+ResidualSummary Summary(const std::string& name, const ResidualStats& s,
+                        const std::string& what) {
+  ResidualSummary r;
+  r.name = name;
+  r.units = "px";
+  r.count = s.count;
+  r.rms = s.rms_px;
+  r.mean = s.rms_px;  // no per-corner list is kept; RMS bounds the mean
+  r.max = s.max_px;
+  r.extra = {{"description", what}, {"mean_is_rms", true}};
+  return r;
+}
+
+json PerImage(const MirrorRun& run) {
+  json images = json::array();
+  for (std::size_t i = 0; i < run.views.size(); ++i) {
+    const MirrorView& v = run.views[i];
+    images.push_back({{"name", v.name},
+                      {"transducer_labelling", v.labelling},
+                      {"mirror_normal", Vec(v.front_surface.normal)},
+                      {"mirror_tilt_rad", std::acos(std::clamp(v.front_surface.normal.z(), -1.0, 1.0))},
+                      {"front_surface_offset", v.front_surface.offset}});
+  }
+  return images;
+}
+
+json LeaveOneOutJson(const MirrorCalibration& cal) {
+  json out = json::array();
+  for (const auto& l : cal.leave_one_out) {
+    out.push_back({{"omitted", l.omitted},
+                   {"rotation_change_rad", l.change.rotation_rad},
+                   {"translation_change", l.change.translation_mm}});
+  }
+  return out;
+}
+
+json Results(const MirrorRun& run) {
+  const MirrorCalibration& cal = run.calibration;
+  json r = {{"method", "mirror (needle paper, Najafi et al. 2015): closed form per image, "
+                       "rotation averaging, joint Ceres refinement"},
+            {"slab_model", SlabModelName(run.setup->slab)},
+            {"images_used", run.views.size()},
+            {"sigma_rotation_rad", Vec(cal.SigmaRotationRad())},
+            {"sigma_translation", Vec(cal.SigmaTranslationMm())},
+            {"residual_sigma_px", cal.residual_sigma_px},
+            {"probe_point_camera", Vec(cal.probe_camera)},
+            {"probe_sigma", cal.ProbeSigmaMm()},
+            {"leave_one_out", LeaveOneOutJson(cal)},
+            {"mirror_normal_spread_rad",
+             {run.advice.horizontal_spread_rad, run.advice.vertical_spread_rad}},
+            {"converged", cal.converged},
+            {"images", PerImage(run)}};
+  if (run.truth_T_camera_transducerboard) {
+    const TransformError e =
+        CompareTransforms(cal.T_camera_transducerboard, *run.truth_T_camera_transducerboard);
+    const Vector6d err = PoseError(cal.T_camera_transducerboard, *run.truth_T_camera_transducerboard);
+    r["simulation"] = {{"rotation_error_rad", e.rotation_rad},
+                       {"translation_error", e.translation_mm},
+                       {"mahalanobis2", Mahalanobis2(err, cal.covariance)}};
+  }
+  return r;
+}
+
+}  // namespace
+
+CalibrationDocument MakeMirrorDocument(const MirrorRun& run) {
+  const MirrorCalibration& cal = run.calibration;
+  CalibrationDocument doc;
+  doc.kind = DocumentKind::kCameraToTransducer;
+  doc.frames = {{"camera", "camera optical frame (x right, y down, z forward)"},
+                {"transducerboard", "transducer board " + run.transducer->board_id +
+                                        ": first inner corner, x along columns, y along rows, "
+                                        "z into the board"},
+                {"transducer", "transducer frame of fixture " + run.transducer->id}};
+  const TransformCovariance cov{
+      ToLeftTwistCovariance(cal.covariance, cal.T_camera_transducerboard.translation()),
+      PerturbationSide::kLeft};
+  doc.transforms.push_back({"T_camera_transducerboard", "camera", "transducerboard",
+                            cal.T_camera_transducerboard, cov});
+  const RigidTransform T_camera_transducer =
+      cal.T_camera_transducerboard * run.transducer->T_transducer_board.inverse();
+  doc.transforms.push_back({"T_camera_transducer", "camera", "transducer", T_camera_transducer, cov});
+  doc.transforms.push_back({"T_transducer_transducerboard", "transducer", "transducerboard",
+                            run.transducer->T_transducer_board, std::nullopt});
+  const LensModel& lens = run.setup->lens;
+  doc.cameras.push_back({"camera", "camera", lens.name(), lens.intrinsics(),
+                         {lens.imager().width, lens.imager().height}, std::nullopt, 0.0});
+  doc.residuals.push_back(Summary("mirror_board_reprojection", cal.direct,
+                                  "mirror-board corners seen directly"));
+  doc.residuals.push_back(Summary("transducer_board_reprojection", cal.reflected,
+                                  "transducer-board corners seen in the mirror"));
+  doc.results = Results(run);
+  doc.provenance = run.provenance;
+  return doc;
+}
+
+}  // namespace calbench
