@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "rigs/gpiod/gpiod_stage.h"
 #include "tests/rigs/protocol/test_bench.h"
 
 namespace calbench::rigs::testing {
@@ -90,6 +91,31 @@ TEST(Bench, AbsentGpiochipFailsBeforeAnythingMovesNamingTheChip) {
   const std::string e = LoadError(j);
   EXPECT_THAT(e, HasSubstr("/devices/phantom_stage: device not available: phantom_stage: "
                            "gpiochip \"gpiochip-calbench-missing\" not available"));
+}
+
+// The hardware bench fixture parses; configuring it needs its gpiochip.
+TEST(Bench, HardwareBenchFixtureNamesItsChipWhenAbsent) {
+  const std::string file = std::string(CALBENCH_FIXTURES_DIR) + "/benches/gpiod-stage.json";
+  Bench b = LoadBench(file, {.configure = false});
+  EXPECT_TRUE(dynamic_cast<SteadyClock*>(b.devices.clock.get()));
+  EXPECT_DOUBLE_EQ(b.devices.axis("phantom_stage").limits().max_speed, 20);
+  if (std::filesystem::exists("/dev/gpiochip0")) GTEST_SKIP() << "gpiochip0 present";
+  try {
+    LoadBench(file);
+    FAIL();
+  } catch (const BenchError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(file + ": /devices/phantom_stage: device not available: "
+                                    "phantom_stage: gpiochip \"gpiochip0\" not available"));
+  }
+}
+
+TEST(Bench, DefaultPulseTimingIsTwiceDrv8825Minimums) {
+  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/devices/drv8825.json");
+  const auto min = nlohmann::json::parse(in)["timing_minimums_ns"];
+  const PulseTiming t;
+  EXPECT_EQ(t.step_high.count(), 2 * min["step_high"].get<int>());
+  EXPECT_EQ(t.step_low.count(), 2 * min["step_low"].get<int>());
+  EXPECT_EQ(t.dir_setup.count(), 2 * min["dir_setup"].get<int>());
 }
 
 TEST(Bench, SimulatedClockRefusedForHardware) {
