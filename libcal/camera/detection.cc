@@ -56,6 +56,18 @@ double ShortestEdge(const std::array<Eigen::Vector2d, 4>& c) {
   return e;
 }
 
+// A tag running off the image still decodes, but its quad is fitted to the
+// cut border: its corners are off by pixels.
+bool NearBorder(const std::array<Eigen::Vector2d, 4>& c, const ImageU8& image, double margin) {
+  for (const auto& p : c) {
+    if (p.x() < margin || p.y() < margin || p.x() > image.width - 1 - margin ||
+        p.y() > image.height - 1 - margin) {
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid,
@@ -72,6 +84,7 @@ std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilG
     const int t = tag.id - grid.first_id;
     if (t < 0 || t >= num_tags) continue;  // another target's tag
     const double edge = ShortestEdge(tag.corners);
+    if (NearBorder(tag.corners, image, 3.0)) continue;  // border cut by the image edge
     // A window of ~1/6 of the tag edge stays inside the tag's black border
     // and the neighbouring corner square, which are each >= 1/8 of the edge.
     const int half_window = std::clamp(int(edge / 6), 2, 8);

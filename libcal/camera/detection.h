@@ -72,7 +72,8 @@ std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const Chess
 // Kalibr's corner squares, where every tag corner is a saddle point,
 // subpixel_saddles refines with cornerSubPix in a window scaled to the
 // tag's size, dropping tags whose corners move by more than a quarter of
-// the tag edge. nullopt if no tag of the grid is found.
+// the tag edge. Tags with a corner within 3 px of the image border are
+// dropped (their quads fit a cut border). nullopt if no tag is found.
 struct AprilGridDetectOptions {
   bool subpixel_saddles = false;
   double quad_decimate = 1.0;  // 2 is ~3x faster, ~0.02 px less accurate
