@@ -39,7 +39,7 @@ struct Options {
   std::string images, mirror, mirror_board, transducer, transducer_board, camera, bench;
   std::string output, save_images, slab = "refraction", operator_name;
   int min_images = 3;
-  bool force = false, skip_bad = false;
+  bool force = false, skip_bad = false, thorough = false;
   std::string fixtures_root = CALBENCH_FIXTURES_DIR;
 };
 
@@ -167,11 +167,14 @@ std::vector<MirrorView> ProcessImages(const Inputs& in, const ImageSource& src, 
     const ImageU8 image = src.load(i);
     if (!o.save_images.empty()) WriteImage((fs::path(o.save_images) / (src.names[i] + ".png")).string(), image);
     const RawMirrorView raw =
-        DetectMirrorView(image, in.setup->mirror_board, in.setup->transducer_board, src.names[i]);
+        DetectMirrorView(image, in.setup->mirror_board, in.setup->transducer_board, src.names[i],
+                         o.thorough ? DetectionEffort::kThorough : DetectionEffort::kQuick);
     const ViewOutcome out = PrepareView(*in.setup, raw);
     std::printf("[%zu/%zu] ", i + 1, src.names.size());
     if (!out.view) {
-      std::printf("REFUSED %s\n", out.message.c_str());
+      const bool not_found = out.message.find("not found") != std::string::npos;
+      std::printf("REFUSED %s%s\n", out.message.c_str(),
+                  not_found && !o.thorough ? " (check focus and glare, or try --thorough-detection)" : "");
       ++*refused;
       continue;
     }
@@ -269,6 +272,8 @@ int main(int argc, char** argv) {
   app.add_option("--camera", o.camera, "camera-intrinsics calibration document");
   app.add_option("-o,--output", o.output, "calibration document to write")->required();
   app.add_flag("--force", o.force, "replace an existing output (keeps a backup)");
+  app.add_flag("--thorough-detection", o.thorough,
+               "fall back to OpenCV's exhaustive chessboard search (slow) when the quick one fails");
   app.add_flag("--skip-bad", o.skip_bad, "solve with the usable images when some are refused");
   app.add_option("--slab-model", o.slab, "refraction (default), glass-thickness or ignored");
   app.add_option("--min-images", o.min_images, "fewest usable images to solve (default 3)")

@@ -39,9 +39,12 @@ double HalfSpacing(std::span<const Eigen::Vector2d> corners, int cols, int rows)
 }  // namespace
 
 std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
-                                                             int rows) {
+                                                             int rows, DetectionEffort effort) {
   auto corners = FindChessboardCornersQuick(image, cols, rows);
-  if (!corners) return FindChessboardCorners(image, cols, rows);
+  if (!corners) {
+    if (effort == DetectionEffort::kQuick) return std::nullopt;
+    return FindChessboardCorners(image, cols, rows);
+  }
   // cornerSubPix's window must stay inside one square (the saddle point's
   // neighbourhood) yet see enough edge pixels: ~40 % of the square.
   const int half_window = std::clamp(int(0.8 * HalfSpacing(*corners, cols, rows)), 3, 15);
@@ -73,17 +76,18 @@ void MaskCornerGrid(std::span<const Eigen::Vector2d> corners, int cols, int rows
 }
 
 RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirror_board,
-                               const ChessboardGrid& transducer_board, std::string name) {
+                               const ChessboardGrid& transducer_board, std::string name,
+                               DetectionEffort effort) {
   RawMirrorView raw;
   raw.name = std::move(name);
-  raw.mirror_board_px = FindBoardCorners(image, mirror_board.cols, mirror_board.rows);
+  raw.mirror_board_px = FindBoardCorners(image, mirror_board.cols, mirror_board.rows, effort);
   if (!raw.mirror_board_px) {
-    raw.transducer_board_px = FindBoardCorners(image, transducer_board.cols, transducer_board.rows);
+    raw.transducer_board_px = FindBoardCorners(image, transducer_board.cols, transducer_board.rows, effort);
     return raw;
   }
   ImageU8 masked = image;
   MaskCornerGrid(*raw.mirror_board_px, mirror_board.cols, mirror_board.rows, 1.5, 128, &masked);
-  raw.transducer_board_px = FindBoardCorners(masked, transducer_board.cols, transducer_board.rows);
+  raw.transducer_board_px = FindBoardCorners(masked, transducer_board.cols, transducer_board.rows, effort);
   return raw;
 }
 

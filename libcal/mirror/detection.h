@@ -16,19 +16,24 @@
 
 namespace calbench {
 
+// kQuick: OpenCV's classic detector refined by cornerSubPix (~0.1 s per
+// board). kThorough: falls back to the exhaustive FindChessboardCorners when
+// the quick one fails, which finds harder boards but costs 1-2 s per
+// megapixel image, and far more when there is no board to find.
+enum class DetectionEffort { kQuick, kThorough };
+
 // Detects the mirror board, masks it out, then detects the transducer
 // board: masking keeps the smaller board's search from locking onto a
 // sub-grid of the larger board. Corners are in detector order.
 RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirror_board,
-                               const ChessboardGrid& transducer_board, std::string name);
+                               const ChessboardGrid& transducer_board, std::string name,
+                               DetectionEffort effort = DetectionEffort::kQuick);
 
 // One board's corners in detector order: OpenCV's quick classic detector
-// refined by cornerSubPix with a window scaled to the squares, falling back
-// to the exhaustive FindChessboardCorners when the quick one fails (the
-// exhaustive search costs ~1-2 s per megapixel image; benches detect
-// hundreds).
+// refined by cornerSubPix with a window scaled to the squares; with
+// kThorough, the exhaustive FindChessboardCorners when that fails.
 std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
-                                                             int rows);
+                                                             int rows, DetectionEffort effort);
 
 // Paints the quadrilateral spanned by a detected cols x rows corner grid,
 // grown by margin_squares squares beyond the outer corners, with `value`.
