@@ -122,6 +122,21 @@ TEST_F(RefinementTest, IgnoringOrMismodellingTheGlassBiasesTheResult) {
   }
 }
 
+// The document's twist xi (T_true = Exp(xi) T) against the solver's
+// [omega; dt]: xi = A [omega; dt] to first order, A from ToLeftTwistCovariance.
+TEST(ToLeftTwistCovariance, MapsOmegaDtToTheExpTwist) {
+  const RigidTransform T = RigidTransform::FromRotationVector({0.3, -0.2, 1.1}, {40, -25, 120});
+  Vector6d d;
+  d << 1e-6, -2e-6, 1.5e-6, 3e-5, -1e-5, 2e-5;
+  const RigidTransform perturbed(ExpSO3(d.head<3>()) * T.rotation(), T.translation() + d.tail<3>());
+  const Vector6d xi = (perturbed * T.inverse()).Log();
+  // With C = d d^T the mapped covariance is (A d)(A d)^T; compare A d = xi.
+  const Matrix6d C = ToLeftTwistCovariance(d * d.transpose(), T.translation());
+  const Vector6d Ad = C.col(0) / d(0);
+  EXPECT_LT((Ad - xi).norm(), 1e-6 * xi.norm())  // second-order terms << Ad.transpose() << "\n" << xi.transpose();
+  EXPECT_GT((xi - d).norm(), 1e-4);  // the conversion is not the identity here
+}
+
 TEST_F(RefinementTest, RefusesTooFewImages) {
   auto views = Views(setup_, 1, 0.1);
   views.resize(2);
