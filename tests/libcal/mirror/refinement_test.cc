@@ -133,7 +133,8 @@ TEST(ToLeftTwistCovariance, MapsOmegaDtToTheExpTwist) {
   // With C = d d^T the mapped covariance is (A d)(A d)^T; compare A d = xi.
   const Matrix6d C = ToLeftTwistCovariance(d * d.transpose(), T.translation());
   const Vector6d Ad = C.col(0) / d(0);
-  EXPECT_LT((Ad - xi).norm(), 1e-6 * xi.norm())  // second-order terms << Ad.transpose() << "\n" << xi.transpose();
+  // Equal up to second-order terms (|omega| |v| ~ 1e-10).
+  EXPECT_LT((Ad - xi).norm(), 1e-6 * xi.norm()) << Ad.transpose() << "\n" << xi.transpose();
   EXPECT_GT((xi - d).norm(), 1e-4);  // the conversion is not the identity here
 }
 
