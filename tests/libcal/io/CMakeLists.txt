@@ -5,3 +5,5 @@ foreach(t document_error lens_model schema_validation calibration_document atomi
     calbench_test(io_${t}_test SOURCES ${t}_test.cc DEPS cal_io)
   endif()
 endforeach()
+# The lens-model table is checked against mrcal itself.
+target_link_libraries(io_lens_model_test PRIVATE cal_camera)

@@ -50,3 +50,25 @@ TEST(LensModel, DescriptionListsModels) {
 
 }  // namespace
 }  // namespace calbench
+
+// The document reader keeps its own table of intrinsics counts, so that a
+// tracker can validate files without linking mrcal. This guards the table
+// against drifting from mrcal itself.
+#include "libcal/camera/lens_model.h"
+
+namespace calbench {
+namespace {
+
+TEST(LensModelTable, AgreesWithMrcal) {
+  for (const char* name :
+       {"LENSMODEL_PINHOLE", "LENSMODEL_STEREOGRAPHIC", "LENSMODEL_LONLAT", "LENSMODEL_LATLON",
+        "LENSMODEL_OPENCV4", "LENSMODEL_OPENCV5", "LENSMODEL_OPENCV8", "LENSMODEL_OPENCV12",
+        "LENSMODEL_CAHVOR", "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=16_Ny=12_fov_x_deg=100",
+        "LENSMODEL_SPLINED_STEREOGRAPHIC_order=2_Nx=30_Ny=20_fov_x_deg=150"}) {
+    ASSERT_TRUE(LensModelIntrinsicsCount(name).has_value()) << name;
+    EXPECT_EQ(*LensModelIntrinsicsCount(name), LensModel::NumIntrinsics(name)) << name;
+  }
+}
+
+}  // namespace
+}  // namespace calbench
