@@ -1,3 +1,9 @@
 foreach(t run_log bench runner iso230_run)
   calbench_test(rigs_protocol_${t}_test SOURCES ${t}_test.cc DEPS rigs_protocol cal_io)
 endforeach()
+
+# Runs the cal-axis-test binary (built first).
+calbench_test(rigs_protocol_app_test SOURCES app_test.cc DEPS rigs_protocol)
+add_dependencies(rigs_protocol_app_test cal-axis-test)
+target_compile_definitions(rigs_protocol_app_test PRIVATE
+    CALBENCH_AXIS_TEST_APP="$<TARGET_FILE:cal-axis-test>")
