@@ -43,5 +43,7 @@ std::vector<Stage> AllStages();
 
 // Stage implementations (one file each).
 StageResult RunCameraSessionStage(const Context& ctx);
+StageResult RunMirrorStage(const Context& ctx);
+StageResult RunAxisStage(const Context& ctx);
 
 }  // namespace calbench::session

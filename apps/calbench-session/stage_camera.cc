@@ -5,8 +5,11 @@
 
 #include "apps/calbench-session/session.h"
 #include "apps/calbench-session/sim_targets.h"
+#include "apps/calbench-session/tools.h"
 #include "libcal/camera/lens_model.h"
 #include "libcal/camera/opencv_api.h"
+#include "libcal/intrinsics/uncertainty.h"
+#include "libcal/io/calibration_document.h"
 #include "libcal/io/fixtures.h"
 #include "rigs/camera/pose_generator.h"
 #include "rigs/camera/simulated_camera.h"
@@ -28,6 +31,60 @@ nlohmann::json PoseJson(const RigidTransform& T) {
   const Eigen::Matrix4d M = T.matrix();
   for (int r = 0; r < 4; ++r) rows.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
   return rows;
+}
+
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// Runs cal-intrinsics on the rendered images and scores its document
+// against the true lens model.
+void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
+                       const LensModel& truth, StageResult* result) {
+  const auto doc_path = dir / "camera-intrinsics.json";
+  const ToolRun run = RunTool(
+      "cal-intrinsics",
+      {"--target", (ctx.fixtures_dir / "targets" / (std::string(kTargetId) + ".json")).string(),
+       "--images", (dir / "images").string(), "--lensmodel", truth.name(), "-o",
+       doc_path.string(), "--cameramodel", (dir / "camera.cameramodel").string(),
+       "--opencv-yaml", (dir / "camera-opencv.yaml").string(), "--ros-yaml",
+       (dir / "camera-ros.yaml").string(), "--cross-check"},
+      dir / "cal-intrinsics.log");
+  result->files.push_back(run.log);
+  if (run.exit_code != 0) {
+    result->ok = false;
+    result->lines.push_back("cal-intrinsics failed (exit " + std::to_string(run.exit_code) +
+                            "), see " + run.log.string());
+    return;
+  }
+  result->files.push_back(doc_path);
+  const CalibrationDocument doc = ReadDocument(doc_path);
+  const CameraRecord& cam = doc.cameras.at(0);
+  const LensModel solved(cam.lensmodel, cam.intrinsics, {cam.imager_size[0], cam.imager_size[1]});
+  const char* names[] = {"fx", "fy", "cx", "cy"};
+  std::string line = "intrinsics (solved - true):";
+  for (int i = 0; i < 4; ++i) {
+    const double err = solved.intrinsics()[std::size_t(i)] - truth.intrinsics()[std::size_t(i)];
+    line += std::string(" ") + names[i] + " " + Fixed(err, 3) + " px";
+    result->numbers["intrinsics_error_px"][names[i]] = err;
+  }
+  result->lines.push_back(line);
+  // As mrcal-show-projection-diff: the implied rotation between the two
+  // models' camera frames is fitted out, because an error in cx trades off
+  // against the board poses' rotation and is not a projection error.
+  const ProjectionDiff diff = CompareProjections(truth, solved, 32, 24, {}, 0, true);
+  result->numbers["projection_diff_rms_px"] = diff.rms_px;
+  result->numbers["projection_diff_max_px"] = diff.max_px;
+  result->numbers["rms_px"] = cam.rms_px;
+  result->lines.push_back("reprojection RMS " + Fixed(cam.rms_px, 3) +
+                          " px; projection difference to the true lens over the whole imager (implied "
+                          "rotation fitted out): RMS " +
+                          Fixed(diff.rms_px, 3) + " px, max " + Fixed(diff.max_px, 3) + " px");
+  // The acceptance of issue 3: < 0.1 px over the valid region; the whole
+  // imager (corners included) is a stricter check, reported but not gated.
+  result->ok = diff.rms_px < 0.1;
 }
 
 }  // namespace
@@ -78,6 +135,7 @@ StageResult RunCameraSessionStage(const Context& ctx) {
                          " through the needle paper's camera (LENSMODEL_OPENCV5, 1288x964), "
                          "noise sigma 2 grey levels");
   result.numbers["views"] = poses.size();
+  CalibrateAndScore(ctx, dir, truth, &result);
   return result;
 }
 

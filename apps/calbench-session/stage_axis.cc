@@ -1,0 +1,60 @@
+// Stage 3: ISO 230-2 positioning tests of the bench's linear stages: the
+// phantom stage (20 um backlash, uncompensated) and the needle stage
+// (10 um backlash, compensated by finishing every move from one side).
+#include "apps/calbench-session/session.h"
+#include "apps/calbench-session/tools.h"
+#include "libcal/io/document_error.h"
+
+namespace calbench::session {
+namespace {
+
+struct AxisCase {
+  const char* axis;
+  const char* expectation;
+  double max_reversal_um;  // the stage's own budget for B
+};
+
+constexpr AxisCase kCases[] = {
+    {"phantom_stage", "20 um backlash, no compensation: B ~ 20 um", 23},
+    {"needle_stage", "10 um backlash, compensated: B < 2 um", 2},
+};
+
+}  // namespace
+
+StageResult RunAxisStage(const Context& ctx) {
+  StageResult result;
+  const auto dir = ctx.out_dir / "axis-tests";
+  std::filesystem::create_directories(dir);
+  const auto bench = ctx.fixtures_dir / "benches" / "sim-default.json";
+  for (const AxisCase& c : kCases) {
+    const auto report = dir / (std::string(c.axis) + ".json");
+    const ToolRun run = RunTool("cal-axis-test",
+                                {"--bench", bench.string(), "--axis", c.axis, "--runlog",
+                                 (dir / (std::string(c.axis) + ".runlog.jsonl")).string(), "-o",
+                                 report.string(), "--operator", ctx.operator_name},
+                                dir / (std::string(c.axis) + ".log"));
+    result.files.push_back(run.log);
+    if (run.exit_code != 0) {
+      result.ok = false;
+      result.lines.push_back(std::string(c.axis) + ": cal-axis-test failed (exit " +
+                             std::to_string(run.exit_code) + "), see " + run.log.string());
+      continue;
+    }
+    result.files.push_back(report);
+    const auto figures = ReadJsonFile(report.string()).at("figures");
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "%s (%s): A %.2f um, R %.2f um, B %.2f um, E %.2f um, M %.2f um", c.axis,
+                  c.expectation, figures.at("A").get<double>(), figures.at("R").get<double>(),
+                  figures.at("B").get<double>(), figures.at("E").get<double>(),
+                  figures.at("M").get<double>());
+    result.lines.push_back(line);
+    result.numbers[c.axis] = {{"A_um", figures.at("A")}, {"R_um", figures.at("R")},
+                              {"B_um", figures.at("B")}, {"E_um", figures.at("E")},
+                              {"M_um", figures.at("M")}};
+    result.ok = result.ok && figures.at("B").get<double>() < c.max_reversal_um;
+  }
+  return result;
+}
+
+}  // namespace calbench::session
