@@ -24,17 +24,24 @@ namespace {
 
 using namespace calbench::rigs;
 
-// The one piece of global state: the signal handler's view of the run
-// control (the library takes the control object by reference).
+// The only global state: the signal handler's view of the run control and
+// of the axis under test (the library takes both by reference).
 RunControl* g_control = nullptr;
+Axis* g_axis = nullptr;
 
+// First Ctrl-C: pause at the next checkpoint. Second: abort, ending the move
+// in progress now (Axis::stop() only stores an atomic flag, which is
+// async-signal-safe); the interrupted move is replayed on --resume.
 extern "C" void OnSigint(int) {
   if (!g_control) return;
-  if (g_control->pause_requested.exchange(true)) g_control->abort_requested = true;
+  if (!g_control->pause_requested.exchange(true)) return;
+  g_control->abort_requested = true;
+  if (g_axis) g_axis->stop();
 }
 
-void InstallSigint(RunControl& control) {
+void InstallSigint(RunControl& control, Axis& axis) {
   g_control = &control;
+  g_axis = &axis;
   struct sigaction sa {};
   sa.sa_handler = OnSigint;
   sigemptyset(&sa.sa_mask);
@@ -96,7 +103,7 @@ int Run(const Options& o) {
   if (o.dry_run) return DryRun(protocol, bench);
 
   RunControl control;
-  InstallSigint(control);
+  InstallSigint(control, bench.devices.axis(params.axis));
   control.on_pause = [] { return AskOperator("paused. [r]esume or [a]bort? "); };
   control.on_prompt = [](const std::string& text) { return AskOperator(text + " [y/n] "); };
   const RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, o.operator_name,
