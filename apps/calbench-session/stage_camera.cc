@@ -73,18 +73,32 @@ void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
   result->lines.push_back(line);
   // As mrcal-show-projection-diff: the implied rotation between the two
   // models' camera frames is fitted out, because an error in cx trades off
-  // against the board poses' rotation and is not a projection error.
-  const ProjectionDiff diff = CompareProjections(truth, solved, 32, 24, {}, 0, true);
+  // against the board poses' rotation and is not a projection error. The
+  // grid is the one of the document's projection-uncertainty map, so every
+  // cell's error can be judged against its own reported sigma.
+  const auto& grid = doc.results.at("uncertainty").at("grid");
+  const int cols = grid.at("cols").get<int>(), rows = grid.at("rows").get<int>();
+  const auto sigma = grid.at("sigma_px").get<std::vector<double>>();
+  const ProjectionDiff diff = CompareProjections(truth, solved, cols, rows, {}, 0, true);
+  int within_3_sigma = 0;
+  for (std::size_t i = 0; i < sigma.size() && i < diff.diff_px.size(); ++i) {
+    within_3_sigma += diff.diff_px[i] < 3 * sigma[i];
+  }
+  const double fraction = double(within_3_sigma) / double(sigma.size());
   result->numbers["projection_diff_rms_px"] = diff.rms_px;
   result->numbers["projection_diff_max_px"] = diff.max_px;
+  result->numbers["cells_within_3_sigma"] = fraction;
   result->numbers["rms_px"] = cam.rms_px;
   result->lines.push_back("reprojection RMS " + Fixed(cam.rms_px, 3) +
-                          " px; projection difference to the true lens over the whole imager (implied "
-                          "rotation fitted out): RMS " +
-                          Fixed(diff.rms_px, 3) + " px, max " + Fixed(diff.max_px, 3) + " px");
-  // The acceptance of issue 3: < 0.1 px over the valid region; the whole
-  // imager (corners included) is a stricter check, reported but not gated.
-  result->ok = diff.rms_px < 0.1;
+                          " px; projection difference to the true lens over the whole imager "
+                          "(implied rotation fitted out): RMS " +
+                          Fixed(diff.rms_px, 3) + " px, max " + Fixed(diff.max_px, 3) + " px; " +
+                          Fixed(100 * fraction, 1) +
+                          " % of the imager within 3 sigma of the reported uncertainty");
+  // The solved lens must be as good as it claims: its error within 3 sigma
+  // of its own projection uncertainty (99.7 % for Gaussian errors; 99 %
+  // leaves room for a few grid cells).
+  result->ok = fraction >= 0.99;
 }
 
 }  // namespace
