@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 
 #include <cmath>
+#include <vector>
 
 #include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/mrcal_solver.h"
@@ -97,13 +98,40 @@ IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const Intri
   std::vector<int> cells(kCoverCols * kCoverRows, 0);
   double first_sharpness = 0;
   int shown = 0;
-  for (const RigidTransform& T : GeneratePoses(cam.model(), pattern, po)) {
+  const std::vector<RigidTransform> poses = GeneratePoses(cam.model(), pattern, po);
+  const RenderOptions sharp = cam.options();
+  RigidTransform last_accepted;
+  bool duplicate_injected = false, blur_injected = false;
+  for (std::size_t next = 0; next < poses.size();) {
+    const int accepted = int(problem.views.size());
+    RigidTransform T;
+    bool defocused = false;
+    const char* mistake = nullptr;
+    if (!duplicate_injected && options.inject_duplicate_after > 0 && accepted == options.inject_duplicate_after) {
+      duplicate_injected = true;
+      T = last_accepted;
+      mistake = "shows the previous pose again";
+    } else if (!blur_injected && options.inject_blur_after > 0 && accepted == options.inject_blur_after) {
+      blur_injected = true;
+      T = poses[next];
+      defocused = true;
+      mistake = "shows the next pose out of focus";
+    } else {
+      T = poses[next++];
+    }
     ++shown;
     fmt::print("\n[{}] please show: {}\n", shown, Instruction(cam.model(), target, T));
+    if (mistake) fmt::print("    (simulated operator {})\n", mistake);
     Scene scene;
     scene.AddTarget(pattern, T);
     cam.SetScene(scene);
+    if (defocused) {
+      RenderOptions blurred = sharp;
+      blurred.blur_sigma_px = options.inject_blur_sigma_px;
+      cam.SetOptions(blurred);
+    }
     const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), options.seed * 1000 + std::uint64_t(shown));
+    if (defocused) cam.SetOptions(sharp);
     const double sharpness = SharpnessScore(image);
     if (first_sharpness > 0 && sharpness < options.blur_fraction * first_sharpness) {
       fmt::print("    rejected: blurred (sharpness {:.0f}, first view {:.0f}); hold still\n", sharpness, first_sharpness);
@@ -122,6 +150,7 @@ IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const Intri
     }
     if (first_sharpness == 0) first_sharpness = sharpness;
     problem.views.push_back({"bench-" + std::to_string(shown), *d});
+    last_accepted = T;
     Cover(*d, &cells);
     fmt::print("    accepted: {} corners; coverage:\n", d->NumValid());
     const double coverage = PrintCoverage(cells);

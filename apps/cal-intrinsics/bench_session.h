@@ -19,6 +19,15 @@ struct BenchOptions {
   double duplicate_px = 15;         // mean corner motion below this = same view
   double blur_fraction = 0.5;       // sharpness below this x the first view's = blurred
   std::uint64_t seed = 1;
+  // Simulated operator mistakes, to exercise the rejections (0 = off):
+  // once the given number of views has been accepted, the operator shows
+  // the last accepted pose again (a duplicate), or shows the next pose
+  // out of focus (optical blur inject_blur_sigma_px) before showing it
+  // sharp. Blur is judged against the first accepted view, so
+  // inject_blur_after must be >= 1 to be caught.
+  int inject_duplicate_after = 0;
+  int inject_blur_after = 0;
+  double inject_blur_sigma_px = 4;
 };
 
 // Runs the session, printing to stdout; returns the accepted views as a

@@ -48,6 +48,7 @@ struct Args {
   int grid_cols = 32, grid_rows = 24;
   std::string bench;
   double bench_target_px = 0.15;
+  bool bench_mistakes = false;
   double distance_mm = 0;
 };
 
@@ -364,6 +365,10 @@ int Run(const Args& a, int argc, char** argv) {
   } else {
     BenchOptions b;
     b.target_sigma_px = a.bench_target_px;
+    if (a.bench_mistakes) {
+      b.inject_duplicate_after = 2;
+      b.inject_blur_after = 3;
+    }
     const IntrinsicsProblem bench = RunSimulatedBench(target, SolveOptions(a), b);
     imager = bench.imager;
     for (const auto& v : bench.views) views.push_back({v.name, v.detection});
@@ -406,6 +411,8 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--uncertainty-distance", a.distance_mm, "mm; 0 = infinity")->capture_default_str();
   app.add_option("--bench", a.bench, "guided bench session with a camera device: 'sim' = simulated twin");
   app.add_option("--bench-target", a.bench_target_px, "bench: stop at this centre uncertainty, px")->capture_default_str();
+  app.add_flag("--bench-sim-mistakes", a.bench_mistakes,
+               "bench sim: the simulated operator repeats a pose once and shows one view out of focus");
   app.add_option("-o,--output", a.out, "calibration document (JSON)")->required();
   app.add_flag("--force", a.force, "replace existing outputs (old ones kept as backups)");
   app.add_option("--cameramodel", a.cameramodel, "also write an mrcal .cameramodel");

@@ -1,2 +1,4 @@
 calbench_test(cal_intrinsics_app_test SOURCES cal_intrinsics_app_test.cc DEPS cal_intrinsics)
 add_dependencies(cal_intrinsics_app_test cal-intrinsics)
+calbench_test(cal_intrinsics_bench_test SOURCES bench_session_test.cc DEPS cal_intrinsics cal_io)
+add_dependencies(cal_intrinsics_bench_test cal-intrinsics)
