@@ -136,7 +136,8 @@ std::vector<double> ExpandIntrinsics(const std::vector<double>& core, const std:
 }
 
 struct Residuals {
-  double rms_px = 0;
+  double rms_px = 0;     // per corner, over the inliers
+  double sum_sq_px = 0;  // squared residuals of the inliers, px^2
   int num_corners = 0, num_outliers = 0;
   std::vector<double> view_rms;
   std::vector<int> view_outliers;
@@ -163,17 +164,18 @@ Residuals Summarise(const MrcalState& st, const CalibrationTarget& target,
         continue;
       }
       const double e2 = x[2 * j] * x[2 * j] + x[2 * j + 1] * x[2 * j + 1];
-      total += e2;
       sum += e2 / (st.pool[j].z * st.pool[j].z);  // back to pixels
       ++n;
     }
     inliers += n;
+    total += sum;
     r.view_rms.push_back(n ? std::sqrt(sum / n) : 0.0);
     r.view_outliers.push_back(bad);
     r.num_outliers += bad;
     r.outlier.push_back(std::move(mask));
   }
   r.rms_px = inliers ? std::sqrt(total / inliers) : 0.0;
+  r.sum_sq_px = total;
   return r;
 }
 
@@ -315,7 +317,7 @@ IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
            &x);
   const mrcal_problem_selections_t last = Selections(
       core_free, true, options.solve_board_warp, options.reject_outliers, options.regularization);
-  const mrcal_stats_t stats = Optimize(&st, last, &x);
+  Optimize(&st, last, &x);
 
   IntrinsicsSolution sol;
   sol.solver = "mrcal";
@@ -324,7 +326,12 @@ IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
   for (const auto& p : st.frames) sol.T_camera_target.push_back(FromPose(p));
   if (options.solve_board_warp) sol.board_warp = {st.warp.x2, st.warp.y2};
   const Residuals r = Summarise(st, problem.target, x);
-  sol.rms_px = stats.rms_reproj_error__pixels;
+  // mrcal's rms_reproj_error__pixels (per coordinate, outliers counted as
+  // zero), but over the observed corners only: mrcal divides by every point
+  // of the board grid, and an AprilGrid's fine grid is ~95% unobserved
+  // points (its RMS came out ~7x too small). Equal to mrcal's for a
+  // chessboard.
+  sol.rms_px = r.num_corners ? std::sqrt(r.sum_sq_px / (2.0 * r.num_corners)) : 0.0;
   sol.num_corners = r.num_corners;
   sol.num_outliers = r.num_outliers;
   sol.view_rms_px = r.view_rms;

@@ -116,3 +116,38 @@ TEST(Uncertainty, MapValidRegionAndHalvesCrossCheck) {
 
 }  // namespace
 }  // namespace calbench
+
+namespace calbench {
+namespace {
+
+// An AprilGrid is solved on a fine regular grid of which only the tag
+// corners are observed; the RMS must count those corners only.
+TEST(Uncertainty, AprilGridRmsIsOverObservedCorners) {
+  const LensModel cam = NeedlePaperCamera();
+  const AprilGridPattern g{};
+  const CalibrationTarget target =
+      MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+  PoseGeneratorOptions o;
+  o.num_poses = 15;
+  o.seed = 7;
+  o.view_from_plus_z = true;
+  IntrinsicsProblem p{target, cam.imager(), {}};
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, kNoisePx);
+  int v = 0;
+  for (const RigidTransform& T : GeneratePoses(cam, g, o)) {
+    BoardDetection d;
+    d.imager = cam.imager();
+    for (const Eigen::Vector3d& X : target.points) {
+      d.pixels.push_back(cam.Project(T * X) + Eigen::Vector2d(noise(rng), noise(rng)));
+      d.weights.push_back(1);
+    }
+    p.views.push_back({"view" + std::to_string(v++), d});
+  }
+  const IntrinsicsSolution sol = SolveIntrinsicsMrcal(p, Options());
+  EXPECT_NEAR(sol.sigma_px, kNoisePx, 0.1 * kNoisePx);
+  EXPECT_NEAR(sol.rms_px, kNoisePx, 0.1 * kNoisePx);
+}
+
+}  // namespace
+}  // namespace calbench
