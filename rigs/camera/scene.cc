@@ -1,5 +1,7 @@
 #include "rigs/camera/scene.h"
 
+#include "libcal/camera/detection.h"
+
 #include <array>
 #include <cmath>
 #include <memory>
@@ -49,26 +51,15 @@ double MarginMm(const AprilGridPattern& p) { return p.margin_mm < 0 ? GapMm(p) :
 
 }  // namespace
 
+// The corner layouts are the detector's (libcal/camera/detection.h), so
+// that rendered truth and detections can never disagree on corner ids.
 std::vector<Eigen::Vector3d> CornerPoints(const ChessboardPattern& p) {
-  std::vector<Eigen::Vector3d> out;
-  out.reserve(std::size_t(p.inner_cols * p.inner_rows));
-  for (int r = 0; r < p.inner_rows; ++r)
-    for (int c = 0; c < p.inner_cols; ++c) out.emplace_back(c * p.square_mm, r * p.square_mm, 0);
-  return out;
+  return TargetPoints(ChessboardSpec{p.inner_cols, p.inner_rows, p.square_mm});
 }
 
 std::vector<Eigen::Vector3d> CornerPoints(const AprilGridPattern& p) {
-  std::vector<Eigen::Vector3d> out;
-  out.reserve(std::size_t(4 * p.tag_cols * p.tag_rows));
-  const double s = p.tag_size_mm;
-  for (int i = 0; i < p.tag_cols * p.tag_rows; ++i) {
-    const double x0 = (i % p.tag_cols) * PitchMm(p), y0 = (i / p.tag_cols) * PitchMm(p);
-    out.emplace_back(x0, y0, 0);
-    out.emplace_back(x0 + s, y0, 0);
-    out.emplace_back(x0 + s, y0 + s, 0);
-    out.emplace_back(x0, y0 + s, 0);
-  }
-  return out;
+  return TargetPoints(AprilGridSpec{p.tag_cols, p.tag_rows, p.tag_size_mm, p.tag_spacing_ratio,
+                                    p.first_id});
 }
 
 std::vector<Eigen::Vector3d> CornerPoints(const TargetPattern& p) {
