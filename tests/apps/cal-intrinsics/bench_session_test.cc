@@ -13,27 +13,14 @@
 
 #include "libcal/camera/lens_model.h"
 #include "libcal/io/calibration_document.h"
+#include "tests/apps/cal-intrinsics/run_app.h"
 
 namespace calbench {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kApp = CALBENCH_BINARY_DIR "/apps/cal-intrinsics/cal-intrinsics";
-
-struct Result {
-  int status = -1;
-  std::string output;  // stdout + stderr
-};
-
-Result RunApp(const std::string& args, const fs::path& dir) {
-  const fs::path log = dir / "log.txt";
-  const std::string cmd = kApp + " " + args + " > " + log.string() + " 2>&1";
-  const int raw = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream s;
-  s << in.rdbuf();
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, s.str()};
-}
+using Result = apptest::AppResult;
+using apptest::RunApp;
 
 // The session's report of the step that starts with the line before
 // marker, up to the next "[n] please show" prompt.

@@ -9,28 +9,15 @@
 
 #include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/corners_vnl.h"
+#include "tests/apps/cal-intrinsics/run_app.h"
 
 namespace calbench {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kApp = CALBENCH_BINARY_DIR "/apps/cal-intrinsics/cal-intrinsics";
 const std::string kReal = CALBENCH_REAL_DATA_DIR "/opencv-stereo-right";
-
-struct Result {
-  int status = -1;
-  std::string output;  // stdout + stderr
-};
-
-Result RunApp(const std::string& args, const fs::path& dir) {
-  const fs::path log = dir / "log.txt";
-  const std::string cmd = kApp + " " + args + " > " + log.string() + " 2>&1";
-  const int raw = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream s;
-  s << in.rdbuf();
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, s.str()};
-}
+using Result = apptest::AppResult;
+using apptest::RunApp;
 
 fs::path Fresh(const std::string& name) {
   const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_app" / name;
