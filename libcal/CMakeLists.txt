@@ -3,7 +3,7 @@
 
 calbench_module(cal_geometry
   SOURCES geometry/rigid_transform.cc geometry/plane.cc geometry/registration.cc
-          geometry/fit.cc
+          geometry/fit.cc geometry/homography.cc
   DEPS Eigen3::Eigen)
 
 # Each further folder adds itself here, e.g.

@@ -14,11 +14,6 @@
 
 namespace calbench {
 
-// Homography mapping target-plane (x, y) to pixels, by normalised DLT.
-// nullopt for fewer than 4 points or a degenerate configuration.
-std::optional<Eigen::Matrix3d> FitHomography(std::span<const Eigen::Vector2d> plane,
-                                             std::span<const Eigen::Vector2d> pixels);
-
 // Focal length (px) from homographies with the principal point fixed at the
 // imager centre and square pixels: Zhang's orthogonality and equal-norm
 // constraints on the first two rotation columns, solved for 1/f^2 by least
