@@ -80,7 +80,7 @@ double MeanMotion(const BoardDetection& a, const BoardDetection& b) {
 }
 
 std::optional<BoardDetection> Detect(const ImageU8& image, const CalibrationTarget& t) {
-  if (const auto* c = std::get_if<ChessboardSpec>(&t.spec)) return DetectChessboard(image, *c);
+  if (const auto* c = std::get_if<ChessboardSpec>(&t.spec)) return DetectChessboard(image, *c, {.quick_locator = true});
   return DetectAprilGrid(image, std::get<AprilGridSpec>(t.spec));
 }
 

@@ -5,6 +5,8 @@
 
 #include "libcal/camera/apriltag_api.h"
 #include "libcal/camera/opencv_api.h"
+#include "libcal/camera/saddle_refinement.h"
+#include "libcal/camera/tag_corners.h"
 
 namespace calbench {
 
@@ -38,9 +40,16 @@ std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid) {
   return out;
 }
 
-std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board) {
-  auto corners = FindChessboardCorners(image, board.cols, board.rows);
+std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board,
+                                              const ChessboardDetectOptions& options) {
+  // OpenCV locates and labels the corners; the symmetric refinement makes
+  // them accurate (~0.01 px on the ray-traced twin, where OpenCV's own
+  // sub-pixel corners are off by 0.04-0.18 px RMS on tilted boards).
+  std::optional<std::vector<Eigen::Vector2d>> corners;
+  if (options.quick_locator) corners = FindChessboardCornersQuick(image, board.cols, board.rows);
+  if (!corners) corners = FindChessboardCorners(image, board.cols, board.rows);
   if (!corners) return std::nullopt;
+  RefineChessboardSaddles(image, board.cols, board.rows, &*corners);
   BoardDetection d;
   d.imager = {image.width, image.height};
   d.pixels = std::move(*corners);
@@ -68,6 +77,14 @@ bool NearBorder(const std::array<Eigen::Vector2d, 4>& c, const ImageU8& image, d
   return false;
 }
 
+// The white gap outside a tag is the grid's spacing (the grid's margin is
+// at least as wide).
+TagCornerOptions EdgeOptions(const AprilGridSpec& grid) {
+  TagCornerOptions o;
+  o.gap_fraction = grid.spacing_ratio;
+  return o;
+}
+
 }  // namespace
 
 std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid,
@@ -89,7 +106,13 @@ std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilG
     // and the neighbouring corner square, which are each >= 1/8 of the edge.
     const int half_window = std::clamp(int(edge / 6), 2, 8);
     std::vector<Eigen::Vector2d> refined(tag.corners.begin(), tag.corners.end());
-    if (options.subpixel_saddles) RefineCorners(image, half_window, &refined);
+    if (options.subpixel_saddles) {
+      RefineCorners(image, half_window, &refined);
+    } else if (options.refine_edges) {
+      const std::optional<RefinedTagCorners> r = RefineTagCorners(image, tag.corners, EdgeOptions(grid));
+      if (!r) continue;  // a doubtful corner is worse than none
+      refined.assign(r->corners.begin(), r->corners.end());
+    }
     bool ok = true;
     for (std::size_t k = 0; k < 4; ++k) ok = ok && (refined[k] - tag.corners[k]).norm() < edge / 4;
     if (!ok) continue;

@@ -57,25 +57,40 @@ std::vector<Eigen::Vector3d> TargetPoints(const ChessboardSpec& board);
 // frame: origin at tag first_id's bottom-left corner, x right, y up.
 std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid);
 
-// Chessboard corners (findChessboardCornersSB, falling back to the classic
-// detector + cornerSubPix); all weights 1. nullopt if the whole board is
-// not found: a partial chessboard has no unambiguous corner labels.
-std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board);
+// Chessboard corners: found by OpenCV (findChessboardCornersSB, falling back
+// to the classic detector + cornerSubPix), then refined to the point of symmetry of
+// each saddle (saddle_refinement.h); all weights 1. nullopt if the whole
+// board is not found: a partial chessboard has no unambiguous corner
+// labels. With quick_locator, OpenCV's classic detector with its fast
+// check is tried first (tens of ms per frame against ~0.3 s for
+// findChessboardCornersSB): for live views and Monte Carlo runs. The
+// refined corners do not depend on which detector located them.
+struct ChessboardDetectOptions {
+  bool quick_locator = false;
+};
+std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board,
+                                              const ChessboardDetectOptions& options = {});
 
 // AprilGrid corners indexed by Kalibr corner id (grid.NumCorners()
 // entries), partial views allowed: corners of undetected tags get weight 0.
-// By default the corners are libapriltag's own (quads fitted to the
-// edge-refined tag border at full resolution): on a grid without corner
-// squares a tag corner is an L-corner, which cornerSubPix pulls towards
-// the black square under blur (measured on the ray-traced twin: 0.07-0.1 px
-// RMS unrefined, 0.2-0.3 px after cornerSubPix). For grids printed with
-// Kalibr's corner squares, where every tag corner is a saddle point,
-// subpixel_saddles refines with cornerSubPix in a window scaled to the
-// tag's size, dropping tags whose corners move by more than a quarter of
-// the tag edge. Tags with a corner within 3 px of the image border are
-// dropped (their quads fit a cut border). nullopt if no tag is found.
+// libapriltag finds and decodes the tags. On a grid without corner squares
+// a tag corner is an L-corner, which cornerSubPix pulls towards the black
+// square under blur, and libapriltag's own quad corners are biased under
+// blur and perspective; by default (refine_edges) every tag's corners are
+// therefore re-fitted from its four outer border edges (RefineTagCorners,
+// tag_corners.h), and a tag whose refinement fails or moves a corner by
+// more than 2 px is dropped. Measured on the ray-traced twin's 25-view
+// acceptance set: libapriltag 0.092 px RMS (worst tag 0.32 px), refined
+// 0.032 px (worst tag 0.13 px). For grids printed with Kalibr's corner
+// squares, where every tag corner is a saddle point (and the edge fit's
+// white gap is not white), subpixel_saddles refines with cornerSubPix in
+// a window scaled to the tag's size instead, dropping tags whose corners
+// move by more than a quarter of the tag edge. Tags with a corner within
+// 3 px of the image border are dropped (their quads fit a cut border).
+// nullopt if no tag is found.
 struct AprilGridDetectOptions {
   bool subpixel_saddles = false;
+  bool refine_edges = true;  // false: libapriltag's corners as they are
   double quad_decimate = 1.0;  // 2 is ~3x faster, ~0.02 px less accurate
 };
 std::optional<BoardDetection> DetectAprilGrid(const ImageU8& image, const AprilGridSpec& grid,

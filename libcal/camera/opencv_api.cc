@@ -61,8 +61,10 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8&
   const cv::Mat m = View(image);
   const cv::Size pattern(cols, rows);
   std::vector<cv::Point2f> corners;
-  if (cv::findChessboardCornersSB(m, pattern, corners,
-                                  cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY)) {
+  // No CALIB_CB_ACCURACY: its upsampled sub-pixel pass triples the cost
+  // (~0.9 s vs ~0.3 s per 1288 x 964 frame) and is superseded by the
+  // symmetric refinement that DetectChessboard applies to these corners.
+  if (cv::findChessboardCornersSB(m, pattern, corners, cv::CALIB_CB_EXHAUSTIVE)) {
     return ToEigen(corners);
   }
   corners.clear();

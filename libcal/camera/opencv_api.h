@@ -27,9 +27,10 @@ ImageU8 ReadImage(const std::string& path);
 void WriteImage(const std::string& path, const ImageU8& image);
 
 // Inner corners of a chessboard with cols x rows inner corners, in OpenCV's
-// order (row by row). Tries findChessboardCornersSB first (sub-pixel
-// accurate by itself), then findChessboardCorners + cornerSubPix.
-// nullopt if the board is not found.
+// order (row by row). Tries findChessboardCornersSB first (exhaustive
+// search, ~0.05-0.15 px on tilted boards), then findChessboardCorners +
+// cornerSubPix. Callers refine further with RefineChessboardSaddles
+// (saddle_refinement.h). nullopt if the board is not found.
 std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8& image,
                                                                   int cols, int rows);
 

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "libcal/camera/opencv_api.h"
+#include "libcal/camera/saddle_refinement.h"
 
 namespace calbench {
 namespace {
@@ -24,31 +25,14 @@ bool InsideConvex(const std::array<Eigen::Vector2d, 4>& q, const Eigen::Vector2d
   return true;
 }
 
-// Half the smallest spacing between grid neighbours, in px.
-double HalfSpacing(std::span<const Eigen::Vector2d> corners, int cols, int rows) {
-  double spacing = 1e18;
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) {
-      const Eigen::Vector2d& p = corners[std::size_t(r * cols + c)];
-      if (c + 1 < cols) spacing = std::min(spacing, (corners[std::size_t(r * cols + c + 1)] - p).norm());
-      if (r + 1 < rows) spacing = std::min(spacing, (corners[std::size_t((r + 1) * cols + c)] - p).norm());
-    }
-  return 0.5 * spacing;
-}
-
 }  // namespace
 
 std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
                                                              int rows, DetectionEffort effort) {
   auto corners = FindChessboardCornersQuick(image, cols, rows);
-  if (!corners) {
-    if (effort == DetectionEffort::kQuick) return std::nullopt;
-    return FindChessboardCorners(image, cols, rows);
-  }
-  // cornerSubPix's window must stay inside one square (the saddle point's
-  // neighbourhood) yet see enough edge pixels: ~40 % of the square.
-  const int half_window = std::clamp(int(0.8 * HalfSpacing(*corners, cols, rows)), 3, 15);
-  RefineCorners(image, half_window, &*corners);
+  if (!corners && effort == DetectionEffort::kThorough) corners = FindChessboardCorners(image, cols, rows);
+  if (!corners) return std::nullopt;
+  RefineChessboardSaddles(image, cols, rows, &*corners);
   return corners;
 }
 

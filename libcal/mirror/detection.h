@@ -30,8 +30,8 @@ RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirro
                                DetectionEffort effort = DetectionEffort::kQuick);
 
 // One board's corners in detector order: OpenCV's quick classic detector
-// refined by cornerSubPix with a window scaled to the squares; with
-// kThorough, the exhaustive FindChessboardCorners when that fails.
+// (with kThorough, the exhaustive FindChessboardCorners when that fails),
+// refined to each saddle's point of symmetry (RefineChessboardSaddles).
 std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
                                                              int rows, DetectionEffort effort);
 

@@ -1,14 +1,13 @@
-// The twin against ground truth: OpenCV's chessboard detector on rendered
-// images must land on the twin's true corner projections, for a mild, a
-// strongly distorted and a splined lens.
+// The twin against ground truth: calbench's chessboard detector (OpenCV's
+// corners refined by point symmetry) on rendered images must land on the
+// twin's true corner projections, for a mild, a strongly distorted and a
+// splined lens.
 //
-// What limits the agreement is findChessboardCornersSB itself, not the
-// render (sampling is exactly symmetric, rays are exact to < 1e-3 px, see
-// scene_test.cc): on a frontal pinhole view it is biased by ~+0.01 px in x
-// and y (0.022 px RMS); strong tilts raise it to ~0.05 px and a steep
-// brightness gradient across the corners (cos^4 vignetting of a wide lens)
-// to ~0.1 px. Supersampling beyond 4x4, edge resampling at 16x16 and blur
-// sigma 0..1.2 px change it by < 0.005 px.
+// OpenCV's findChessboardCornersSB alone is off by 0.02-0.1 px on the same
+// images (biased on tilted boards and under a brightness gradient), which
+// is what limited this check before the symmetric refinement. What is left
+// (0.008-0.016 px) is mostly the render's 4 x 4 supersampling of edges
+// that run along pixel rows or columns (saddle_refinement_test.cc).
 #include "rigs/camera/simulated_camera.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "libcal/camera/detection.h"
 #include "libcal/camera/opencv_api.h"
 #include "tests/rigs/camera/test_util.h"
 
@@ -74,36 +74,36 @@ Result DetectAndCompare(const LensModel& lens, const RigidTransform& T_camera_bo
   const ImageU8 image = cam.ApplySensor(irradiance, 7);
   const TrueCornerViews truth = cam.TrueCorners(0);
   for (const CornerView& v : truth.direct) EXPECT_TRUE(v.visible);
-  const auto found = FindChessboardCorners(image, kBoard.inner_cols, kBoard.inner_rows);
+  const auto found = DetectChessboard(image, {kBoard.inner_cols, kBoard.inner_rows, kBoard.square_mm});
   if (!found) return {};
-  return {test::OrderedRms(*found, test::Pixels(truth.direct)), true};
+  return {test::OrderedRms(found->pixels, test::Pixels(truth.direct)), true};
 }
 
-TEST(SimulatedCamera, NeedlePaperCameraCornersWithinFiveHundredthsOfAPixel) {
+TEST(SimulatedCamera, NeedlePaperCameraCornersWithinTwoHundredthsOfAPixel) {
   const RigidTransform T = test::BoardPose(kBoard, {20, 10, 620}, Deg(15), Deg(-20), Deg(5));
   double seconds = 0;
   const Result r = DetectAndCompare(NeedlePaperCamera(), T, {}, &seconds);
   ASSERT_TRUE(r.found);
   RecordProperty("render_s", std::to_string(seconds));
   std::printf("needle camera: rms %.4f px, render %.3f s\n", r.rms, seconds);
-  EXPECT_LT(r.rms, 0.05);
+  EXPECT_LT(r.rms, 0.02);
 }
 
-TEST(SimulatedCamera, StronglyDistortedOpencv8CornersWithinFiveHundredthsOfAPixel) {
+TEST(SimulatedCamera, StronglyDistortedOpencv8CornersWithinTwoHundredthsOfAPixel) {
   // Off-centre so the board reaches the strongly distorted field.
   const RigidTransform T = test::BoardPose(kBoard, {-60, 40, 450}, Deg(-10), Deg(15), Deg(-8));
   const Result r = DetectAndCompare(Opencv8Camera(), T, WideAngleOptions());
   ASSERT_TRUE(r.found);
   std::printf("opencv8 camera: rms %.4f px\n", r.rms);
-  EXPECT_LT(r.rms, 0.05);
+  EXPECT_LT(r.rms, 0.02);
 }
 
-TEST(SimulatedCamera, SplinedStereographicCornersWithinFiveHundredthsOfAPixel) {
+TEST(SimulatedCamera, SplinedStereographicCornersWithinTwoHundredthsOfAPixel) {
   const RigidTransform T = test::BoardPose(kBoard, {50, -30, 420}, Deg(25), Deg(15), Deg(10));
   const Result r = DetectAndCompare(SplinedCamera(), T, WideAngleOptions());
   ASSERT_TRUE(r.found);
   std::printf("splined camera: rms %.4f px\n", r.rms);
-  EXPECT_LT(r.rms, 0.05);
+  EXPECT_LT(r.rms, 0.02);
 }
 
 }  // namespace

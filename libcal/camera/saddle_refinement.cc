@@ -1,0 +1,241 @@
+#include "libcal/camera/saddle_refinement.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "libcal/geometry/homography.h"
+
+namespace calbench {
+namespace {
+
+// The image in 0..1, smoothed by a Gaussian: the blur keeps the symmetry,
+// and it makes edges smooth enough that bicubic interpolation of them is
+// exact to ~1e-3 of the contrast. Unsmoothed, an edge a few pixels from
+// the corner is interpolated with an error that depends on its sub-pixel
+// phase, which differs on the two sides of the corner: corners whose edges
+// run along a pixel row or column were off by up to 0.07 px.
+struct Smoothed {
+  int width = 0, height = 0;
+  std::vector<double> pixels;
+  double at(int x, int y) const { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
+};
+
+std::vector<double> GaussianKernel(double sigma) {
+  const int radius = std::max(1, int(std::ceil(3 * sigma)));
+  std::vector<double> k(std::size_t(2 * radius + 1));
+  double sum = 0;
+  for (int i = -radius; i <= radius; ++i) {
+    k[std::size_t(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
+    sum += k[std::size_t(i + radius)];
+  }
+  for (double& v : k) v /= sum;
+  return k;
+}
+
+// Separable Gaussian, edges clamped.
+Smoothed Smooth(const ImageU8& image, double sigma) {
+  const int w = image.width, h = image.height;
+  Smoothed out{w, h, std::vector<double>(image.pixels.size())};
+  if (sigma <= 0) {
+    for (std::size_t i = 0; i < image.pixels.size(); ++i) out.pixels[i] = image.pixels[i] / 255.0;
+    return out;
+  }
+  const std::vector<double> k = GaussianKernel(sigma);
+  const int r = int(k.size() / 2);
+  std::vector<double> rows(image.pixels.size());
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      double v = 0;
+      for (int i = -r; i <= r; ++i) v += k[std::size_t(i + r)] * image.at(std::clamp(x + i, 0, w - 1), y);
+      rows[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v / 255.0;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      double v = 0;
+      for (int i = -r; i <= r; ++i) {
+        v += k[std::size_t(i + r)] * rows[std::size_t(std::clamp(y + i, 0, h - 1)) * std::size_t(w) + std::size_t(x)];
+      }
+      out.pixels[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v;
+    }
+  }
+  return out;
+}
+
+// Intensity (0..1) and its gradient at a sub-pixel position, by Catmull-Rom
+// bicubic interpolation: smooth enough that Gauss-Newton steps do not
+// stall on the kinks of bilinear interpolation, and its small ringing is
+// itself point-symmetric.
+struct Sampled {
+  double value = 0;
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
+};
+
+std::array<double, 4> CubicWeights(double f) {
+  const double f2 = f * f, f3 = f2 * f;
+  return {0.5 * (-f3 + 2 * f2 - f), 0.5 * (3 * f3 - 5 * f2 + 2), 0.5 * (-3 * f3 + 4 * f2 + f),
+          0.5 * (f3 - f2)};
+}
+
+std::array<double, 4> CubicDerivativeWeights(double f) {
+  const double f2 = f * f;
+  return {0.5 * (-3 * f2 + 4 * f - 1), 0.5 * (9 * f2 - 10 * f), 0.5 * (-9 * f2 + 8 * f + 1),
+          0.5 * (3 * f2 - 2 * f)};
+}
+
+bool InsideForBicubic(const Smoothed& image, const Eigen::Vector2d& p) {
+  return p.x() >= 1 && p.y() >= 1 && p.x() < image.width - 2 && p.y() < image.height - 2;
+}
+
+Sampled SampleBicubic(const Smoothed& image, const Eigen::Vector2d& p) {
+  const int ix = int(std::floor(p.x())), iy = int(std::floor(p.y()));
+  const double fx = p.x() - ix, fy = p.y() - iy;
+  const auto wx = CubicWeights(fx), wy = CubicWeights(fy);
+  const auto dx = CubicDerivativeWeights(fx), dy = CubicDerivativeWeights(fy);
+  Sampled s;
+  for (int j = 0; j < 4; ++j) {
+    double row = 0, row_dx = 0;
+    for (int i = 0; i < 4; ++i) {
+      const double v = image.at(ix - 1 + i, iy - 1 + j);
+      row += wx[std::size_t(i)] * v;
+      row_dx += dx[std::size_t(i)] * v;
+    }
+    s.value += wy[std::size_t(j)] * row;
+    s.gradient.x() += wy[std::size_t(j)] * row_dx;
+    s.gradient.y() += dy[std::size_t(j)] * row;
+  }
+  return s;
+}
+
+// One symmetric pair: the pixel offsets (from the corner) of pattern points
+// s and -s, and the same offsets scaled to the window for the brightness
+// gradient term.
+struct SamplePair {
+  Eigen::Vector2d plus, minus;
+  Eigen::Vector2d plus_unit, minus_unit;
+};
+
+std::vector<SamplePair> WindowPairs(const Eigen::Matrix3d& H, const Eigen::Vector2d& centre,
+                                    const SaddleRefinementOptions& o) {
+  const double w = o.half_window_squares;
+  double extent = 0;
+  for (const Eigen::Vector2d& s : {Eigen::Vector2d(w, w), Eigen::Vector2d(-w, w),
+                                  Eigen::Vector2d(w, -w), Eigen::Vector2d(-w, -w)}) {
+    extent = std::max(extent, (ApplyHomography(H, s) - centre).norm());
+  }
+  const int n = std::clamp(int(std::ceil(2 * extent / o.sample_spacing_px)), 8, 64);
+  std::vector<SamplePair> pairs;
+  // Cell-centred n x n grid: point k mirrors to point n*n-1-k; each pair once.
+  for (int k = 0; k < n * n / 2; ++k) {
+    const Eigen::Vector2d s(-w + (k % n + 0.5) * 2 * w / n, -w + (k / n + 0.5) * 2 * w / n);
+    SamplePair p;
+    p.plus = ApplyHomography(H, s) - centre;
+    p.minus = ApplyHomography(H, -s) - centre;
+    p.plus_unit = p.plus / extent;
+    p.minus_unit = p.minus / extent;
+    pairs.push_back(p);
+  }
+  return pairs;
+}
+
+double SquareSizePx(const Eigen::Matrix3d& H, const Eigen::Vector2d& centre) {
+  return std::min((ApplyHomography(H, {1, 0}) - centre).norm(),
+                  (ApplyHomography(H, {0, 1}) - centre).norm());
+}
+
+std::optional<Eigen::Vector2d> RefineSaddleIn(const Smoothed& image,
+                                              const Eigen::Matrix3d& H_pixel_pattern,
+                                              const SaddleRefinementOptions& options) {
+  const Eigen::Vector2d start = ApplyHomography(H_pixel_pattern, Eigen::Vector2d::Zero());
+  const std::vector<SamplePair> pairs = WindowPairs(H_pixel_pattern, start, options);
+  // Unknowns: corner (x, y) and brightness gradient g, the image being
+  // modelled as symmetric(s) * (1 + g . unit offset).
+  Eigen::Vector2d corner = start, g = Eigen::Vector2d::Zero();
+  bool converged = false;
+  for (int it = 0; it < options.max_iterations && !converged; ++it) {
+    Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+    for (const SamplePair& p : pairs) {
+      const Eigen::Vector2d xp = corner + p.plus, xm = corner + p.minus;
+      if (!InsideForBicubic(image, xp) || !InsideForBicubic(image, xm)) return std::nullopt;
+      const Sampled ip = SampleBicubic(image, xp), im = SampleBicubic(image, xm);
+      const double wp = 1 - g.dot(p.plus_unit), wm = 1 - g.dot(p.minus_unit);
+      const double r = ip.value * wp - im.value * wm;
+      Eigen::Vector4d J;
+      J << ip.gradient * wp - im.gradient * wm, -ip.value * p.plus_unit + im.value * p.minus_unit;
+      JtJ += J * J.transpose();
+      Jtr += J * r;
+    }
+    JtJ.diagonal() *= 1 + 1e-9;  // guards an exactly singular system (flat window)
+    const Eigen::Vector4d step = -JtJ.ldlt().solve(Jtr);
+    if (!step.allFinite()) return std::nullopt;
+    Eigen::Vector2d dc = step.head<2>();
+    if (dc.norm() > 0.5) dc *= 0.5 / dc.norm();  // trust region: half a pixel per step
+    corner += dc;
+    g += step.tail<2>();
+    converged = dc.norm() < options.convergence_px;
+  }
+  if (!converged) return std::nullopt;
+  if ((corner - start).norm() > 0.25 * SquareSizePx(H_pixel_pattern, start)) return std::nullopt;
+  return corner;
+}
+
+// Homography from pattern offsets (squares, this corner at the origin) to
+// pixels, fitted to the corner and its up to 8 grid neighbours and shifted
+// so that the origin lands exactly on the corner's current position.
+std::optional<Eigen::Matrix3d> LocalHomography(const std::vector<Eigen::Vector2d>& corners,
+                                               int cols, int rows, int c, int r) {
+  std::vector<Eigen::Vector2d> plane, pixels;
+  for (int dr = -1; dr <= 1; ++dr) {
+    for (int dc = -1; dc <= 1; ++dc) {
+      if (c + dc < 0 || c + dc >= cols || r + dr < 0 || r + dr >= rows) continue;
+      plane.emplace_back(dc, dr);
+      pixels.push_back(corners[std::size_t((r + dr) * cols + c + dc)]);
+    }
+  }
+  auto H = FitHomography(plane, pixels);
+  if (!H) return std::nullopt;
+  const Eigen::Vector2d shift =
+      corners[std::size_t(r * cols + c)] - ApplyHomography(*H, Eigen::Vector2d::Zero());
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T.topRightCorner<2, 1>() = shift;
+  return T * *H;
+}
+
+}  // namespace
+
+std::optional<Eigen::Vector2d> RefineSaddle(const ImageU8& image,
+                                            const Eigen::Matrix3d& H_pixel_pattern,
+                                            const SaddleRefinementOptions& options) {
+  return RefineSaddleIn(Smooth(image, options.smoothing_sigma_px), H_pixel_pattern, options);
+}
+
+SaddleRefinementStats RefineChessboardSaddles(const ImageU8& image, int cols, int rows,
+                                              std::vector<Eigen::Vector2d>* corners,
+                                              const SaddleRefinementOptions& options) {
+  SaddleRefinementStats stats;
+  if (cols < 2 || rows < 2 || corners->size() != std::size_t(cols * rows)) return stats;
+  const Smoothed smoothed = Smooth(image, options.smoothing_sigma_px);
+  for (int pass = 0; pass < options.passes; ++pass) {
+    stats = {};
+    std::vector<Eigen::Vector2d> next = *corners;
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const auto H = LocalHomography(*corners, cols, rows, c, r);
+        const auto refined = H ? RefineSaddleIn(smoothed, *H, options) : std::nullopt;
+        if (refined) {
+          next[std::size_t(r * cols + c)] = *refined;
+          ++stats.refined;
+        } else {
+          ++stats.kept;
+        }
+      }
+    }
+    *corners = std::move(next);
+  }
+  return stats;
+}
+
+}  // namespace calbench
