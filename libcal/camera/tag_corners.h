@@ -58,7 +58,8 @@ struct TagCornerOptions {
   // min_corner_guard_px, from the adjacent outer edges: near the corner
   // the other edge's blur darkens the white side (by 0.1 % at 3 sigma).
   // Every pixel kept nearer the corner shortens the extrapolation to it:
-  // on the acceptance set a 3 px floor gave 0.035 px RMS, 2 px 0.032 px.
+  // on the acceptance set a 3 px floor gave 0.035 px RMS, 2 px 0.032 px
+  // (rendered with 4 x 4 point samples per pixel).
   double corner_guard_sigmas = 3.0;
   double min_corner_guard_px = 2.0;
   // Blur assumed before the first fit (px), which places the first band;
@@ -69,9 +70,9 @@ struct TagCornerOptions {
   // edge the distortion's sagitta is a few hundredths of a pixel (0.03 px
   // for a 40 px edge 600 px off-centre through the needle paper's lens,
   // k1 = -0.23), while the fitted curvature, extrapolated to the corners
-  // past the guards, picks up the pixel-grid's periodic edge error: on the
-  // 25-view acceptance set curved fits of all edges gave 0.053 px RMS,
-  // straight ones 0.037 px.
+  // past the guards, amplifies noise and the pixel grid's small periodic
+  // edge errors. Measured on the 25-view acceptance set (tags 26-140 px):
+  // edges >= 80 px curved 0.029 px RMS, >= 30 px 0.036 px, none 0.033 px.
   bool fit_curvature = true;
   double min_curved_edge_px = 80;
   // A refined corner further than this from libapriltag's (px) means the

@@ -103,8 +103,12 @@ void Print(const char* label, const Score& s) {
 // places the edge to ~0.035 px, and the ~15-40 px of fitted edge to
 // ~0.01 px; extrapolated to the corner and shared by two edges, ~0.01-
 // 0.02 px per corner coordinate. Over ~30 tags (120 corners) the mean of
-// an unbiased estimate stays within ~0.005 px; a bias of the kind
-// libapriltag shows (0.1-0.3 px on the worst tags) would be far outside.
+// an unbiased estimate stays within ~0.005 px; the tolerances allow 2-3x
+// that for the rendering's residual edge error (1/32 px steps), while a
+// bias of the kind libapriltag shows (0.1-0.3 px on the worst tags) would
+// be far outside. Measured: undistorted 0.015 px RMS, worst tag 0.024 px,
+// mean error < 0.001 px; distorted 0.017 px, 0.039 px, 0.003 px (straight
+// fits there: 0.087 px RMS, worst tag 0.16 px).
 TEST(TagCorners, UnbiasedAtStrongTiltAndBlurUndistorted) {
   std::vector<Rendered> views;
   int seed = 1;
