@@ -80,14 +80,14 @@ std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const Chess
 // therefore re-fitted from its four outer border edges (RefineTagCorners,
 // tag_corners.h), and a tag whose refinement fails or moves a corner by
 // more than 2 px is dropped. Measured on the ray-traced twin's 25-view
-// acceptance set: libapriltag 0.092 px RMS (worst tag 0.32 px), refined
-// 0.032 px (worst tag 0.13 px). For grids printed with Kalibr's corner
-// squares, where every tag corner is a saddle point (and the edge fit's
-// white gap is not white), subpixel_saddles refines with cornerSubPix in
-// a window scaled to the tag's size instead, dropping tags whose corners
-// move by more than a quarter of the tag edge. Tags with a corner within
-// 3 px of the image border are dropped (their quads fit a cut border).
-// nullopt if no tag is found.
+// acceptance set: libapriltag 0.093 px RMS (worst tag 0.31 px), refined
+// 0.029 px (worst tag 0.095 px), 679 of 688 tags kept. For grids printed
+// with Kalibr's corner squares, where every tag corner is a saddle point
+// (and the edge fit's white gap is not white), subpixel_saddles refines
+// with cornerSubPix in a window scaled to the tag's size instead,
+// dropping tags whose corners move by more than a quarter of the tag edge.
+// Tags with a corner within 3 px of the image border are dropped (their
+// quads fit a cut border). nullopt if no tag is found.
 struct AprilGridDetectOptions {
   bool subpixel_saddles = false;
   bool refine_edges = true;  // false: libapriltag's corners as they are
