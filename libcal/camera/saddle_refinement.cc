@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 
 #include "libcal/geometry/homography.h"
 
@@ -117,54 +118,69 @@ struct SamplePair {
   Eigen::Vector2d plus_unit, minus_unit;
 };
 
-std::vector<SamplePair> WindowPairs(const Eigen::Matrix3d& H, const Eigen::Vector2d& centre,
-                                    const SaddleRefinementOptions& o) {
+// Pattern offset (squares, from the corner) -> pixel.
+using PatternToPixel = std::function<Eigen::Vector2d(const Eigen::Vector2d&)>;
+
+struct Window {
+  std::vector<SamplePair> pairs;
+  double extent_px = 1;  // largest corner-to-window-corner distance
+};
+
+Window WindowPairs(const PatternToPixel& map, const Eigen::Vector2d& centre,
+                   const SaddleRefinementOptions& o) {
   const double w = o.half_window_squares;
   double extent = 0;
   for (const Eigen::Vector2d& s : {Eigen::Vector2d(w, w), Eigen::Vector2d(-w, w),
                                   Eigen::Vector2d(w, -w), Eigen::Vector2d(-w, -w)}) {
-    extent = std::max(extent, (ApplyHomography(H, s) - centre).norm());
+    extent = std::max(extent, (map(s) - centre).norm());
   }
   const int n = std::clamp(int(std::ceil(2 * extent / o.sample_spacing_px)), 8, 64);
-  std::vector<SamplePair> pairs;
+  Window window;
+  window.extent_px = extent;
   // Cell-centred n x n grid: point k mirrors to point n*n-1-k; each pair once.
   for (int k = 0; k < n * n / 2; ++k) {
     const Eigen::Vector2d s(-w + (k % n + 0.5) * 2 * w / n, -w + (k / n + 0.5) * 2 * w / n);
     SamplePair p;
-    p.plus = ApplyHomography(H, s) - centre;
-    p.minus = ApplyHomography(H, -s) - centre;
+    p.plus = map(s) - centre;
+    p.minus = map(-s) - centre;
     p.plus_unit = p.plus / extent;
     p.minus_unit = p.minus / extent;
-    pairs.push_back(p);
+    window.pairs.push_back(p);
   }
-  return pairs;
+  return window;
 }
 
-double SquareSizePx(const Eigen::Matrix3d& H, const Eigen::Vector2d& centre) {
-  return std::min((ApplyHomography(H, {1, 0}) - centre).norm(),
-                  (ApplyHomography(H, {0, 1}) - centre).norm());
+double SquareSizePx(const PatternToPixel& map, const Eigen::Vector2d& centre) {
+  return std::min((map({1, 0}) - centre).norm(), (map({0, 1}) - centre).norm());
 }
 
-std::optional<Eigen::Vector2d> RefineSaddleIn(const Smoothed& image,
-                                              const Eigen::Matrix3d& H_pixel_pattern,
+std::optional<Eigen::Vector2d> RefineSaddleIn(const Smoothed& image, const PatternToPixel& map,
                                               const SaddleRefinementOptions& options) {
-  const Eigen::Vector2d start = ApplyHomography(H_pixel_pattern, Eigen::Vector2d::Zero());
-  const std::vector<SamplePair> pairs = WindowPairs(H_pixel_pattern, start, options);
+  const Eigen::Vector2d start = map(Eigen::Vector2d::Zero());
+  const Window window = WindowPairs(map, start, options);
   // Unknowns: corner (x, y) and brightness gradient g, the image being
-  // modelled as symmetric(s) * (1 + g . unit offset).
+  // modelled as gain * symmetric, gain = 1 + g . (offset / extent). Our
+  // own Gaussian smoothing S of such an image is exactly
+  // gain * (S * symmetric) + sigma^2 grad(gain) . grad(S * symmetric)
+  // for a linear gain: that second, odd term would shift the corner along
+  // the gradient by sigma^2 |grad gain| (~0.002 px under cos^4
+  // vignetting, the same for every view: it biased k1..k3 by 2.5 sigma),
+  // so it is taken out with the same g.
+  const double smoothing_term = options.smoothing_sigma_px * options.smoothing_sigma_px / window.extent_px;
   Eigen::Vector2d corner = start, g = Eigen::Vector2d::Zero();
   bool converged = false;
   for (int it = 0; it < options.max_iterations && !converged; ++it) {
     Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
     Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
-    for (const SamplePair& p : pairs) {
+    for (const SamplePair& p : window.pairs) {
       const Eigen::Vector2d xp = corner + p.plus, xm = corner + p.minus;
       if (!InsideForBicubic(image, xp) || !InsideForBicubic(image, xm)) return std::nullopt;
       const Sampled ip = SampleBicubic(image, xp), im = SampleBicubic(image, xm);
       const double wp = 1 - g.dot(p.plus_unit), wm = 1 - g.dot(p.minus_unit);
-      const double r = ip.value * wp - im.value * wm;
+      const double r = ip.value * wp - im.value * wm - smoothing_term * g.dot(ip.gradient - im.gradient);
       Eigen::Vector4d J;
-      J << ip.gradient * wp - im.gradient * wm, -ip.value * p.plus_unit + im.value * p.minus_unit;
+      J << ip.gradient * wp - im.gradient * wm,
+          -ip.value * p.plus_unit + im.value * p.minus_unit - smoothing_term * (ip.gradient - im.gradient);
       JtJ += J * J.transpose();
       Jtr += J * r;
     }
@@ -178,30 +194,39 @@ std::optional<Eigen::Vector2d> RefineSaddleIn(const Smoothed& image,
     converged = dc.norm() < options.convergence_px;
   }
   if (!converged) return std::nullopt;
-  if ((corner - start).norm() > 0.25 * SquareSizePx(H_pixel_pattern, start)) return std::nullopt;
+  if ((corner - start).norm() > 0.25 * SquareSizePx(map, start)) return std::nullopt;
   return corner;
 }
 
-// Homography from pattern offsets (squares, this corner at the origin) to
-// pixels, fitted to the corner and its up to 8 grid neighbours and shifted
-// so that the origin lands exactly on the corner's current position.
-std::optional<Eigen::Matrix3d> LocalHomography(const std::vector<Eigen::Vector2d>& corners,
-                                               int cols, int rows, int c, int r) {
-  std::vector<Eigen::Vector2d> plane, pixels;
-  for (int dr = -1; dr <= 1; ++dr) {
-    for (int dc = -1; dc <= 1; ++dc) {
-      if (c + dc < 0 || c + dc >= cols || r + dr < 0 || r + dr >= rows) continue;
-      plane.emplace_back(dc, dr);
-      pixels.push_back(corners[std::size_t((r + dr) * cols + c + dc)]);
+// Quadratic map from pattern offsets (squares, this corner at the origin)
+// to pixels, fitted by least squares to the 3 x 3 block of grid corners
+// nearest to this one (centred on it away from the board's edge) and
+// shifted so that the origin lands exactly on the corner's current
+// position. Second order matters: lens distortion bends the grid, and a
+// homography leaves that curvature, an even term that displaces the
+// mirrored samples alike on both sides and so shifts the corner radially
+// (over 20 simulated sessions it biased k1..k3 by ~2.5 sigma).
+std::optional<PatternToPixel> LocalMap(const std::vector<Eigen::Vector2d>& corners, int cols,
+                                       int rows, int c, int r) {
+  if (cols < 3 || rows < 3) return std::nullopt;
+  const int c0 = std::clamp(c - 1, 0, cols - 3), r0 = std::clamp(r - 1, 0, rows - 3);
+  Eigen::Matrix<double, 9, 6> B;
+  Eigen::Matrix<double, 9, 2> P;
+  int n = 0;
+  for (int rr = r0; rr < r0 + 3; ++rr) {
+    for (int cc = c0; cc < c0 + 3; ++cc, ++n) {
+      const double u = cc - c, v = rr - r;
+      B.row(n) << 1, u, v, u * u, u * v, v * v;
+      P.row(n) = corners[std::size_t(rr * cols + cc)].transpose();
     }
   }
-  auto H = FitHomography(plane, pixels);
-  if (!H) return std::nullopt;
-  const Eigen::Vector2d shift =
-      corners[std::size_t(r * cols + c)] - ApplyHomography(*H, Eigen::Vector2d::Zero());
-  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
-  T.topRightCorner<2, 1>() = shift;
-  return T * *H;
+  Eigen::Matrix<double, 6, 2> C = B.colPivHouseholderQr().solve(P);
+  C.row(0) = corners[std::size_t(r * cols + c)].transpose();
+  return [C](const Eigen::Vector2d& s) -> Eigen::Vector2d {
+    Eigen::Matrix<double, 1, 6> b;
+    b << 1, s.x(), s.y(), s.x() * s.x(), s.x() * s.y(), s.y() * s.y();
+    return (b * C).transpose();
+  };
 }
 
 }  // namespace
@@ -209,7 +234,10 @@ std::optional<Eigen::Matrix3d> LocalHomography(const std::vector<Eigen::Vector2d
 std::optional<Eigen::Vector2d> RefineSaddle(const ImageU8& image,
                                             const Eigen::Matrix3d& H_pixel_pattern,
                                             const SaddleRefinementOptions& options) {
-  return RefineSaddleIn(Smooth(image, options.smoothing_sigma_px), H_pixel_pattern, options);
+  const PatternToPixel map = [&H_pixel_pattern](const Eigen::Vector2d& s) {
+    return ApplyHomography(H_pixel_pattern, s);
+  };
+  return RefineSaddleIn(Smooth(image, options.smoothing_sigma_px), map, options);
 }
 
 SaddleRefinementStats RefineChessboardSaddles(const ImageU8& image, int cols, int rows,
@@ -223,8 +251,8 @@ SaddleRefinementStats RefineChessboardSaddles(const ImageU8& image, int cols, in
     std::vector<Eigen::Vector2d> next = *corners;
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < cols; ++c) {
-        const auto H = LocalHomography(*corners, cols, rows, c, r);
-        const auto refined = H ? RefineSaddleIn(smoothed, *H, options) : std::nullopt;
+        const auto map = LocalMap(*corners, cols, rows, c, r);
+        const auto refined = map ? RefineSaddleIn(smoothed, *map, options) : std::nullopt;
         if (refined) {
           next[std::size_t(r * cols + c)] = *refined;
           ++stats.refined;

@@ -11,8 +11,8 @@
 // unlike cornerSubPix (orthogonality of gradients in a pixel window) it is
 // not pulled off the corner by perspective, blur or lens distortion.
 //
-// Here the local perspective is a homography fitted to the corner's grid
-// neighbours, the unknowns are the corner position and a linear brightness
+// Here the local perspective and lens distortion are a quadratic map fitted
+// to the corner's grid neighbours, the unknowns are the corner position and a linear brightness
 // gradient across the window (vignetting, uneven light: without it a
 // brightness slope along one edge shifts the corner across the other),
 // solved by Gauss-Newton on bicubic-interpolated intensities.
@@ -58,8 +58,10 @@ struct SaddleRefinementStats {
   int kept = 0;     // corners left where they were (RefineSaddle failed)
 };
 
-// Refines the corners of a cols x rows grid (row by row, OpenCV's order) in
-// place. Corners that cannot be refined keep their input position.
+// Refines the corners of a cols x rows grid (row by row, OpenCV's order,
+// cols and rows >= 3) in place, each with the quadratic map of its nearest
+// 3 x 3 block of corners. Corners that cannot be refined keep their input
+// position.
 SaddleRefinementStats RefineChessboardSaddles(const ImageU8& image, int cols, int rows,
                                               std::vector<Eigen::Vector2d>* corners,
                                               const SaddleRefinementOptions& options = {});
