@@ -43,13 +43,14 @@ struct Args {
   std::string lensmodel = "LENSMODEL_OPENCV5";
   std::string solver = "mrcal";
   double focal = 0;
-  bool no_outliers = false, no_warp = false, cross_check = false, force = false;
+  bool no_outliers = false, no_warp = false, no_regularization = false, cross_check = false, force = false;
   std::string out, cameramodel, opencv_yaml, ros_yaml, write_corners;
   int grid_cols = 32, grid_rows = 24;
   std::string bench;
   double bench_target_px = 0.15;
   bool bench_mistakes = false;
   double distance_mm = 0;
+  double valid_threshold_px = 0;  // 0: mrcal's default, 1 x the observation sigma
 };
 
 class UsageError : public std::runtime_error {
@@ -178,6 +179,7 @@ IntrinsicsOptions SolveOptions(const Args& a) {
   o.focal_seed_px = a.focal;
   o.reject_outliers = !a.no_outliers;
   o.solve_board_warp = !a.no_warp;
+  o.regularization = !a.no_regularization;
   return o;
 }
 
@@ -206,6 +208,12 @@ void PrintSolution(const IntrinsicsProblem& p, const IntrinsicsSolution& s) {
     else fmt::print("  {:>6} = {:.6g} +- {:.3g}\n", label, s.model.intrinsics()[i], sigma[i]);
   }
   if (s.solver == "mrcal") fmt::print("board warp: {:.4f} {:.4f} mm\n", s.board_warp.x(), s.board_warp.y());
+  if (s.solver == "mrcal" && s.regularized && s.sigma_px < 0.1) {
+    fmt::print("note: observation sigma {:.3f} px: mrcal's regularisation (scaled for ~1 px corners) "
+               "biases a calibration this precise beyond its reported sigma; rerun with "
+               "--skip-regularization\n",
+               s.sigma_px);
+  }
 }
 
 double Fraction(const std::vector<std::uint8_t>& v) {
@@ -214,7 +222,7 @@ double Fraction(const std::vector<std::uint8_t>& v) {
 
 nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a) {
   const UncertaintyOptions u{a.distance_mm, UncertaintyMethod::kMeanFrames};
-  const UncertaintyMap m = ComputeUncertaintyMap(s, a.grid_cols, a.grid_rows, 0, u);
+  const UncertaintyMap m = ComputeUncertaintyMap(s, a.grid_cols, a.grid_rows, a.valid_threshold_px, u);
   std::vector<double> sorted = m.sigma_px;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2];
@@ -379,7 +387,7 @@ int Run(const Args& a, int argc, char** argv) {
                                                    : SolveIntrinsicsOpenCv(problem, options);
   PrintSolution(problem, s);
   CalibrationDocument doc = MakeDocument(problem, s, target_id, inputs, argc, argv);
-  doc.results = {{"solver", s.solver}, {"views_used", s.used_views.size()},
+  doc.results = {{"solver", s.solver}, {"regularized", s.regularized}, {"views_used", s.used_views.size()},
                  {"outliers", s.num_outliers}, {"board_warp_mm", {s.board_warp.x(), s.board_warp.y()}}};
   if (s.solver == "mrcal") {
     doc.results["uncertainty"] = ReportUncertainty(s, a);
@@ -407,8 +415,14 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--focal", a.focal, "focal-length seed, px (default: from homographies)");
   app.add_flag("--skip-outlier-rejection", a.no_outliers, "keep every corner");
   app.add_flag("--skip-calobject-warp-solve", a.no_warp, "assume a flat target");
+  app.add_flag("--skip-regularization", a.no_regularization,
+               "finish the solve without mrcal's regularisation (unbiased; recommended when the "
+               "corners are better than ~0.1 px)");
   app.add_flag("--cross-check", a.cross_check, "also solve even/odd halves and compare");
   app.add_option("--uncertainty-distance", a.distance_mm, "mm; 0 = infinity")->capture_default_str();
+  app.add_option("--valid-region-threshold", a.valid_threshold_px,
+                 "valid-intrinsics region: projection sigma below this, px (default: mrcal's, 1 x the "
+                 "observation sigma)");
   app.add_option("--bench", a.bench, "guided bench session with a camera device: 'sim' = simulated twin");
   app.add_option("--bench-target", a.bench_target_px, "bench: stop at this centre uncertainty, px")->capture_default_str();
   app.add_flag("--bench-sim-mistakes", a.bench_mistakes,

@@ -41,7 +41,14 @@ struct IntrinsicsOptions {
   double focal_seed_px = 0;
   bool reject_outliers = true;    // mrcal's do_apply_outlier_rejection
   bool solve_board_warp = true;   // mrcal's calobject_warp in the final pass
-  bool regularization = true;     // mrcal's distortion/centre regularisation
+  // mrcal's distortion/centre regularisation in the final pass (as
+  // mrcal-calibrate-cameras; false = its --skip-regularization). mrcal 2.2
+  // scales it for ~1 px of corner noise: with corners good to ~0.01 px it
+  // pulls the distortions towards 0 and the centre towards the imager's
+  // by several sigma (measured on the ray-traced twin: k1..k3 ~2.5 sigma
+  // over 20 sessions, an AprilGrid's cx by 3 px), a bias the reported
+  // uncertainty does not contain.
+  bool regularization = true;
   // Views needed after dropping those with too few corners.
   int min_views = 3;
   // A view needs at least this many valid corners to be used (mrcal: > 3).
@@ -76,6 +83,7 @@ struct IntrinsicsSolution {
   Eigen::MatrixXd IntrinsicsCovariance() const;
   std::vector<double> IntrinsicsSigma() const;
   std::string solver;  // "mrcal" or "opencv"
+  bool regularized = false;  // mrcal's regularisation in the final pass
 };
 
 // Views with at least min_corners_per_view valid corners; throws

@@ -313,14 +313,19 @@ IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
   st.intrinsics = ExpandIntrinsics({st.intrinsics.begin(), st.intrinsics.begin() + 4},
                                    options.lensmodel);
   const bool core_free = final_model.type != MRCAL_LENSMODEL_SPLINED_STEREOGRAPHIC;
-  Optimize(&st, Selections(core_free, true, false, options.reject_outliers, options.regularization),
+  Optimize(&st, Selections(core_free, true, false, options.reject_outliers, true), &x);
+  Optimize(&st, Selections(core_free, true, options.solve_board_warp, options.reject_outliers, true),
            &x);
+  // Without regularisation the solve is steered by it up to here and then
+  // finished without it, as mrcal-calibrate-cameras --skip-regularization
+  // does (a regularisation-free start lets the distortions wander).
   const mrcal_problem_selections_t last = Selections(
       core_free, true, options.solve_board_warp, options.reject_outliers, options.regularization);
-  Optimize(&st, last, &x);
+  if (!options.regularization) Optimize(&st, last, &x);
 
   IntrinsicsSolution sol;
   sol.solver = "mrcal";
+  sol.regularized = options.regularization;
   sol.model = LensModel(options.lensmodel, st.intrinsics, problem.imager);
   sol.used_views = views;
   for (const auto& p : st.frames) sol.T_camera_target.push_back(FromPose(p));
