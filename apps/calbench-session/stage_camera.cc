@@ -1,6 +1,7 @@
 // Stage 1: camera intrinsics session. Renders a calibration set of the
 // needle paper's camera looking at the 10x7 30 mm board, writes the images
 // and the ground truth (true model, true board poses, true corner pixels).
+#include <algorithm>
 #include <fstream>
 
 #include "apps/calbench-session/session.h"
@@ -39,6 +40,10 @@ std::string Fixed(double v, int digits) {
   return buf;
 }
 
+// The valid-intrinsics region asked of cal-intrinsics: where 3 sigma of the
+// projection stays under 0.1 px.
+constexpr double kValidRegionSigmaPx = 0.1 / 3;
+
 // Runs cal-intrinsics on the rendered images and scores its document
 // against the true lens model.
 void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
@@ -50,7 +55,9 @@ void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
        "--images", (dir / "images").string(), "--lensmodel", truth.name(), "-o",
        doc_path.string(), "--cameramodel", (dir / "camera.cameramodel").string(),
        "--opencv-yaml", (dir / "camera-opencv.yaml").string(), "--ros-yaml",
-       (dir / "camera-ros.yaml").string(), "--cross-check"},
+       (dir / "camera-ros.yaml").string(), "--cross-check", "--skip-regularization",
+       "--valid-region-threshold",
+       std::to_string(kValidRegionSigmaPx)},
       dir / "cal-intrinsics.log");
   result->files.push_back(run.log);
   if (run.exit_code != 0) {
@@ -95,10 +102,23 @@ void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
                           Fixed(diff.rms_px, 3) + " px, max " + Fixed(diff.max_px, 3) + " px; " +
                           Fixed(100 * fraction, 1) +
                           " % of the imager within 3 sigma of the reported uncertainty");
+  // Over the valid region (reported sigma < 0.1 / 3 px) the projection
+  // difference must be below 0.1 px: a 3-sigma claim there.
+  std::vector<std::uint8_t> valid(sigma.size());
+  for (std::size_t i = 0; i < sigma.size(); ++i) valid[i] = sigma[i] < kValidRegionSigmaPx;
+  const double valid_fraction =
+      double(std::count(valid.begin(), valid.end(), 1)) / double(std::max<std::size_t>(1, valid.size()));
+  const ProjectionDiff in_region = CompareProjections(truth, solved, cols, rows, valid, 0, true);
+  result->numbers["valid_region_fraction"] = valid_fraction;
+  result->numbers["valid_region_diff_max_px"] = in_region.max_px;
+  result->lines.push_back("valid region (projection sigma < " + Fixed(kValidRegionSigmaPx, 3) + " px): " +
+                          Fixed(100 * valid_fraction, 1) + " % of the imager, projection difference there max " +
+                          Fixed(in_region.max_px, 3) + " px (goal < 0.1 px)");
   // The solved lens must be as good as it claims: its error within 3 sigma
   // of its own projection uncertainty (99.7 % for Gaussian errors; 99 %
-  // leaves room for a few grid cells).
-  result->ok = fraction >= 0.99;
+  // leaves room for a few grid cells), and under 0.1 px where it claims
+  // 0.033 px.
+  result->ok = fraction >= 0.99 && valid_fraction > 0 && in_region.max_px < 0.1;
 }
 
 }  // namespace

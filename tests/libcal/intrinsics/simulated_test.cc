@@ -8,9 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <thread>
 
 #include "libcal/camera/apriltag_api.h"
 #include "libcal/camera/opencv_api.h"
+#include "libcal/camera/tag_corners.h"
 #include "libcal/intrinsics/mrcal_solver.h"
 #include "libcal/intrinsics/uncertainty.h"
 #include "rigs/camera/pose_generator.h"
@@ -53,6 +55,14 @@ const Rendered& Chessboards() {
 // few tags when Kalibr's corner squares touch the tag corners).
 AprilGridPattern Grid() { return AprilGridPattern{}; }
 
+// Edge pixels resampled 16 x 16 (RenderOptions::edge_samples_per_axis):
+// a tag's L-corners are extrapolated from its edges, so the sampler's
+// error in an edge's drawn position reaches the corners, and no detector
+// can recover it (a camera's pixels integrate area exactly). Measured with
+// 4 x 4 samples alone: on the regular 4 x 4 grid a near-axis-aligned edge
+// moved in quarter-pixel steps (a +-10 grey-level sawtooth in the edge
+// fits' residuals) and single corners were off by 0.2 px (7 tags >= 0.1
+// px); with the n-rooks 4 x 4 pattern the worst tag was 0.1003 px.
 const Rendered& AprilGrids() {
   static const Rendered r = [] {
     PoseGeneratorOptions o;
@@ -60,7 +70,18 @@ const Rendered& AprilGrids() {
     o.seed = 11;
     o.require_full_view = false;  // a third partly outside the image
     o.view_from_plus_z = true;    // Kalibr's front face: tags read correctly
-    return Render(Grid(), o);
+    RenderOptions ro;
+    ro.edge_samples_per_axis = 16;
+    SimulatedCamera cam("sim", NeedlePaperCamera(), ro);
+    Rendered out;
+    for (const RigidTransform& T : GeneratePoses(cam.model(), Grid(), o)) {
+      Scene scene;
+      scene.AddTarget(Grid(), T);
+      cam.SetScene(scene);
+      out.irradiance.push_back(cam.RenderIrradiance());
+      out.truth.push_back(cam.TrueCorners(0));
+    }
+    return out;
   }();
   return r;
 }
@@ -78,19 +99,41 @@ IntrinsicsProblem Detect(const Rendered& r, const CalibrationTarget& target, std
   return p;
 }
 
-// The same views under another noise seed, corners re-found by
-// cornerSubPix from the first seed's detections: the full chessboard
-// detector costs ~1 s per 1288 x 964 view, 20 seeds x 25 views of it would
-// not fit the test budget, and the uncertainty check needs only corners
-// with the noise of each seed and a consistent detector.
-IntrinsicsProblem Redetect(const Rendered& r, const IntrinsicsProblem& first, std::uint64_t seed) {
+// One simulated calibration session per seed: its own 25 poses (the pose
+// generator's seed) and its own sensor noise. A fresh set of poses makes
+// every error of the session random, including the corners' systematic
+// errors (renderer aliasing, ~0.01 px): with the same poses in every seed
+// they would repeat identically and only the sensor noise would spread.
+IntrinsicsProblem SimulatedSession(const CalibrationTarget& target, std::uint64_t seed) {
+  const ChessboardPattern board{10, 7, 30, 30};
   SimulatedCamera cam("sim", NeedlePaperCamera());
-  IntrinsicsProblem p = first;
-  for (auto& view : p.views) {
-    const auto v = std::size_t(std::stoi(view.name.substr(4)));
-    RefineCorners(cam.ApplySensor(r.irradiance[v], seed * 1000 + v), 5, &view.detection.pixels);
+  PoseGeneratorOptions o;
+  o.num_poses = kViews;
+  o.seed = seed;
+  IntrinsicsProblem p{target, cam.imager(), {}};
+  const std::vector<RigidTransform> poses = GeneratePoses(cam.model(), board, o);
+  for (std::size_t v = 0; v < poses.size(); ++v) {
+    Scene scene;
+    scene.AddTarget(board, poses[v]);
+    cam.SetScene(scene);
+    const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), seed * 1000 + v);
+    const auto d = DetectChessboard(image, std::get<ChessboardSpec>(target.spec), {.quick_locator = true});
+    if (d) p.views.push_back({"view" + std::to_string(v), *d});
   }
   return p;
+}
+
+// Sessions for seeds first, first + 1, ..., rendered and detected on two
+// threads (the renderer dominates: ~0.4 s per view).
+std::vector<IntrinsicsProblem> SimulatedSessions(const CalibrationTarget& target, std::uint64_t first, int count) {
+  std::vector<IntrinsicsProblem> out(std::size_t(count), IntrinsicsProblem{target, {}, {}});
+  const auto work = [&](int start) {
+    for (int k = start; k < count; k += 2) out[std::size_t(k)] = SimulatedSession(target, first + std::uint64_t(k));
+  };
+  std::thread other(work, 1);
+  work(0);
+  other.join();
+  return out;
 }
 
 void ExpectWithin3Sigma(const IntrinsicsSolution& s) {
@@ -103,60 +146,78 @@ void ExpectWithin3Sigma(const IntrinsicsSolution& s) {
   }
 }
 
+// Solved as mrcal-calibrate-cameras --skip-regularization: with corners
+// good to ~0.01 px mrcal 2.2's regularisation (scaled for ~1 px) biases
+// k1..k3 by ~2.5 sigma and cx, cy by 1-2 sigma towards the imager centre,
+// the same in every session (see IntrinsicsOptions::regularization).
 TEST(SimulatedChessboard, WithinUncertaintyAndSpreadMatchesSigma) {
   const CalibrationTarget target = MakeTarget(ChessboardSpec{10, 7, 30});
   IntrinsicsOptions o;
+  o.regularization = false;
   constexpr int kSeeds = 20;
-  std::vector<std::vector<double>> estimates(4), sigmas(4);
+  std::vector<std::vector<double>> estimates(NeedlePaperCamera().intrinsics().size()),
+      sigmas(estimates.size());
   const IntrinsicsProblem first = Detect(Chessboards(), target, 1);
   ASSERT_GE(first.views.size(), 20u);
   {
     const IntrinsicsSolution s = SolveIntrinsicsMrcal(first, o);
     ExpectWithin3Sigma(s);
-    // mrcal's 1-sigma region is empty here (the centre's sigma, ~0.11 px,
-    // is several times the observation sigma at this geometry), and a
-    // difference to the truth below 0.1 px cannot be expected where the
-    // solve itself is only known to ~0.1 px. Checked instead: over the
-    // better-determined part of the image (sigma below 1.5 x the centre's),
-    // with the implied rotation fitted out as mrcal-show-projection-diff
-    // does, the difference to the truth is within 3 sigma in every cell.
-    const UncertaintyMap map = ComputeUncertaintyMap(s, 32, 24, 0);
-    std::vector<std::uint8_t> region(map.sigma_px.size());
-    for (std::size_t i = 0; i < region.size(); ++i) region[i] = map.sigma_px[i] < 1.5 * map.centre_sigma_px;
-    const ProjectionDiff d = CompareProjections(s.model, NeedlePaperCamera(), 32, 24, region, 0, true);
-    std::printf("chessboard: sigma_obs %.4f px, centre sigma %.4f px, mrcal 1-sigma region %ld cells, "
-                "compared cells %ld, diff to truth rms %.4f max %.4f px\n",
-                s.sigma_px, map.centre_sigma_px, long(std::count(map.valid.begin(), map.valid.end(), 1)),
-                long(std::count(region.begin(), region.end(), 1)), d.rms_px, d.max_px);
-    for (std::size_t i = 0; i < region.size(); ++i) {
-      if (!region[i]) continue;
-      EXPECT_LT(d.diff_px[i], 3 * map.sigma_px[i]) << "cell " << i;
+    // The valid region: where the reported projection uncertainty (at
+    // infinity, mrcal mean-frames) is below 0.1 / 3 px, so a difference to
+    // the truth under 0.1 px is a 3-sigma claim there. mrcal's default
+    // threshold (1 x the observation sigma, ~0.008 px with these corners)
+    // leaves it empty at this geometry: the centre's sigma is ~3 x the
+    // observation sigma with 25 views. The region must cover most of the
+    // image, and the difference to the truth (the implied rotation fitted
+    // out, as mrcal-show-projection-diff does) must stay under 0.1 px in
+    // it and within 3 sigma everywhere.
+    const UncertaintyMap mrcal_default = ComputeUncertaintyMap(s, 32, 24, 0);
+    const UncertaintyMap map = ComputeUncertaintyMap(s, 32, 24, 0.1 / 3);
+    const ProjectionDiff d = CompareProjections(s.model, NeedlePaperCamera(), 32, 24, map.valid, 0, true);
+    const auto region_cells = std::count(map.valid.begin(), map.valid.end(), 1);
+    std::printf("chessboard: sigma_obs %.4f px, centre sigma %.4f px, mrcal-default region %ld cells, "
+                "valid region (sigma < 0.033 px) %ld of %zu cells, diff to truth there rms %.4f max %.4f px\n",
+                s.sigma_px, map.centre_sigma_px,
+                long(std::count(mrcal_default.valid.begin(), mrcal_default.valid.end(), 1)), long(region_cells),
+                map.valid.size(), d.rms_px, d.max_px);
+    EXPECT_GT(double(region_cells), 0.5 * double(map.valid.size()));
+    EXPECT_LT(d.max_px, 0.1);
+    const ProjectionDiff everywhere =
+        CompareProjections(s.model, NeedlePaperCamera(), 32, 24, std::vector<std::uint8_t>(map.valid.size(), 1), 0, true);
+    for (std::size_t i = 0; i < map.sigma_px.size(); ++i) {
+      EXPECT_LT(everywhere.diff_px[i], 3 * map.sigma_px[i]) << "cell " << i;
     }
   }
-  // Every seed's corners through the same (cornerSubPix) path, so the
-  // spread is of the noise only.
-  for (int seed = 0; seed < kSeeds; ++seed) {
-    const IntrinsicsSolution s =
-        SolveIntrinsicsMrcal(Redetect(Chessboards(), first, std::uint64_t(seed) + 1), o);
-    for (std::size_t i = 0; i < 4; ++i) {
+  // 20 sessions: the spread of each intrinsic against the RMS of its
+  // reported sigma (each session reports its own). With 20 samples the
+  // spread itself is known to ~16 % (1 sigma), so 30 % is a ~2 sigma band.
+  const std::vector<IntrinsicsProblem> sessions = SimulatedSessions(target, 100, kSeeds);
+  for (const IntrinsicsProblem& session : sessions) {
+    ASSERT_GE(session.views.size(), 20u);
+    const IntrinsicsSolution s = SolveIntrinsicsMrcal(session, o);
+    for (std::size_t i = 0; i < estimates.size(); ++i) {
       estimates[i].push_back(s.model.intrinsics()[i]);
       sigmas[i].push_back(s.IntrinsicsSigma()[i]);
     }
   }
-  for (std::size_t i = 0; i < 4; ++i) {
+  const LensModel truth = NeedlePaperCamera();
+  int beyond_3_sigma = 0;
+  for (std::size_t i = 0; i < estimates.size(); ++i) {
     const double mean = std::accumulate(estimates[i].begin(), estimates[i].end(), 0.0) / kSeeds;
-    double var = 0;
-    for (double e : estimates[i]) var += (e - mean) * (e - mean);
+    double var = 0, sigma2 = 0;
+    for (int k = 0; k < kSeeds; ++k) {
+      var += std::pow(estimates[i][std::size_t(k)] - mean, 2);
+      sigma2 += std::pow(sigmas[i][std::size_t(k)], 2);
+      beyond_3_sigma += std::abs(estimates[i][std::size_t(k)] - truth.intrinsics()[i]) > 3 * sigmas[i][std::size_t(k)];
+    }
     const double spread = std::sqrt(var / (kSeeds - 1));
-    const double reported = std::accumulate(sigmas[i].begin(), sigmas[i].end(), 0.0) / kSeeds;
-    // On rendered images the corner errors are mostly systematic (the same
-    // in every noise seed: 0.03-0.1 px, see the diagnostics), while the
-    // reported sigma counts every residual as noise; the spread is
-    // therefore only a fraction of it here (uncertainty_test.cc checks the
-    // 30 % agreement with pure noise). Asserted: sigma is conservative.
-    std::printf("core %zu: spread %.4f reported %.4f ratio %.2f\n", i, spread, reported, spread / reported);
-    EXPECT_LT(spread, 1.3 * reported) << "core " << i;
+    const double reported = std::sqrt(sigma2 / kSeeds);
+    std::printf("intrinsic %zu: spread %.5g reported %.5g ratio %.2f, mean error %.2f sigma\n", i, spread,
+                reported, spread / reported, (mean - truth.intrinsics()[i]) / reported);
+    EXPECT_NEAR(spread / reported, 1.0, 0.3) << "intrinsic " << i;
   }
+  // 9 intrinsics x 20 sessions: 0.5 expected beyond 3 sigma if sigma is right.
+  EXPECT_LE(beyond_3_sigma, 3);
 }
 
 TEST(SimulatedAprilGrid, CornersAccurateOverall) {
@@ -192,15 +253,8 @@ TEST(SimulatedAprilGrid, CornersAccurateOverall) {
   EXPECT_LT(rms, 0.1) << "RMS over all tag corners, px";
 }
 
-// KNOWN FAILURES (see the issue report): on the renderer's grid (L-shaped
-// tag corners, no corner squares) libapriltag's corners are 0.09 px RMS
-// overall but up to 0.3 px for some tags, and the intrinsics come out
-// biased beyond 3 sigma (cx by ~3.7 px): a systematic corner error that
-// the board model cannot absorb. Run with --gtest_also_run_disabled_tests.
-TEST(SimulatedAprilGrid, DISABLED_EveryTagWithinTenthPixelAndIntrinsicsWithin3Sigma) {
-  const AprilGridPattern g = Grid();
-  const CalibrationTarget target = MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
-  const IntrinsicsProblem p = Detect(AprilGrids(), target, 1);
+// Every kept tag's 4-corner RMS against the ray-traced truth below 0.1 px.
+void ExpectEveryTagWithinTenthPixel(const IntrinsicsProblem& p, const CalibrationTarget& target) {
   for (const auto& view : p.views) {
     const auto& truth = AprilGrids().truth[std::size_t(std::stoi(view.name.substr(4)))].direct;
     for (int t = 0; t < target.NumCorners() / 4; ++t) {
@@ -213,7 +267,36 @@ TEST(SimulatedAprilGrid, DISABLED_EveryTagWithinTenthPixelAndIntrinsicsWithin3Si
       EXPECT_LT(std::sqrt(sum / 4), 0.1) << view.name << " tag " << t;
     }
   }
-  ExpectWithin3Sigma(SolveIntrinsicsMrcal(p, IntrinsicsOptions{}));
+}
+
+CalibrationTarget GridTarget() {
+  const AprilGridPattern g = Grid();
+  return MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+}
+
+// DetectAprilGrid refines every tag from its border edges
+// (RefineTagCorners): 679 tags, 0.029 px RMS, worst tag 0.095 px
+// (libapriltag's own corners: 0.093 px RMS, worst tag 0.31 px, 164 tags
+// >= 0.1 px).
+TEST(SimulatedAprilGrid, EveryTagWithinTenthPixel) {
+  const CalibrationTarget target = GridTarget();
+  const IntrinsicsProblem p = Detect(AprilGrids(), target, 1);
+  ASSERT_GE(p.views.size(), 20u);
+  ExpectEveryTagWithinTenthPixel(p, target);
+}
+
+// The refined corners leave no bias the board model cannot absorb: solved
+// without mrcal's regularisation every intrinsic is within 3 sigma
+// (measured: within 2.1 sigma, cx off by 0.18 px). With mrcal's
+// regularisation (IntrinsicsOptions{}) the solve is biased whatever the
+// corners: on the TRUE corners of the same tags cx comes out -4.5 px,
+// cy -2.5 px (67 and 42 sigma; residual 0.008 px); see
+// IntrinsicsOptions::regularization.
+TEST(SimulatedAprilGrid, IntrinsicsWithin3SigmaUnregularised) {
+  const IntrinsicsProblem p = Detect(AprilGrids(), GridTarget(), 1);
+  IntrinsicsOptions o;
+  o.regularization = false;
+  ExpectWithin3Sigma(SolveIntrinsicsMrcal(p, o));
 }
 
 }  // namespace
@@ -222,66 +305,157 @@ TEST(SimulatedAprilGrid, DISABLED_EveryTagWithinTenthPixelAndIntrinsicsWithin3Si
 namespace calbench {
 namespace {
 
-// Diagnostic: chessboard corner errors against the truth, SB detector vs
-// cornerSubPix refinement of its corners (either corner order).
-TEST(SimulatedChessboard, DISABLED_CornerDiagnostics) {
+// Diagnostic: libapriltag's corners vs the edge-fit refinement
+// (RefineTagCorners), and the solve on the true corners of the same tags,
+// which separates corner errors from the solver's own.
+IntrinsicsProblem DetectGrids(const CalibrationTarget& target, const AprilGridDetectOptions& o) {
   SimulatedCamera cam("sim", NeedlePaperCamera());
-  for (int v = 0; v < 5; ++v) {
-    const ImageU8 image = cam.ApplySensor(Chessboards().irradiance[std::size_t(v)], 1000 + std::uint64_t(v));
-    const auto& truth = Chessboards().truth[std::size_t(v)].direct;
-    const auto d = DetectChessboard(image, {10, 7, 30});
-    if (!d) continue;
-    for (int hw : {0, 3, 5, 7}) {
-      std::vector<Eigen::Vector2d> c = d->pixels;
-      if (hw) RefineCorners(image, hw, &c);
-      double best = 1e9, bias_x = 0, bias_y = 0;
-      for (int flip = 0; flip < 2; ++flip) {
-        double sum = 0, bx = 0, by = 0;
-        for (std::size_t i = 0; i < c.size(); ++i) {
-          const auto& t = truth[flip ? c.size() - 1 - i : i].pixel;
-          sum += (c[i] - t).squaredNorm();
-          bx += c[i].x() - t.x();
-          by += c[i].y() - t.y();
-        }
-        if (sum < best) {
-          best = sum;
-          bias_x = bx / double(c.size());
-          bias_y = by / double(c.size());
-        }
-      }
-      std::printf("chessboard view %d window %d: rms %.4f px, mean offset %.4f %.4f\n", v, hw,
-                  std::sqrt(best / double(c.size())), bias_x, bias_y);
-    }
+  IntrinsicsProblem p{target, cam.imager(), {}};
+  for (std::size_t v = 0; v < AprilGrids().irradiance.size(); ++v) {
+    const ImageU8 image = cam.ApplySensor(AprilGrids().irradiance[v], 1000 + v);
+    const auto d = DetectAprilGrid(image, std::get<AprilGridSpec>(target.spec), o);
+    if (d) p.views.push_back({"view" + std::to_string(v), *d});
   }
+  return p;
 }
 
-// Diagnostic: raw libapriltag corners vs cornerSubPix-refined, per window.
+void PrintCornerStats(const char* label, const IntrinsicsProblem& p) {
+  int tags = 0, over = 0;
+  double total = 0, worst = 0, mx = 0, my = 0;
+  for (const auto& view : p.views) {
+    const auto& truth = AprilGrids().truth[std::size_t(std::stoi(view.name.substr(4)))].direct;
+    for (std::size_t t = 0; 4 * t < view.detection.pixels.size(); ++t) {
+      if (!view.detection.IsValid(4 * t)) continue;
+      double sum = 0;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const Eigen::Vector2d e = view.detection.pixels[4 * t + k] - truth[4 * t + k].pixel;
+        sum += e.squaredNorm();
+        mx += e.x();
+        my += e.y();
+      }
+      total += sum;
+      worst = std::max(worst, std::sqrt(sum / 4));
+      over += std::sqrt(sum / 4) >= 0.1;
+      ++tags;
+    }
+  }
+  std::printf("%s: %d tags, rms %.4f px, worst tag %.4f px, %d tags >= 0.1 px, mean error (%.4f, %.4f) px\n",
+              label, tags, std::sqrt(total / (4.0 * tags)), worst, over, mx / (4.0 * tags), my / (4.0 * tags));
+}
+
+void PrintIntrinsics(const char* label, const IntrinsicsProblem& p, const IntrinsicsOptions& o = {}) {
+  const IntrinsicsSolution s = SolveIntrinsicsMrcal(p, o);
+  const LensModel truth = NeedlePaperCamera();
+  const auto sigma = s.IntrinsicsSigma();
+  std::printf("%s: rms %.4f px, sigma_obs %.4f px; error/sigma:", label, s.rms_px, s.sigma_px);
+  for (std::size_t i = 0; i < sigma.size(); ++i) {
+    std::printf(" %.2f", (s.model.intrinsics()[i] - truth.intrinsics()[i]) / sigma[i]);
+  }
+  std::printf("; cx error %.3f px cy error %.3f px\n", s.model.cx() - truth.cx(), s.model.cy() - truth.cy());
+}
+
 TEST(SimulatedAprilGrid, DISABLED_CornerDiagnostics) {
-  SimulatedCamera cam("sim", NeedlePaperCamera());
-  for (int v = 0; v < 4; ++v) {
-    const ImageU8 image = cam.ApplySensor(AprilGrids().irradiance[std::size_t(v)], 1000 + std::uint64_t(v));
-    const auto& truth = AprilGrids().truth[std::size_t(v)].direct;
-    for (double dec : {1.0, 2.0}) {
-      const auto tags = DetectTag36h11(image, {dec, 0, 1});
-      for (int hw : {0, 2, 3, 5, 8}) {
-        double sum = 0, worst = 0;
-        int n = 0;
-        for (const auto& t : tags) {
-          std::vector<Eigen::Vector2d> c(t.corners.begin(), t.corners.end());
-          if (hw) RefineCorners(image, hw, &c);
-          for (int k = 0; k < 4; ++k) {
-            const auto& tc = truth[std::size_t(4 * t.id + k)];
-            if (!tc.visible) continue;
-            const double e = (c[std::size_t(k)] - tc.pixel).norm();
-            sum += e * e;
-            worst = std::max(worst, e);
-            ++n;
+  const AprilGridPattern g = Grid();
+  const CalibrationTarget target =
+      MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+  AprilGridDetectOptions raw_options;
+  raw_options.refine_edges = false;
+  const IntrinsicsProblem raw = DetectGrids(target, raw_options);
+  const IntrinsicsProblem refined = DetectGrids(target, {});
+  {
+    SimulatedCamera cam("sim", NeedlePaperCamera());
+    // Refinement variants against the default (first): tags refined, RMS,
+    // tags >= 0.1 px; then the default's tags above 0.07 px, with the true
+    // edges' bend (distortion) for comparison.
+    std::vector<TagCornerOptions> variants(6);
+    variants[1].min_curved_edge_px = 1e9;
+    variants[2].min_curved_edge_px = 50;
+    variants[3].min_curved_edge_px = 30;
+    variants[4].min_corner_guard_px = 1.5;
+    variants[4].corner_guard_sigmas = 2.5;
+    variants[5].level_guard_sigmas = 1.5;
+    std::vector<int> ok(variants.size()), over(variants.size());
+    std::vector<double> ss(variants.size());
+    int n = 0;
+    for (std::size_t v = 0; v < AprilGrids().irradiance.size(); ++v) {
+      const ImageU8 image = cam.ApplySensor(AprilGrids().irradiance[v], 1000 + v);
+      for (const auto& tag : DetectTag36h11(image, {1.0, 0, 1})) {
+        ++n;
+        for (std::size_t i = 0; i < variants.size(); ++i) {
+          const auto r = RefineTagCorners(image, tag.corners, variants[i]);
+          if (!r) continue;
+          ++ok[i];
+          double sum = 0;
+          for (std::size_t k = 0; k < 4; ++k)
+            sum += (r->corners[k] - AprilGrids().truth[v].direct[std::size_t(4 * tag.id) + k].pixel).squaredNorm();
+          ss[i] += sum;
+          over[i] += std::sqrt(sum / 4) >= 0.1;
+        }
+        const auto r = RefineTagCorners(image, tag.corners);
+        if (!r) continue;
+        double sum = 0, sum0 = 0, edge = 1e9;
+        for (std::size_t k = 0; k < 4; ++k) {
+          sum += (r->corners[k] - AprilGrids().truth[v].direct[std::size_t(4 * tag.id) + k].pixel).squaredNorm();
+          sum0 += (tag.corners[k] - AprilGrids().truth[v].direct[std::size_t(4 * tag.id) + k].pixel).squaredNorm();
+          edge = std::min(edge, (tag.corners[k] - tag.corners[(k + 1) % 4]).norm());
+        }
+        if (std::sqrt(sum / 4) > 0.07) {
+          std::printf("view %zu tag %d: rms %.3f (libapriltag %.3f) edge %.1f px blur %.3f residual %.2f; errors", v, tag.id,
+                      std::sqrt(sum / 4), std::sqrt(sum0 / 4), edge, r->blur_sigma_px, r->residual_grey);
+          for (std::size_t k = 0; k < 4; ++k) {
+            const Eigen::Vector2d e = r->corners[k] - AprilGrids().truth[v].direct[std::size_t(4 * tag.id) + k].pixel;
+            std::printf(" (%.2f %.2f)", e.x(), e.y());
+          }
+          std::printf(" at (%.0f %.0f)\n", tag.corners[0].x(), tag.corners[0].y());
+          // True edge shape: projections along each 3D edge vs its chord.
+          PoseGeneratorOptions po;
+          po.num_poses = kViews;
+          po.seed = 11;
+          po.require_full_view = false;
+          po.view_from_plus_z = true;
+          const RigidTransform T = GeneratePoses(cam.model(), Grid(), po)[v];
+          const auto obj = CornerPoints(Grid());
+          for (std::size_t k = 0; k < 4; ++k) {
+            const Eigen::Vector3d A = obj[std::size_t(4 * tag.id) + k], B = obj[std::size_t(4 * tag.id) + (k + 1) % 4];
+            const Eigen::Vector2d a = cam.model().Project(T * A), b = cam.model().Project(T * B);
+            const Eigen::Vector2d n = Eigen::Vector2d(-(b - a).y(), (b - a).x()).normalized();
+            std::printf("   edge %zu deviation from chord:", k);
+            for (double f : {0.1, 0.25, 0.5, 0.75, 0.9}) std::printf(" %.3f", (cam.model().Project(T * (A + f * (B - A))) - a).dot(n));
+            std::printf("\n");
           }
         }
-        std::printf("view %d decimate %.0f window %d: %zu tags, rms %.3f worst %.3f px\n", v, dec, hw,
-                    tags.size(), std::sqrt(sum / std::max(n, 1)), worst);
       }
     }
+    std::printf("refined of %d tags:", n);
+    for (std::size_t i = 0; i < ok.size(); ++i) std::printf(" %d (rms %.4f, %d >= 0.1)", ok[i], std::sqrt(ss[i] / (4.0 * ok[i])), over[i]);
+    std::printf("\n");
+  }
+  PrintCornerStats("libapriltag", raw);
+  PrintCornerStats("edge fit", refined);
+  for (const IntrinsicsProblem* p : {&raw, &refined}) {
+    IntrinsicsProblem truth = *p;
+    for (auto& view : truth.views) {
+      const auto& t = AprilGrids().truth[std::size_t(std::stoi(view.name.substr(4)))].direct;
+      for (std::size_t c = 0; c < t.size(); ++c) view.detection.pixels[c] = t[c].pixel;
+    }
+    PrintIntrinsics(p == &raw ? "libapriltag" : "edge fit", *p);
+    PrintIntrinsics(p == &raw ? "truth, libapriltag's tags" : "truth, edge fit's tags", truth);
+    IntrinsicsOptions o;
+    o.regularization = false;
+    PrintIntrinsics(p == &raw ? "libapriltag, no regularisation" : "edge fit, no regularisation", *p, o);
+    if (p != &raw) continue;
+    o = {};
+    o.regularization = false;
+    PrintIntrinsics("truth, no regularisation", truth, o);
+    o = {};
+    o.solve_board_warp = false;
+    PrintIntrinsics("truth, no board warp", truth, o);
+    o = {};
+    o.reject_outliers = false;
+    PrintIntrinsics("truth, no outlier rejection", truth, o);
+    o.regularization = false;
+    o.solve_board_warp = false;
+    PrintIntrinsics("truth, none of the three", truth, o);
   }
 }
 
