@@ -9,6 +9,7 @@
 #include <fstream>
 #include <random>
 
+#include "libcal/camera/saddle_refinement.h"
 #include "libcal/intrinsics/corners_vnl.h"
 #include "libcal/intrinsics/mrcal_solver.h"
 #include "rigs/camera/pose_generator.h"
@@ -46,6 +47,23 @@ void BM_DetectChessboard(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(DetectChessboard(image, {10, 7, 30}));
 }
 BENCHMARK(BM_DetectChessboard)->Arg(640)->Arg(1288)->Unit(benchmark::kMillisecond);
+
+void BM_DetectChessboardQuickLocator(benchmark::State& state) {
+  const ImageU8 image = View(int(state.range(0)), ChessboardPattern{10, 7, 30, 30});
+  for (auto _ : state) benchmark::DoNotOptimize(DetectChessboard(image, {10, 7, 30}, {.quick_locator = true}));
+}
+BENCHMARK(BM_DetectChessboardQuickLocator)->Arg(640)->Arg(1288)->Unit(benchmark::kMillisecond);
+
+// The symmetric refinement alone (part of both detections above).
+void BM_RefineChessboardSaddles(benchmark::State& state) {
+  const ImageU8 image = View(int(state.range(0)), ChessboardPattern{10, 7, 30, 30});
+  const auto start = DetectChessboard(image, {10, 7, 30});
+  for (auto _ : state) {
+    std::vector<Eigen::Vector2d> corners = start->pixels;
+    benchmark::DoNotOptimize(RefineChessboardSaddles(image, 10, 7, &corners));
+  }
+}
+BENCHMARK(BM_RefineChessboardSaddles)->Arg(640)->Arg(1288)->Unit(benchmark::kMillisecond);
 
 void BM_DetectAprilGrid(benchmark::State& state) {
   const ImageU8 image = View(int(state.range(0)), Grid());
