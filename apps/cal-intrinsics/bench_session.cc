@@ -3,6 +3,9 @@
 #include <fmt/core.h>
 
 #include <cmath>
+#include <cstdio>
+#include <istream>
+#include <string>
 #include <vector>
 
 #include "libcal/camera/opencv_api.h"
@@ -84,6 +87,63 @@ std::optional<BoardDetection> Detect(const ImageU8& image, const CalibrationTarg
   return DetectAprilGrid(image, std::get<AprilGridSpec>(t.spec));
 }
 
+// The judging half of a session, whoever shows the board: rejects blurred,
+// target-less and duplicate views, keeps the rest, shows coverage and
+// progress, and says when the uncertainty target is reached.
+class BenchProgress {
+ public:
+  BenchProgress(const CalibrationTarget& target, ImagerSize imager, const IntrinsicsOptions& solve,
+                const BenchOptions& options)
+      : problem_{target, imager, {}}, solve_(solve), options_(options),
+        cells_(kCoverCols * kCoverRows, 0) {}
+
+  // Judges one view; true once the target is reached.
+  bool Offer(const ImageU8& image, const std::string& name) {
+    const double sharpness = SharpnessScore(image);
+    if (first_sharpness_ > 0 && sharpness < options_.blur_fraction * first_sharpness_) {
+      fmt::print("    rejected: blurred (sharpness {:.0f}, first view {:.0f}); hold still\n", sharpness, first_sharpness_);
+      return false;
+    }
+    auto d = Detect(image, problem_.target);
+    if (!d) {
+      fmt::print("    target not found; bring it fully into view\n");
+      return false;
+    }
+    for (const auto& v : problem_.views) {
+      if (MeanMotion(v.detection, *d) < options_.duplicate_px) {
+        fmt::print("    rejected: nearly the same as an earlier view; move or tilt the board\n");
+        return false;
+      }
+    }
+    if (first_sharpness_ == 0) first_sharpness_ = sharpness;
+    problem_.views.push_back({name, *d});
+    Cover(*d, &cells_);
+    fmt::print("    accepted: {} corners; coverage:\n", d->NumValid());
+    const double coverage = PrintCoverage(cells_);
+    if (int(problem_.views.size()) < options_.min_views) return false;
+    const IntrinsicsSolution s = SolveIntrinsicsMrcal(problem_, solve_);
+    const double centre = WorstDirectionSigma(ProjectionCovariance(
+        s, {(problem_.imager.width - 1) / 2.0, (problem_.imager.height - 1) / 2.0}));
+    fmt::print("    progress: {} views, RMS {:.3f} px, centre uncertainty {:.3f} px (target {:.3f}), coverage {:.0f}%\n",
+               problem_.views.size(), s.rms_px, centre, options_.target_sigma_px, 100 * coverage);
+    if (centre < options_.target_sigma_px && coverage >= options_.min_coverage) {
+      fmt::print("    target reached: done\n");
+      return true;
+    }
+    return false;
+  }
+
+  std::size_t accepted() const { return problem_.views.size(); }
+  const IntrinsicsProblem& problem() const { return problem_; }
+
+ private:
+  IntrinsicsProblem problem_;
+  IntrinsicsOptions solve_;
+  BenchOptions options_;
+  std::vector<int> cells_;
+  double first_sharpness_ = 0;
+};
+
 }  // namespace
 
 IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const IntrinsicsOptions& solve,
@@ -94,16 +154,14 @@ IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const Intri
   po.num_poses = options.max_views;
   po.seed = options.seed;
   po.view_from_plus_z = std::holds_alternative<AprilGridPattern>(pattern);
-  IntrinsicsProblem problem{target, cam.imager(), {}};
-  std::vector<int> cells(kCoverCols * kCoverRows, 0);
-  double first_sharpness = 0;
+  BenchProgress progress(target, cam.imager(), solve, options);
   int shown = 0;
   const std::vector<RigidTransform> poses = GeneratePoses(cam.model(), pattern, po);
   const RenderOptions sharp = cam.options();
   RigidTransform last_accepted;
   bool duplicate_injected = false, blur_injected = false;
   for (std::size_t next = 0; next < poses.size();) {
-    const int accepted = int(problem.views.size());
+    const int accepted = int(progress.accepted());
     RigidTransform T;
     bool defocused = false;
     const char* mistake = nullptr;
@@ -132,41 +190,47 @@ IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const Intri
     }
     const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), options.seed * 1000 + std::uint64_t(shown));
     if (defocused) cam.SetOptions(sharp);
-    const double sharpness = SharpnessScore(image);
-    if (first_sharpness > 0 && sharpness < options.blur_fraction * first_sharpness) {
-      fmt::print("    rejected: blurred (sharpness {:.0f}, first view {:.0f}); hold still\n", sharpness, first_sharpness);
-      continue;
-    }
-    auto d = Detect(image, target);
-    if (!d) {
-      fmt::print("    target not found; bring it fully into view\n");
-      continue;
-    }
-    bool duplicate = false;
-    for (const auto& v : problem.views) duplicate = duplicate || MeanMotion(v.detection, *d) < options.duplicate_px;
-    if (duplicate) {
-      fmt::print("    rejected: nearly the same as an earlier view; move or tilt the board\n");
-      continue;
-    }
-    if (first_sharpness == 0) first_sharpness = sharpness;
-    problem.views.push_back({"bench-" + std::to_string(shown), *d});
-    last_accepted = T;
-    Cover(*d, &cells);
-    fmt::print("    accepted: {} corners; coverage:\n", d->NumValid());
-    const double coverage = PrintCoverage(cells);
-    if (int(problem.views.size()) < options.min_views) continue;
-    const IntrinsicsSolution s = SolveIntrinsicsMrcal(problem, solve);
-    const double centre = WorstDirectionSigma(ProjectionCovariance(
-        s, {(cam.imager().width - 1) / 2.0, (cam.imager().height - 1) / 2.0}));
-    fmt::print("    progress: {} views, RMS {:.3f} px, centre uncertainty {:.3f} px (target {:.3f}), coverage {:.0f}%\n",
-               problem.views.size(), s.rms_px, centre, options.target_sigma_px, 100 * coverage);
-    if (centre < options.target_sigma_px && coverage >= options.min_coverage) {
-      fmt::print("    target reached: done\n");
-      return problem;
-    }
+    const std::size_t before = progress.accepted();
+    const bool done = progress.Offer(image, "bench-" + std::to_string(shown));
+    if (progress.accepted() > before) last_accepted = T;
+    if (done) return progress.problem();
   }
   fmt::print("\npose list exhausted before the target was reached\n");
-  return problem;
+  return progress.problem();
+}
+
+IntrinsicsProblem RunCameraBench(Camera& camera, const CalibrationTarget& target,
+                                 const IntrinsicsOptions& solve, const BenchOptions& options,
+                                 double nominal_focal_px, std::istream& operator_input) {
+  const ImagerSize im = camera.imager();
+  // Instructions only: where to hold the board, from a nominal pinhole.
+  const LensModel nominal("LENSMODEL_PINHOLE",
+                          {nominal_focal_px, nominal_focal_px, (im.width - 1) / 2.0, (im.height - 1) / 2.0}, im);
+  const TargetPattern pattern = PatternFor(target);
+  PoseGeneratorOptions po;
+  po.num_poses = options.max_views;
+  po.seed = options.seed;
+  BenchProgress progress(target, im, solve, options);
+  int shown = 0;
+  for (const RigidTransform& T : GeneratePoses(nominal, pattern, po)) {
+    ++shown;
+    fmt::print("\n[{}] please show: {}\n    Enter = grab, q = stop: ", shown, Instruction(nominal, target, T));
+    std::fflush(stdout);
+    std::string answer;
+    if (!std::getline(operator_input, answer) || answer == "q") {
+      fmt::print("\nstopped by the operator\n");
+      return progress.problem();
+    }
+    const Frame frame = camera.Grab();
+    if (frame.image.width != im.width || frame.image.height != im.height) {
+      throw IntrinsicsError(camera.id() + " delivered a " + std::to_string(frame.image.width) + "x" +
+                            std::to_string(frame.image.height) + " frame, not the " +
+                            std::to_string(im.width) + "x" + std::to_string(im.height) + " it reported");
+    }
+    if (progress.Offer(frame.image, camera.id() + "-" + std::to_string(shown))) return progress.problem();
+  }
+  fmt::print("\npose list exhausted before the target was reached\n");
+  return progress.problem();
 }
 
 }  // namespace calbench

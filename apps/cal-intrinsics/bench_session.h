@@ -3,11 +3,14 @@
 // shows image coverage and progress, and stops when the projection
 // uncertainty at the image centre reaches the target. With the simulated
 // twin, the "operator" is the pose generator and the camera the ray-traced
-// SimulatedCamera (the needle paper's camera); a real camera is not
-// supported yet.
+// SimulatedCamera (the needle paper's camera). With a real camera
+// (RunCameraBench) a person shows the poses and presses Enter to grab.
 #pragma once
 
+#include <istream>
+
 #include "libcal/intrinsics/intrinsics_problem.h"
+#include "rigs/camera/camera.h"
 
 namespace calbench {
 
@@ -34,5 +37,13 @@ struct BenchOptions {
 // problem for the solver. Throws IntrinsicsError if too few views result.
 IntrinsicsProblem RunSimulatedBench(const CalibrationTarget& target, const IntrinsicsOptions& solve,
                                     const BenchOptions& options);
+
+// The same session with a real camera: each step prints the pose to show
+// (from the pose generator on a nominal pinhole of nominal_focal_px) and
+// waits for a line on operator_input: empty = grab, "q" or end of input =
+// stop. Throws rigs::DeviceError if the camera stops delivering frames.
+IntrinsicsProblem RunCameraBench(Camera& camera, const CalibrationTarget& target,
+                                 const IntrinsicsOptions& solve, const BenchOptions& options,
+                                 double nominal_focal_px, std::istream& operator_input);
 
 }  // namespace calbench

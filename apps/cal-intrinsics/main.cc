@@ -13,9 +13,11 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include "bench_session.h"
+#include "rigs/camera/capture_camera.h"
 #include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/corners_vnl.h"
 #include "libcal/intrinsics/cross_check.h"
@@ -253,6 +255,65 @@ nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOpti
           {"fx_even", c.even.model.fx()}, {"fx_odd", c.odd.model.fx()}};
 }
 
+// --- bench mode --------------------------------------------------------------
+
+// The camera of a bench file (fixtures/benches): its one device of type
+// "camera". backend "sim" is the simulated twin, "v4l2" / "image_sequence"
+// a CaptureCamera.
+struct BenchCamera {
+  std::string bench_id;
+  CaptureCameraConfig capture;
+  bool simulated = false;
+  double nominal_focal_px = 0;
+};
+
+BenchCamera LoadBenchCamera(const std::string& arg) {
+  const bool is_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
+  const fs::path file = is_path ? fs::path(arg) : fs::path(CALBENCH_FIXTURES_DIR) / "benches" / (arg + ".json");
+  std::ifstream in(file);
+  if (!in) throw UsageError("--bench " + arg + ": cannot read " + file.string() + " (give 'sim', a bench id or a path)");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError(file.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  BenchCamera c;
+  c.bench_id = j.value("bench", file.stem().string());
+  int cameras = 0;
+  const nlohmann::json devices = j.contains("devices") ? j.at("devices") : nlohmann::json::object();
+  for (const auto& [name, dev] : devices.items()) {
+    if (dev.value("type", "") != "camera") continue;
+    ++cameras;
+    c.capture.name = name;
+    c.capture.backend = dev.value("backend", "");
+    c.capture.device = dev.value("device", "");
+    c.capture.width = dev.value("width", 0);
+    c.capture.height = dev.value("height", 0);
+    c.nominal_focal_px = dev.value("nominal_focal_px", 0.0);
+    c.simulated = c.capture.backend == "sim";
+  }
+  if (cameras != 1) {
+    throw UsageError(file.string() + ": a bench for cal-intrinsics needs exactly one device of type "
+                     "\"camera\" (found " + std::to_string(cameras) + ")");
+  }
+  if (!c.simulated && (c.capture.device.empty() || c.nominal_focal_px <= 0)) {
+    throw UsageError(file.string() + ": camera " + c.capture.name + " needs \"device\" and "
+                     "\"nominal_focal_px\" (a rough focal length, for the pose instructions)");
+  }
+  return c;
+}
+
+IntrinsicsProblem RunBench(const Args& a, const CalibrationTarget& target, const BenchOptions& b) {
+  if (a.bench == "sim") return RunSimulatedBench(target, SolveOptions(a), b);
+  const BenchCamera c = LoadBenchCamera(a.bench);
+  if (c.simulated) return RunSimulatedBench(target, SolveOptions(a), b);
+  CaptureCamera camera(c.capture);  // an absent camera throws here, naming itself
+  fmt::print("bench {}: camera {} ({} {}), {}x{}\n", c.bench_id, c.capture.name, c.capture.backend,
+             c.capture.device, camera.imager().width, camera.imager().height);
+  return RunCameraBench(camera, target, SolveOptions(a), b, c.nominal_focal_px, std::cin);
+}
+
 // --- outputs ------------------------------------------------------------------
 
 CalibrationDocument MakeDocument(const IntrinsicsProblem& p, const IntrinsicsSolution& s,
@@ -353,7 +414,6 @@ int Run(const Args& a, int argc, char** argv) {
   if (int(a.images.empty()) + int(a.corners.empty()) + int(a.bench.empty()) != 2) {
     throw UsageError("give exactly one of --images, --corners and --bench");
   }
-  if (!a.bench.empty() && a.bench != "sim") throw UsageError("--bench supports 'sim' (the simulated twin) only");
   if (a.solver != "mrcal" && a.solver != "opencv") throw UsageError("--solver is mrcal or opencv");
   if (!LensModel::IsValidName(a.lensmodel)) throw UsageError("unknown --lensmodel " + a.lensmodel);
   CheckOutputs(a);
@@ -377,7 +437,7 @@ int Run(const Args& a, int argc, char** argv) {
       b.inject_duplicate_after = 2;
       b.inject_blur_after = 3;
     }
-    const IntrinsicsProblem bench = RunSimulatedBench(target, SolveOptions(a), b);
+    const IntrinsicsProblem bench = RunBench(a, target, b);
     imager = bench.imager;
     for (const auto& v : bench.views) views.push_back({v.name, v.detection});
   }
@@ -423,7 +483,9 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--valid-region-threshold", a.valid_threshold_px,
                  "valid-intrinsics region: projection sigma below this, px (default: mrcal's, 1 x the "
                  "observation sigma)");
-  app.add_option("--bench", a.bench, "guided bench session with a camera device: 'sim' = simulated twin");
+  app.add_option("--bench", a.bench,
+                 "guided bench session with the bench's camera: a bench file or id (fixtures/benches), "
+                 "or 'sim' = the simulated twin");
   app.add_option("--bench-target", a.bench_target_px, "bench: stop at this centre uncertainty, px")->capture_default_str();
   app.add_flag("--bench-sim-mistakes", a.bench_mistakes,
                "bench sim: the simulated operator repeats a pose once and shows one view out of focus");

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -80,6 +82,63 @@ TEST(CalIntrinsicsBench, SimulatedSessionRejectsMistakesAndStopsAtTarget) {
         << "intrinsic " << i << ": " << cam.intrinsics[i] << " vs true " << truth.intrinsics()[i]
         << ", sigma " << sigma;
   }
+}
+
+// A bench file whose one camera is a CaptureCamera.
+fs::path WriteCameraBench(const fs::path& dir, const std::string& backend, const std::string& device) {
+  const fs::path file = dir / "bench.json";
+  std::ofstream(file) << R"({"bench": "test-camera", "devices": {"bench_camera": {"type": "camera", "backend": ")"
+                      << backend << R"(", "device": ")" << device << R"(", "nominal_focal_px": 530}}})";
+  return file;
+}
+
+TEST(CalIntrinsicsBench, AbsentCameraIsAnErrorNamingItAndWritesNothing) {
+  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_app" / "bench-absent";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  const fs::path bench = WriteCameraBench(d, "v4l2", "/dev/video-calbench-absent");
+  const Result r = RunApp("--bench " + bench.string() + " --target chessboard-9x6-25mm -o " +
+                              (d / "cam.json").string() + " < /dev/null",
+                          d);
+  EXPECT_NE(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("bench_camera"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("/dev/video-calbench-absent"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "cam.json"));
+}
+
+// The operator loop of a real camera, with the camera replaced by the
+// recorded opencv-stereo-right views (an image sequence) and the operator
+// by 13 Enter presses then the end of input.
+TEST(CalIntrinsicsBench, RecordedCameraSessionCalibratesTheRealViews) {
+  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_app" / "bench-recorded";
+  fs::remove_all(d);
+  fs::create_directories(d / "seq");
+  int n = 0;
+  std::vector<fs::path> real;
+  for (const auto& e : fs::directory_iterator(CALBENCH_REAL_DATA_DIR "/opencv-stereo-right"))
+    if (e.path().extension() == ".jpg") real.push_back(e.path());
+  std::sort(real.begin(), real.end());
+  for (const fs::path& p : real) {
+    char name[32];
+    std::snprintf(name, sizeof name, "v%02d.jpg", n++);
+    fs::copy_file(p, d / "seq" / name);
+  }
+  ASSERT_EQ(n, 13);
+  std::ofstream(d / "enter.txt") << std::string(13, '\n');
+  const fs::path bench = WriteCameraBench(d, "image_sequence", (d / "seq" / "v%02d.jpg").string());
+  const Result r = RunApp("--bench " + bench.string() + " --target chessboard-9x6-25mm --lensmodel LENSMODEL_OPENCV5 "
+                          "--bench-target 0.001 -o " + (d / "cam.json").string() + " < " + (d / "enter.txt").string(),
+                          d);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("[1] please show:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("stopped by the operator"), std::string::npos) << r.output;
+  const CalibrationDocument doc = ReadDocument(d / "cam.json");
+  EXPECT_GE(doc.results.at("views_used").get<int>(), 12);
+  ASSERT_EQ(doc.cameras.size(), 1u);
+  // As calibrated from the same images as files (real_data_test.cc):
+  // RMS 0.13 px, fx 536.7 px.
+  EXPECT_LT(doc.cameras[0].rms_px, 0.25);
+  EXPECT_NEAR(doc.cameras[0].intrinsics[0], 536.7, 5.4);
 }
 
 }  // namespace
