@@ -74,6 +74,26 @@ TEST(CalAxisTestApp, AbsentGpiochipFailsNamingItAndWritesNoRunLog) {
   EXPECT_FALSE(std::filesystem::exists(dir / "run.jsonl"));
 }
 
+// Complete lines in file (0 if it does not exist yet).
+int CountLines(const std::string& file) {
+  std::ifstream in(file);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !in.eof();
+  return n;
+}
+
+// SIGKILLs pid once its run log holds min_lines complete lines, or after
+// 10 s whatever happened. A progress point rather than a delay: under load
+// a fixed delay can land every kill before the log exists (or, on a fast
+// machine, after the run).
+void KillAtProgress(pid_t pid, const std::string& log, int min_lines) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (CountLines(log) < min_lines && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ::kill(pid, SIGKILL);
+}
+
 TEST(CalAxisTestApp, KillNineAtArbitraryTimesThenResumeGivesSameReport) {
   TempDir dir;
   nlohmann::json j = DefaultBenchJson();
@@ -93,12 +113,13 @@ TEST(CalAxisTestApp, KillNineAtArbitraryTimesThenResumeGivesSameReport) {
   const auto ref_report = nlohmann::json::parse(Read(dir / "ref.json"));
 
   int resumed = 0;
-  for (int delay_ms : {30, 120, 250}) {
-    const std::string log = (dir / ("run" + std::to_string(delay_ms) + ".jsonl")).string();
+  const int total_lines = CountLines(ref);
+  ASSERT_GT(total_lines, 10);
+  for (int lines : {2, total_lines / 3, 2 * total_lines / 3}) {
+    const std::string log = (dir / ("run" + std::to_string(lines) + ".jsonl")).string();
     const std::string report = (dir / "r.json").string();
     const pid_t pid = Spawn(run(log, report, false), dir / "o.txt");
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-    ::kill(pid, SIGKILL);
+    KillAtProgress(pid, log, lines);
     const int first = Wait(pid);
     if (first == 0) continue;  // finished before the kill: nothing to resume
     ASSERT_EQ(first, -SIGKILL);
@@ -109,9 +130,9 @@ TEST(CalAxisTestApp, KillNineAtArbitraryTimesThenResumeGivesSameReport) {
     std::set<size_t> steps;
     for (const auto& s : samples) EXPECT_TRUE(steps.insert(s["step"].get<size_t>()).second);
     EXPECT_EQ(samples.size(), 50u);
-    EXPECT_EQ(nlohmann::json::parse(Read(report))["figures"], ref_report["figures"]) << delay_ms;
+    EXPECT_EQ(nlohmann::json::parse(Read(report))["figures"], ref_report["figures"]) << lines;
   }
-  EXPECT_GE(resumed, 1) << "no kill landed mid-run; the test proved nothing";
+  EXPECT_GE(resumed, 2) << "kills did not land mid-run; the test proved little";
 }
 
 }  // namespace
