@@ -12,11 +12,11 @@ namespace calbench {
 namespace {
 
 // The image in 0..1, smoothed by a Gaussian: the blur keeps the symmetry,
-// and it makes edges smooth enough that bicubic interpolation of them is
-// exact to ~1e-3 of the contrast. Unsmoothed, an edge a few pixels from
-// the corner is interpolated with an error that depends on its sub-pixel
-// phase, which differs on the two sides of the corner: corners whose edges
-// run along a pixel row or column were off by up to 0.07 px.
+// and it makes edges smooth enough for bicubic interpolation. Unsmoothed,
+// an edge is interpolated with an error that depends on its sub-pixel
+// phase, which differs on the two sides of the corner (measured on the
+// ray-traced twin, six views: 0.006-0.019 px RMS unsmoothed, 0.005-0.016 px
+// with sigma = 1 px; what remains is mostly the renderer's own aliasing).
 struct Smoothed {
   int width = 0, height = 0;
   std::vector<double> pixels;
