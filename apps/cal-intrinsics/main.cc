@@ -18,6 +18,7 @@
 
 #include "bench_session.h"
 #include "rigs/camera/capture_camera.h"
+#include "rigs/protocol/bench.h"
 #include "libcal/camera/opencv_api.h"
 #include "libcal/intrinsics/corners_vnl.h"
 #include "libcal/intrinsics/cross_check.h"
@@ -257,59 +258,27 @@ nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOpti
 
 // --- bench mode --------------------------------------------------------------
 
-// The camera of a bench file (fixtures/benches): its one device of type
-// "camera". backend "sim" is the simulated twin, "v4l2" / "image_sequence"
-// a CaptureCamera.
-struct BenchCamera {
-  std::string bench_id;
-  CaptureCameraConfig capture;
-  bool simulated = false;
-  double nominal_focal_px = 0;
-};
-
-BenchCamera LoadBenchCamera(const std::string& arg) {
+// The one camera of a bench file or id (fixtures/benches/<id>.json).
+rigs::BenchCamera LoadBenchCamera(const std::string& arg) {
   const bool is_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
   const fs::path file = is_path ? fs::path(arg) : fs::path(CALBENCH_FIXTURES_DIR) / "benches" / (arg + ".json");
-  std::ifstream in(file);
-  if (!in) throw UsageError("--bench " + arg + ": cannot read " + file.string() + " (give 'sim', a bench id or a path)");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw UsageError(file.string() + ": not valid JSON (" + e.what() + ")");
+  if (!fs::is_regular_file(file)) {
+    throw UsageError("--bench " + arg + ": cannot read " + file.string() + " (give 'sim', a bench id or a path)");
   }
-  BenchCamera c;
-  c.bench_id = j.value("bench", file.stem().string());
-  int cameras = 0;
-  const nlohmann::json devices = j.contains("devices") ? j.at("devices") : nlohmann::json::object();
-  for (const auto& [name, dev] : devices.items()) {
-    if (dev.value("type", "") != "camera") continue;
-    ++cameras;
-    c.capture.name = name;
-    c.capture.backend = dev.value("backend", "");
-    c.capture.device = dev.value("device", "");
-    c.capture.width = dev.value("width", 0);
-    c.capture.height = dev.value("height", 0);
-    c.nominal_focal_px = dev.value("nominal_focal_px", 0.0);
-    c.simulated = c.capture.backend == "sim";
-  }
-  if (cameras != 1) {
+  const rigs::Bench bench = rigs::LoadBench(file);
+  if (bench.cameras.size() != 1) {
     throw UsageError(file.string() + ": a bench for cal-intrinsics needs exactly one device of type "
-                     "\"camera\" (found " + std::to_string(cameras) + ")");
+                     "\"camera\" (found " + std::to_string(bench.cameras.size()) + ")");
   }
-  if (!c.simulated && (c.capture.device.empty() || c.nominal_focal_px <= 0)) {
-    throw UsageError(file.string() + ": camera " + c.capture.name + " needs \"device\" and "
-                     "\"nominal_focal_px\" (a rough focal length, for the pose instructions)");
-  }
-  return c;
+  return bench.cameras.begin()->second;
 }
 
 IntrinsicsProblem RunBench(const Args& a, const CalibrationTarget& target, const BenchOptions& b) {
   if (a.bench == "sim") return RunSimulatedBench(target, SolveOptions(a), b);
-  const BenchCamera c = LoadBenchCamera(a.bench);
+  const rigs::BenchCamera c = LoadBenchCamera(a.bench);
   if (c.simulated) return RunSimulatedBench(target, SolveOptions(a), b);
   CaptureCamera camera(c.capture);  // an absent camera throws here, naming itself
-  fmt::print("bench {}: camera {} ({} {}), {}x{}\n", c.bench_id, c.capture.name, c.capture.backend,
+  fmt::print("bench {}: camera {} ({} {}), {}x{}\n", a.bench, c.capture.name, c.capture.backend,
              c.capture.device, camera.imager().width, camera.imager().height);
   return RunCameraBench(camera, target, SolveOptions(a), b, c.nominal_focal_px, std::cin);
 }

@@ -204,9 +204,22 @@ void AddRobot(Bench& b, const std::string& name, const Node& d) {
   b.devices.robots[name] = std::make_shared<SimRobot>(name, c, b.devices.clock);
 }
 
+void AddCamera(Bench& b, const std::string& name, const Node& d, const std::string& backend) {
+  BenchCamera c;
+  c.simulated = backend == "sim";
+  if (!c.simulated && backend != "v4l2" && backend != "image_sequence")
+    d.at("backend").fail("backend \"" + backend + "\" is not available for a camera (sim, v4l2, image_sequence)");
+  c.capture = {name, backend, c.simulated ? d.string("device", "") : d.string("device"),
+               static_cast<int>(d.integer("width", 0)), static_cast<int>(d.integer("height", 0))};
+  c.nominal_focal_px = c.simulated ? d.number("nominal_focal_px", 0) : d.number("nominal_focal_px");
+  if (!c.simulated && c.nominal_focal_px <= 0) d.at("nominal_focal_px").fail("expected a focal length > 0 (px)");
+  b.cameras[name] = c;
+}
+
 void AddDevice(Bench& b, const std::string& name, const Node& d) {
   const std::string type = d.string("type");
   const std::string backend = d.string("backend");
+  if (type == "camera") return AddCamera(b, name, d, backend);
   const bool stage = type == "linear_axis" || type == "rotary_axis";
   if (backend != "sim" && !(stage && backend == "gpiod"))
     d.at("backend").fail("backend \"" + backend + "\" is not available for a " + type +

@@ -24,7 +24,10 @@
 //      "<name>": {"type": "robot", "backend": "sim", "dh": [[a, alpha, d, theta0] x6],
 //                 "encoder_noise": 1e-5, "joint_offset_error": [6 x rad],
 //                 "repeatability": 0.05, "max_joint_speed": 1, "seed": 1},
-//      "<name>": {"type": "digital_input" | "digital_output", "backend": "sim"}}}
+//      "<name>": {"type": "digital_input" | "digital_output", "backend": "sim"},
+//      "<name>": {"type": "camera", "backend": "sim" | "v4l2" | "image_sequence",
+//                 "device": "/dev/video0", "width": 1280, "height": 960,
+//                 "nominal_focal_px": 1000}}}
 //
 // Every error names the file and the JSON path (RFC 6901 pointer).
 #pragma once
@@ -36,6 +39,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "rigs/camera/capture_camera.h"
 #include "rigs/motion/sim_stage.h"
 #include "rigs/protocol/device_set.h"
 
@@ -44,6 +48,17 @@ namespace calbench::rigs {
 class BenchError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// A camera of the bench. backend "sim" is the ray-traced twin (the tool
+// that uses it chooses the twin's lens); otherwise capture opens a
+// CaptureCamera. Cameras are not opened by the loader (a bench of stages
+// must not hold the camera): CaptureCamera's constructor fails, naming the
+// device, when the tool that needs it opens an absent one.
+struct BenchCamera {
+  bool simulated = false;
+  CaptureCameraConfig capture;
+  double nominal_focal_px = 0;  // rough focal length, for pose instructions
 };
 
 struct Bench {
@@ -55,6 +70,7 @@ struct Bench {
   std::map<std::string, std::shared_ptr<SimCarriage>> carriages;
   // Reference measurement name -> the axis it measures.
   std::map<std::string, std::string> measures;
+  std::map<std::string, BenchCamera> cameras;
 
   // The reference measuring `axis`; throws BenchError naming both when none.
   std::string reference_for(const std::string& axis) const;

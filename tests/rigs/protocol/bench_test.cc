@@ -124,5 +124,35 @@ TEST(Bench, SimulatedClockRefusedForHardware) {
   EXPECT_THAT(LoadError(j), HasSubstr("/clock: a simulated clock cannot drive hardware devices"));
 }
 
+TEST(Bench, CameraBenchFixtureNamesItsCameraWithoutOpeningIt) {
+  // /dev/video0 is absent here: the loader must not open it.
+  const Bench b = LoadBench(std::string(CALBENCH_FIXTURES_DIR) + "/benches/camera-v4l2.json");
+  ASSERT_EQ(b.cameras.size(), 1u);
+  const BenchCamera& c = b.cameras.at("bench_camera");
+  EXPECT_FALSE(c.simulated);
+  EXPECT_EQ(c.capture.name, "bench_camera");
+  EXPECT_EQ(c.capture.backend, "v4l2");
+  EXPECT_EQ(c.capture.device, "/dev/video0");
+  EXPECT_EQ(c.capture.width, 1280);
+  EXPECT_EQ(c.capture.height, 960);
+  EXPECT_DOUBLE_EQ(c.nominal_focal_px, 1000);
+  EXPECT_TRUE(b.devices.all().empty());
+}
+
+TEST(Bench, CameraErrorsNameFileAndJsonPath) {
+  const auto bench = [](nlohmann::json camera) {
+    camera["type"] = "camera";
+    return nlohmann::json{{"bench", "t"}, {"devices", {{"cam", camera}}}};
+  };
+  EXPECT_THAT(LoadError(bench({{"backend", "gige"}, {"device", "x"}, {"nominal_focal_px", 1}})),
+              HasSubstr("test.json: /devices/cam/backend: backend \"gige\" is not available for a camera"));
+  EXPECT_THAT(LoadError(bench({{"backend", "v4l2"}, {"nominal_focal_px", 900}})),
+              HasSubstr("test.json: /devices/cam: missing \"device\""));
+  EXPECT_THAT(LoadError(bench({{"backend", "v4l2"}, {"device", "/dev/video0"}, {"nominal_focal_px", 0}})),
+              HasSubstr("/devices/cam/nominal_focal_px: expected a focal length > 0"));
+  // A simulated camera needs neither.
+  EXPECT_EQ(LoadError(bench({{"backend", "sim"}})), "(no error)");
+}
+
 }  // namespace
 }  // namespace calbench::rigs::testing
