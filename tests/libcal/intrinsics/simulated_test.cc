@@ -220,9 +220,22 @@ TEST(SimulatedChessboard, WithinUncertaintyAndSpreadMatchesSigma) {
   EXPECT_LE(beyond_3_sigma, 3);
 }
 
-TEST(SimulatedAprilGrid, CornersAccurateOverall) {
+CalibrationTarget GridTarget() {
   const AprilGridPattern g = Grid();
-  const CalibrationTarget target = MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+  return MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+}
+
+// RMS of tag t's 4 corners against the ray-traced truth, px.
+double TagRms(const BoardDetection& d, const std::vector<CornerView>& truth, int t) {
+  double sum = 0;
+  for (std::size_t c = std::size_t(4 * t); c < std::size_t(4 * t + 4); ++c) {
+    sum += (d.pixels[c] - truth[c].pixel).squaredNorm();
+  }
+  return std::sqrt(sum / 4);
+}
+
+TEST(SimulatedAprilGrid, CornersAccurateOverall) {
+  const CalibrationTarget target = GridTarget();
   const IntrinsicsProblem p = Detect(AprilGrids(), target, 1);
   ASSERT_GE(p.views.size(), 20u);
   // Per tag: RMS of its 4 corners against the ray-traced truth.
@@ -234,14 +247,10 @@ TEST(SimulatedAprilGrid, CornersAccurateOverall) {
     if (view.detection.NumValid() < target.NumCorners()) ++partial_views;
     for (int t = 0; t < target.NumCorners() / 4; ++t) {
       if (!view.detection.IsValid(std::size_t(4 * t))) continue;
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) {
-        const std::size_t c = std::size_t(4 * t + k);
-        sum += (view.detection.pixels[c] - truth[c].pixel).squaredNorm();
-      }
-      worst = std::max(worst, std::sqrt(sum / 4));
-      total += sum;
-      over += std::sqrt(sum / 4) >= 0.1;
+      const double rms = TagRms(view.detection, truth, t);
+      worst = std::max(worst, rms);
+      total += 4 * rms * rms;
+      over += rms >= 0.1;
       ++tags;
     }
   }
@@ -259,19 +268,9 @@ void ExpectEveryTagWithinTenthPixel(const IntrinsicsProblem& p, const Calibratio
     const auto& truth = AprilGrids().truth[std::size_t(std::stoi(view.name.substr(4)))].direct;
     for (int t = 0; t < target.NumCorners() / 4; ++t) {
       if (!view.detection.IsValid(std::size_t(4 * t))) continue;
-      double sum = 0;
-      for (int k = 0; k < 4; ++k) {
-        const std::size_t c = std::size_t(4 * t + k);
-        sum += (view.detection.pixels[c] - truth[c].pixel).squaredNorm();
-      }
-      EXPECT_LT(std::sqrt(sum / 4), 0.1) << view.name << " tag " << t;
+      EXPECT_LT(TagRms(view.detection, truth, t), 0.1) << view.name << " tag " << t;
     }
   }
-}
-
-CalibrationTarget GridTarget() {
-  const AprilGridPattern g = Grid();
-  return MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
 }
 
 // DetectAprilGrid refines every tag from its border edges
@@ -355,9 +354,7 @@ void PrintIntrinsics(const char* label, const IntrinsicsProblem& p, const Intrin
 }
 
 TEST(SimulatedAprilGrid, DISABLED_CornerDiagnostics) {
-  const AprilGridPattern g = Grid();
-  const CalibrationTarget target =
-      MakeTarget(AprilGridSpec{g.tag_cols, g.tag_rows, g.tag_size_mm, g.tag_spacing_ratio, g.first_id});
+  const CalibrationTarget target = GridTarget();
   AprilGridDetectOptions raw_options;
   raw_options.refine_edges = false;
   const IntrinsicsProblem raw = DetectGrids(target, raw_options);
