@@ -5,6 +5,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 namespace calbench {
 namespace {
 
@@ -212,6 +215,17 @@ std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t
     for (const auto& p : contour) out.emplace_back(p.x, p.y);
   }
   return out;
+}
+
+std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma) {
+  cv::Mat unit;
+  View(image).convertTo(unit, CV_32F, 1.0 / 255.0);
+  if (sigma > 0) {
+    const int radius = std::max(1, int(std::ceil(3 * sigma)));
+    cv::GaussianBlur(unit, unit, cv::Size(2 * radius + 1, 2 * radius + 1), sigma, sigma,
+                     cv::BORDER_REPLICATE);
+  }
+  return std::vector<float>(unit.begin<float>(), unit.end<float>());
 }
 
 // ---- Appended for the mirror module (cal_mirror) ----

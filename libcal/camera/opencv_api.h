@@ -91,6 +91,11 @@ std::string OpenCvCalibrationYamlText(const OpenCvCalibrationYaml& c);
 std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t>& mask, int cols,
                                                   int rows);
 
+// The image scaled to 0..1 as float and smoothed by a Gaussian of sigma px
+// (kernel radius ceil(3 sigma), edges replicated); sigma <= 0 only scales.
+// Row-major, width * height.
+std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma);
+
 // ---- Appended for the mirror module (cal_mirror) ----
 
 // OpenCV's classic findChessboardCorners (adaptive threshold, normalised

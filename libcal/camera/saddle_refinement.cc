@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 
+#include "libcal/camera/opencv_api.h"
 #include "libcal/geometry/homography.h"
 
 namespace calbench {
@@ -19,50 +20,12 @@ namespace {
 // with sigma = 1 px; what remains is mostly the renderer's own aliasing).
 struct Smoothed {
   int width = 0, height = 0;
-  std::vector<double> pixels;
+  std::vector<float> pixels;
   double at(int x, int y) const { return pixels[std::size_t(y) * std::size_t(width) + std::size_t(x)]; }
 };
 
-std::vector<double> GaussianKernel(double sigma) {
-  const int radius = std::max(1, int(std::ceil(3 * sigma)));
-  std::vector<double> k(std::size_t(2 * radius + 1));
-  double sum = 0;
-  for (int i = -radius; i <= radius; ++i) {
-    k[std::size_t(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
-    sum += k[std::size_t(i + radius)];
-  }
-  for (double& v : k) v /= sum;
-  return k;
-}
-
-// Separable Gaussian, edges clamped.
 Smoothed Smooth(const ImageU8& image, double sigma) {
-  const int w = image.width, h = image.height;
-  Smoothed out{w, h, std::vector<double>(image.pixels.size())};
-  if (sigma <= 0) {
-    for (std::size_t i = 0; i < image.pixels.size(); ++i) out.pixels[i] = image.pixels[i] / 255.0;
-    return out;
-  }
-  const std::vector<double> k = GaussianKernel(sigma);
-  const int r = int(k.size() / 2);
-  std::vector<double> rows(image.pixels.size());
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      double v = 0;
-      for (int i = -r; i <= r; ++i) v += k[std::size_t(i + r)] * image.at(std::clamp(x + i, 0, w - 1), y);
-      rows[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v / 255.0;
-    }
-  }
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      double v = 0;
-      for (int i = -r; i <= r; ++i) {
-        v += k[std::size_t(i + r)] * rows[std::size_t(std::clamp(y + i, 0, h - 1)) * std::size_t(w) + std::size_t(x)];
-      }
-      out.pixels[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v;
-    }
-  }
-  return out;
+  return {image.width, image.height, GaussianSmoothedUnit(image, sigma)};
 }
 
 // Intensity (0..1) and its gradient at a sub-pixel position, by Catmull-Rom
