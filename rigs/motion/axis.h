@@ -3,6 +3,8 @@
 // unit/s^2.
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include "rigs/motion/device.h"
@@ -28,6 +30,12 @@ struct AxisLimits {
 struct MoveOptions {
   double speed = 0;
   double accel = 0;
+  // Identifies the move (the protocol runner passes the step index), like
+  // PositionReference::measure's sample key: a simulated stage draws the
+  // move's noise from it, so a resumed run that repeats a move reproduces
+  // it exactly. Unset: the twin numbers the move itself (reproducible only
+  // within one process). Hardware ignores it.
+  std::optional<uint64_t> key;
 };
 
 class Axis : public Device {

@@ -23,4 +23,6 @@ double HashGaussian(uint64_t seed, uint64_t stream, uint64_t index) {
   return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
 }
 
+uint64_t KeyedStream(uint64_t stream, uint64_t key) { return Mix64(Mix64(key) ^ stream); }
+
 }  // namespace calbench::rigs

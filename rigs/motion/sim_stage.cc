@@ -9,6 +9,8 @@ namespace calbench::rigs {
 namespace {
 // Noise streams (HashGaussian stream ids).
 constexpr uint64_t kJitterStream = 1, kLostStepStream = 2, kInterferometerStream = 3;
+// Keys of unkeyed moves, kept apart from step indices.
+constexpr uint64_t kUnkeyedMoveStream = 4;
 }  // namespace
 
 SimCarriage::SimCarriage(SimStageConfig config)
@@ -17,13 +19,19 @@ SimCarriage::SimCarriage(SimStageConfig config)
   carriage_ = config_.start_position;
 }
 
+void SimCarriage::begin_move(std::optional<uint64_t> key) {
+  move_key_ = key ? *key : KeyedStream(kUnkeyedMoveStream, unkeyed_moves_++);
+  draws_in_move_ = 0;
+}
+
 void SimCarriage::step(int dir, double t_s) {
   const double rate = 1.0 / (t_s - last_step_t_);
   last_step_t_ = t_s;
   const bool over_speed =
       config_.speed_limit > 0 && rate > config_.speed_limit * config_.steps_per_unit * (1 + 1e-9);
   if (over_speed &&
-      HashUniform(config_.seed, kLostStepStream, draws_++) < config_.lost_step_fraction) {
+      HashUniform(config_.seed, KeyedStream(kLostStepStream, move_key_), draws_in_move_++) <
+          config_.lost_step_fraction) {
     ++lost_steps_;  // the rotor slipped: the motor does not advance
     return;
   }
@@ -36,7 +44,9 @@ void SimCarriage::step(int dir, double t_s) {
 }
 
 void SimCarriage::settle() {
-  jitter_ = config_.position_noise * HashGaussian(config_.seed, kJitterStream, draws_++);
+  // One rest per move: the jitter does not depend on how many steps the
+  // move lost on the way.
+  jitter_ = config_.position_noise * HashGaussian(config_.seed, kJitterStream, move_key_);
 }
 
 AxisInputs SimCarriage::inputs() const {

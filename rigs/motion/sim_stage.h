@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "rigs/motion/clock.h"
@@ -23,7 +24,7 @@ struct SimStageConfig {
   double backlash = 0;           // lost motion on reversal
   double speed_limit = 0;        // steps faster than this are lost; 0 = none
   double lost_step_fraction = 1; // fraction of over-speed steps lost
-  double position_noise = 0;     // 1-sigma carriage jitter drawn at each settle
+  double position_noise = 0;     // 1-sigma carriage jitter drawn at each settle (keyed to the move)
   double home_switch = 0;        // home switch active at or below this (or above, see home_side)
   int home_side = -1;            // -1: active for x <= home_switch; +1: x >= home_switch
   double limit_min = -1e300;     // min limit switch active at x <= limit_min
@@ -41,6 +42,12 @@ class SimCarriage {
  public:
   explicit SimCarriage(SimStageConfig config);
 
+  // Starts the move identified by key (MoveOptions::key): the jitter it
+  // comes to rest with depends only on (seed, key), its lost-step draws on
+  // (seed, key, step number within the move), so a move repeated by a
+  // resumed run ends where it ended the first time. An unkeyed move is
+  // keyed by the number of unkeyed moves before it.
+  void begin_move(std::optional<uint64_t> key);
   // One motor step in direction dir (+1/-1) at simulated time t_s seconds.
   void step(int dir, double t_s);
   // Draws a new jitter value (the carriage came to rest).
@@ -61,7 +68,7 @@ class SimCarriage {
   double carriage_ = 0, jitter_ = 0;
   double last_step_t_ = -1e300;
   int64_t lost_steps_ = 0;
-  uint64_t draws_ = 0;
+  uint64_t move_key_ = 0, draws_in_move_ = 0, unkeyed_moves_ = 0;  // see begin_move
   bool estop_ = false;
   int64_t estop_countdown_ = 0;
 };
@@ -76,6 +83,7 @@ class SimStepDriver final : public StepDriver {
   void enable(bool on) override { enabled_ = on; }
   void set_direction(int direction) override { direction_ = direction; }
   void step() override;
+  void begin_move(std::optional<uint64_t> key) override { carriage_->begin_move(key); }
   AxisInputs inputs() override { return carriage_->inputs(); }
   void settled() override { carriage_->settle(); }
 

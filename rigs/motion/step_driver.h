@@ -4,6 +4,9 @@
 // simulated twin and the libgpiod driver share that logic.
 #pragma once
 
+#include <cstdint>
+#include <optional>
+
 namespace calbench::rigs {
 
 // Switch states, true = active (switch pressed), already corrected for
@@ -14,6 +17,9 @@ struct AxisInputs {
   bool home = false;
   bool estop = false;
 };
+
+// The key of homing runs (no protocol step of its own is passed to home()).
+inline constexpr uint64_t kHomingKey = ~uint64_t{0};
 
 class StepDriver {
  public:
@@ -30,6 +36,10 @@ class StepDriver {
   // Switch states. A switch that went active and back since the last call is
   // reported active once, so a short contact is never missed.
   virtual AxisInputs inputs() = 0;
+  // Called before a move's (or homing's) first step with its key
+  // (MoveOptions::key; homing uses kHomingKey): a simulated driver keys its
+  // noise to it. Hardware ignores it.
+  virtual void begin_move(std::optional<uint64_t> /*key*/) {}
   // Called when a move has ended and the settle time has elapsed.
   virtual void settled() {}
 };

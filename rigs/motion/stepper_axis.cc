@@ -142,6 +142,7 @@ void StepperAxis<Base>::move_absolute(double target, const MoveOptions& o) {
 
   state_ = AxisState::moving;
   stop_requested_ = false;
+  driver_->begin_move(o.key);
   if (overshoot) move_to_steps(takeup_point, speed, accel);
   if (!stop_requested_) move_to_steps(goal, speed, accel);
   settle();
@@ -204,6 +205,7 @@ void StepperAxis<Base>::home() {
   if (state_ == AxisState::moving) this->fail("cannot home: axis is moving");
   state_ = AxisState::moving;
   stop_requested_ = false;
+  driver_->begin_move(kHomingKey);
   if (!run_homing()) {  // stopped part-way: the zero is still unknown
     state_ = AxisState::unhomed;
     return;

@@ -86,6 +86,27 @@ TEST(SimStage, JitterHasConfiguredSpread) {
   EXPECT_NEAR(sum / n, 0, 0.0002);
 }
 
+// A resumed run re-homes and replays only the last moves before it goes on;
+// the rest it comes to with must not depend on how many moves (and draws)
+// the process made before, only on the move's key (its protocol step).
+TEST(SimStage, JitterIsKeyedToTheMoveNotToTheMovesBeforeIt) {
+  SimStageConfig p = TestPhysics();
+  p.position_noise = 0.001;
+  AxisRig uninterrupted = HomedRig(TestCalibration(), p);
+  for (uint64_t k = 1; k <= 6; ++k) uninterrupted.axis->move_absolute(10.0 + 5 * k, {.key = k});
+  uninterrupted.axis->move_absolute(50, {.key = 7});
+  uninterrupted.axis->move_absolute(25, {.key = 8});
+  AxisRig resumed = HomedRig(TestCalibration(), p);  // a fresh process
+  resumed.axis->move_absolute(50, {.key = 7});
+  resumed.axis->move_absolute(25, {.key = 8});
+  EXPECT_EQ(resumed.carriage().position(), uninterrupted.carriage().position());
+  // The key matters: the same move under another key rests elsewhere.
+  resumed.axis->move_absolute(50, {.key = 7});
+  resumed.axis->move_absolute(25, {.key = 9});
+  EXPECT_NE(resumed.carriage().position(), uninterrupted.carriage().position());
+  EXPECT_NEAR(resumed.carriage().position(), uninterrupted.carriage().position(), 0.01);
+}
+
 TEST(SimStage, LifecycleOrderIsEnforcedAndNamed) {
   AxisRig rig = SimBackend::Make(TestCalibration(), TestPhysics());
   EXPECT_EQ(rig.axis->state(), AxisState::disabled);
