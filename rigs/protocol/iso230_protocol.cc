@@ -1,8 +1,12 @@
 #include "rigs/protocol/iso230_protocol.h"
 
+#include <functional>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 #include <tuple>
+
+#include "rigs/protocol/runner.h"
 
 namespace calbench::rigs {
 
@@ -14,25 +18,75 @@ json ToJson(const Iso230Params& p) {
           {"dwell_s", p.dwell_s},   {"first", p.first},         {"last", p.last}};
 }
 
+namespace {
+
+[[noreturn]] void BadParameter(const std::string& key, const json& j, const char* expected) {
+  throw std::invalid_argument("ISO 230-2 parameters: \"" + key + "\" " +
+                              (j.contains(key) ? "is " + j.at(key).dump() : std::string("missing")) +
+                              " (expected " + expected + ")");
+}
+
+int Count(const json& j, const std::string& key, int min) {
+  if (!j.contains(key) || !j.at(key).is_number_integer() || j.at(key).get<int64_t>() < min ||
+      j.at(key).get<int64_t>() > 100000)
+    BadParameter(key, j, min == 2 ? "an integer >= 2" : "an integer >= 0");
+  return j.at(key).get<int>();
+}
+
+double Number(const json& j, const std::string& key, double min, const char* expected) {
+  if (!j.contains(key) || !j.at(key).is_number() || !(j.at(key).get<double>() >= min))
+    BadParameter(key, j, expected);
+  return j.at(key).get<double>();
+}
+
+}  // namespace
+
 Iso230Params Iso230ParamsFromJson(const json& j) {
+  if (!j.is_object()) throw std::invalid_argument("ISO 230-2 parameters: expected an object");
   Iso230Params p;
-  j.at("axis").get_to(p.axis);
-  j.at("reference").get_to(p.reference);
-  j.at("targets").get_to(p.targets);
-  j.at("cycles").get_to(p.cycles);
-  j.at("overrun").get_to(p.overrun);
-  j.at("speed").get_to(p.speed);
-  j.at("dwell_s").get_to(p.dwell_s);
-  j.at("first").get_to(p.first);
-  j.at("last").get_to(p.last);
+  for (const char* key : {"axis", "reference"})
+    if (!j.contains(key) || !j.at(key).is_string()) BadParameter(key, j, "a device name");
+  p.axis = j.at("axis").get<std::string>();
+  p.reference = j.at("reference").get<std::string>();
+  p.targets = Count(j, "targets", 2);
+  p.cycles = Count(j, "cycles", 2);
+  p.overrun = Number(j, "overrun", 0, "a number > 0");
+  if (!(p.overrun > 0)) BadParameter("overrun", j, "a number > 0");
+  p.speed = Number(j, "speed", 0, "a number >= 0");
+  p.dwell_s = Number(j, "dwell_s", 0, "a number >= 0");
+  p.first = Number(j, "first", -1e300, "a number");
+  p.last = Number(j, "last", -1e300, "a number");
   return p;
+}
+
+Iso230Params Iso230ParamsFromRunLog(const std::filesystem::path& runlog) {
+  const json start = ReadStartRecord(runlog);
+  const json& protocol = start.at("protocol");
+  if (protocol.at("name") != "iso230-2")
+    throw RunLogError(RunLogPlace(runlog, 1) + ": protocol " + protocol.at("name").dump() +
+                      " is not an ISO 230-2 test (iso230-2)");
+  try {
+    return Iso230ParamsFromJson(protocol.at("parameters"));
+  } catch (const std::invalid_argument& e) {
+    throw RunLogError(RunLogPlace(runlog, 1) + ": " + e.what());
+  }
 }
 
 Protocol MakeIso230Protocol(const Iso230Params& params, const Axis& axis) {
   Iso230Params p = params;
   if (!(p.first < p.last)) {
-    p.first = axis.limits().soft_min + 2 * p.overrun;
-    p.last = axis.limits().soft_max - 2 * p.overrun;
+    const AxisLimits& l = axis.limits();
+    const double max_overrun = (l.soft_max - l.soft_min) / 4;
+    if (!(p.overrun > 0 && p.overrun < max_overrun)) {
+      const char* unit = dynamic_cast<const RotaryAxis*>(&axis) ? "rad" : "mm";
+      std::ostringstream m;
+      m << "overrun " << p.overrun << " " << unit << " is outside the allowed range (0, "
+        << max_overrun << ") " << unit << " for " << p.axis << ": the targets span its soft limits ["
+        << l.soft_min << ", " << l.soft_max << "] less 2 x overrun at each end";
+      throw std::invalid_argument(m.str());
+    }
+    p.first = l.soft_min + 2 * p.overrun;
+    p.last = l.soft_max - 2 * p.overrun;
   }
   Protocol proto{"iso230-2", ToJson(p), {}};
   auto& steps = proto.steps;
@@ -56,19 +110,56 @@ Protocol MakeIso230Protocol(const Iso230Params& params, const Axis& axis) {
   return proto;
 }
 
-accuracy::AxisFigures EvaluateIso230Samples(const std::vector<json>& samples,
-                                            const Iso230Params& p) {
+namespace {
+
+// Names sample i in messages ("run log F: line N", or its step).
+using SamplePlace = std::function<std::string(size_t i)>;
+
+struct SampleKey {
+  int target = 0, cycle = 0;
+  bool up = true;
+};
+
+// The (target, approach, cycle) a sample's tags name; throws naming the sample.
+SampleKey KeyOf(const json& tags, const Iso230Params& p, const std::string& place) {
+  const auto bad = [&](const std::string& key, const std::string& expected) {
+    throw std::invalid_argument(place + ": sample tags: \"" + key + "\" " +
+                                (tags.contains(key) ? "is " + tags.at(key).dump() : "missing") +
+                                " (expected " + expected + ")");
+  };
+  const auto index = [&](const char* key, int n) {
+    if (!tags.contains(key) || !tags.at(key).is_number_integer() || tags.at(key).get<int64_t>() < 0 ||
+        tags.at(key).get<int64_t>() >= n)
+      bad(key, "an integer in [0, " + std::to_string(n - 1) + "]");
+    return tags.at(key).get<int>();
+  };
+  SampleKey k;
+  k.target = index("target", p.targets);
+  k.cycle = index("cycle", p.cycles);
+  if (!tags.contains("approach") || (tags.at("approach") != "up" && tags.at("approach") != "down"))
+    bad("approach", "\"up\" or \"down\"");
+  k.up = tags.at("approach") == "up";
+  if (!tags.contains("nominal") || !tags.at("nominal").is_number()) bad("nominal", "a number");
+  return k;
+}
+
+accuracy::AxisFigures Evaluate(const std::vector<json>& samples, const Iso230Params& p,
+                               const SamplePlace& place, const std::string& source) {
   // (target, up?, cycle) -> deviation
   std::map<std::tuple<int, bool, int>, double> x;
+  std::map<std::tuple<int, bool, int>, size_t> first_sample;
   std::map<int, double> nominal;
-  for (const json& s : samples) {
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const json& s = samples[i];
     const json& t = s.at("tags");
-    const auto key = std::make_tuple(t.at("target").get<int>(), t.at("approach") == "up",
-                                     t.at("cycle").get<int>());
+    const SampleKey k = KeyOf(t, p, place(i));
+    const auto key = std::make_tuple(k.target, k.up, k.cycle);
     if (!x.emplace(key, s.at("measured").get<double>() - t.at("nominal").get<double>()).second)
-      throw std::invalid_argument("ISO 230-2: sample recorded twice (step " +
-                                  s.at("step").dump() + ")");
-    nominal[std::get<0>(key)] = t.at("nominal").get<double>();
+      throw std::invalid_argument(place(i) + ": ISO 230-2: target " + std::to_string(k.target) +
+                                  (k.up ? " up" : " down") + ", cycle " + std::to_string(k.cycle) +
+                                  " recorded twice (also " + place(first_sample.at(key)) + ")");
+    first_sample[key] = i;
+    nominal[k.target] = t.at("nominal").get<double>();
   }
   std::vector<accuracy::TargetDeviations> data(p.targets);
   for (int i = 0; i < p.targets; ++i) {
@@ -77,15 +168,38 @@ accuracy::AxisFigures EvaluateIso230Samples(const std::vector<json>& samples,
       for (bool up : {true, false}) {
         const auto it = x.find({i, up, j});
         if (it == x.end())
-          throw std::invalid_argument("ISO 230-2: no sample for target " + std::to_string(i) +
-                                      (up ? " up" : " down") + ", cycle " + std::to_string(j));
+          throw std::invalid_argument(source + "ISO 230-2: no sample for target " +
+                                      std::to_string(i) + (up ? " up" : " down") + ", cycle " +
+                                      std::to_string(j));
         (up ? data[i].up : data[i].down).push_back(it->second);
       }
     }
   }
-  if (x.size() != static_cast<size_t>(2 * p.targets * p.cycles))
-    throw std::invalid_argument("ISO 230-2: samples outside the planned targets/cycles");
   return accuracy::EvaluateIso230(data);
+}
+
+}  // namespace
+
+accuracy::AxisFigures EvaluateIso230Samples(const std::vector<json>& samples,
+                                            const Iso230Params& p) {
+  return Evaluate(
+      samples, p, [&](size_t i) { return "sample of step " + samples[i].at("step").dump(); },
+      "");
+}
+
+accuracy::AxisFigures EvaluateIso230RunLog(const std::filesystem::path& runlog,
+                                           const Iso230Params& p) {
+  const RunLogContents c = ReadRunLog(runlog);
+  std::vector<json> samples;
+  std::vector<size_t> lines;
+  for (size_t i = 0; i < c.records.size(); ++i) {
+    if (c.records[i].at("type") != "sample") continue;
+    samples.push_back(c.records[i]);
+    lines.push_back(c.lines[i]);
+  }
+  return Evaluate(
+      samples, p, [&](size_t i) { return RunLogPlace(runlog, lines[i]); },
+      "run log " + runlog.string() + ": ");
 }
 
 json FiguresToJson(const accuracy::AxisFigures& f, double k) {

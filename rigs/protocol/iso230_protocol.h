@@ -2,6 +2,7 @@
 // from the run log's samples (figures computed by libcal/accuracy).
 #pragma once
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -25,19 +26,28 @@ struct Iso230Params {
   double first = 0, last = 0;
 };
 nlohmann::json ToJson(const Iso230Params& p);
-// Throws nlohmann::json::exception on missing fields.
+// Throws std::invalid_argument saying which field is missing or wrong.
 Iso230Params Iso230ParamsFromJson(const nlohmann::json& j);
+// The parameters a run log's start record holds; throws RunLogError naming
+// the file and line.
+Iso230Params Iso230ParamsFromRunLog(const std::filesystem::path& runlog);
 
 // Steps: home, then for each stop of accuracy::Iso230Cycle a move, and at
 // targets a settle + acquire tagged {cycle, target, approach, nominal};
-// a checkpoint at each reversal.
+// a checkpoint at each reversal. Without a target range (first >= last),
+// throws std::invalid_argument giving the allowed overrun range when the
+// overrun leaves no room for targets within the axis's soft limits.
 Protocol MakeIso230Protocol(const Iso230Params& params, const Axis& axis);
 
 // Figures from sample records (deviation = measured - nominal). Throws
-// std::invalid_argument if any (cycle, target, approach) is missing or
-// recorded more than once.
+// std::invalid_argument if a sample's tags are not those of the protocol, or
+// any (cycle, target, approach) is missing or recorded more than once.
 accuracy::AxisFigures EvaluateIso230Samples(const std::vector<nlohmann::json>& samples,
                                             const Iso230Params& params);
+// Same from the samples of a run log; messages name its file and line
+// (RunLogError for a corrupt log).
+accuracy::AxisFigures EvaluateIso230RunLog(const std::filesystem::path& runlog,
+                                           const Iso230Params& params);
 
 // Report JSON; lengths multiplied by `scale` (1000: mm -> um).
 nlohmann::json FiguresToJson(const accuracy::AxisFigures& f, double scale);

@@ -47,6 +47,12 @@ json StartRecord(const Protocol& p, const DeviceSet& devices, const RunInfo& inf
           {"protocol", ProtocolRecord(p)}};
 }
 
+// Move step k; the step index keys the simulated stage's noise, so the
+// move replayed by a resume comes to rest exactly as it did the first time.
+void Move(DeviceSet& devices, const Step& s, size_t k) {
+  devices.axis(s.device).move_absolute(s.target, {.speed = s.speed, .key = k});
+}
+
 // Executes steps and owns the shutdown path; one per process run.
 class Execution {
  public:
@@ -104,7 +110,7 @@ class Execution {
     const Step& s = p_.steps[k];
     switch (s.kind) {
       case StepKind::home: devices_.axis(s.device).home(); return true;
-      case StepKind::move: devices_.axis(s.device).move_absolute(s.target, {s.speed, 0}); return true;
+      case StepKind::move: Move(devices_, s, k); return true;
       case StepKind::settle: devices_.clock->sleep_for(SecondsToNanos(s.duration_s)); return true;
       case StepKind::acquire: acquire(k, s); return true;
       case StepKind::checkpoint: return checkpoint();
@@ -156,46 +162,43 @@ void RequireRunnable(const Protocol& p, const DeviceSet& devices) {
 size_t NextStep(const RunLogContents& log) {
   size_t next = 0;
   for (const json& r : log.records) {
-    const std::string type = r.value("type", "");
-    if (type == "sample" || type == "prompt") next = std::max(next, r.at("step").get<size_t>() + 1);
+    if (r.at("type") == "sample" || r.at("type") == "prompt")
+      next = std::max(next, r.at("step").get<size_t>() + 1);
   }
   return next;
 }
 
+// Throws unless the log is a run of protocol p on this bench.
 void CheckResumable(const RunLogContents& log, const Protocol& p, const RunInfo& info,
                     const std::filesystem::path& path) {
   const auto fail = [&](const std::string& m) {
     throw ProtocolError("cannot resume " + path.string() + ": " + m);
   };
-  if (log.records.empty() || log.records.front().value("type", "") != "start")
-    fail("no start record");
+  if (log.records.empty() || log.records.front().at("type") != "start") fail("no start record");
   const json& start = log.records.front();
   if (start.at("bench_sha256") != info.bench_sha256)
     fail("bench file changed since the run started (SHA-256 " +
          start.at("bench_sha256").get<std::string>() + " vs " + info.bench_sha256 + ")");
   if (start.at("protocol") != ProtocolRecord(p)) fail("protocol differs from the one started");
-  for (const json& r : log.records)
-    if (r.value("type", "") == "stop" && r.value("status", "") == "completed")
-      fail("run already completed");
 }
 
 // Re-establishes, for each axis, the position and approach direction it had
 // before step `next`: home, then replay its last two moves (the second to
 // last sets the side the last one approaches from, which matters with
-// backlash). No samples are taken.
+// backlash). No samples are taken. Each move is replayed as the step it was
+// (same noise key), so the last one comes to rest exactly where it did.
 void Reposition(const Protocol& p, size_t next, DeviceSet& devices) {
-  std::map<std::string, std::vector<const Step*>> moves;
+  std::map<std::string, std::vector<size_t>> moves;
   std::set<std::string> homed;
   for (size_t k = 0; k < next && k < p.steps.size(); ++k) {
     const Step& s = p.steps[k];
     if (s.kind == StepKind::home) homed.insert(s.device);
-    if (s.kind == StepKind::move) moves[s.device].push_back(&s);
+    if (s.kind == StepKind::move) moves[s.device].push_back(k);
   }
   for (const std::string& axis : homed) devices.axis(axis).home();
   for (const auto& [axis, list] : moves) {
     const size_t n = list.size();
-    for (size_t i = n >= 2 ? n - 2 : 0; i < n; ++i)
-      devices.axis(axis).move_absolute(list[i]->target, {list[i]->speed, 0});
+    for (size_t i = n >= 2 ? n - 2 : 0; i < n; ++i) Move(devices, p.steps[list[i]], list[i]);
   }
 }
 
@@ -212,26 +215,34 @@ RunResult StartRun(const Protocol& p, DeviceSet& devices, const RunInfo& info,
 RunResult ResumeRun(const Protocol& p, DeviceSet& devices, const RunInfo& info,
                     const std::filesystem::path& runlog, RunControl& control) {
   RequireRunnable(p, devices);
+  RunLogWriter log(runlog, /*create=*/false);  // the lock first: then read and repair
   const RunLogContents contents = RepairRunLog(runlog);
   CheckResumable(contents, p, info, runlog);
+  if (RunCompleted(contents)) return {RunStatus::completed, "run already completed", p.steps.size()};
   const size_t next = NextStep(contents);
-  RunLogWriter log(runlog, /*create=*/false);
   log.append({{"type", "resume"}, {"time_utc", NowUtc()}, {"from_step", next},
               {"dropped_torn_line", contents.torn_tail}});
   return Execution(p, devices, log, control).run(next, [&] { Reposition(p, next, devices); });
 }
 
+bool RunCompleted(const RunLogContents& log) {
+  for (const json& r : log.records)
+    if (r.at("type") == "stop" && r.at("status") == "completed") return true;
+  return false;
+}
+
 nlohmann::json ReadStartRecord(const std::filesystem::path& runlog) {
   const RunLogContents c = ReadRunLog(runlog);
-  if (c.records.empty() || c.records.front().value("type", "") != "start")
-    throw RunLogError("run log " + runlog.string() + ": no start record");
+  if (c.records.empty() || c.records.front().at("type") != "start")
+    throw RunLogError("run log " + runlog.string() + ": no start record" +
+                      (c.records.empty() ? " (the file is empty)" : " on line 1"));
   return c.records.front();
 }
 
 std::vector<nlohmann::json> ReadSamples(const std::filesystem::path& runlog) {
   std::vector<json> samples;
   for (json& r : ReadRunLog(runlog).records)
-    if (r.value("type", "") == "sample") samples.push_back(std::move(r));
+    if (r.at("type") == "sample") samples.push_back(std::move(r));
   return samples;
 }
 

@@ -58,13 +58,18 @@ class ProtocolError : public std::runtime_error {
 RunResult StartRun(const Protocol& protocol, DeviceSet& devices, const RunInfo& info,
                    const std::filesystem::path& runlog, RunControl& control);
 
-// Continues the run recorded in `runlog`: drops a torn last line, refuses if
-// the bench file (SHA-256) or protocol differ or the run already completed,
-// re-homes and re-approaches each axis's last position from the same side,
-// then runs the steps after the last recorded sample/prompt. Steps already
-// recorded are never repeated.
+// Continues the run recorded in `runlog`: locks it (RunLogError if another
+// writer holds it), drops a torn last line, refuses if the bench file
+// (SHA-256) or protocol differ, re-homes and re-approaches each axis's last
+// position from the same side (replaying its last two moves as the same
+// steps, so the simulated noise is the same), then runs the steps after the
+// last recorded sample/prompt. Steps already recorded are never repeated. A
+// run that already completed is left untouched and returns completed.
 RunResult ResumeRun(const Protocol& protocol, DeviceSet& devices, const RunInfo& info,
                     const std::filesystem::path& runlog, RunControl& control);
+
+// Whether the log holds a stop record with status completed.
+bool RunCompleted(const RunLogContents& log);
 
 // The start record of a run log (throws RunLogError if there is none).
 nlohmann::json ReadStartRecord(const std::filesystem::path& runlog);

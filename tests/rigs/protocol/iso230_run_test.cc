@@ -1,12 +1,14 @@
 // The ISO 230-2 protocol end to end on the simulated stage: backlash shows up
 // as reversal B, compensation removes it, and a run killed at any step then
 // resumed gives the same samples (each exactly once) and figures.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <fstream>
+#include <functional>
 #include <set>
 
 #include "libcal/io/sha256.h"
@@ -94,12 +96,14 @@ void RunAndKillAt(const nlohmann::json& bench, const Iso230Params& params,
 
 class Iso230Resume : public ::testing::TestWithParam<std::vector<size_t>> {};
 
+// With the shipped bench's noise on (0.2 um stage jitter, 0.5 um
+// interferometer): every draw is keyed to its step, so the resumed samples
+// and figures equal the uninterrupted ones exactly, not nearly.
 TEST_P(Iso230Resume, KilledRunsResumeToIdenticalSamplesAndFigures) {
   TempDir dir;
-  nlohmann::json bench = DefaultBenchJson();
-  // Stage jitter is drawn in sequence and would differ after a restart; the
-  // interferometer's noise is keyed by step, so the samples must be identical.
-  bench["devices"]["phantom_stage"]["sim"]["position_noise"] = 0;
+  const nlohmann::json bench = DefaultBenchJson();
+  ASSERT_GT(bench["devices"]["phantom_stage"]["sim"]["position_noise"].get<double>(), 0);
+  ASSERT_GT(bench["devices"]["phantom_interferometer"]["noise"].get<double>(), 0);
   const Iso230Params params = Params(5, 5);
   RunControl control;
   ASSERT_EQ(RunIso(bench, params, dir / "ref.jsonl", false, control).status, RunStatus::completed);
@@ -122,15 +126,12 @@ TEST_P(Iso230Resume, KilledRunsResumeToIdenticalSamplesAndFigures) {
     EXPECT_TRUE(steps.insert(samples[s]["step"].get<size_t>()).second) << "duplicate sample";
     EXPECT_EQ(samples[s]["step"], reference[s]["step"]);
     EXPECT_EQ(samples[s]["tags"], reference[s]["tags"]);
-    EXPECT_DOUBLE_EQ(samples[s]["measured"].get<double>(), reference[s]["measured"].get<double>())
+    EXPECT_EQ(samples[s]["measured"].get<double>(), reference[s]["measured"].get<double>())
         << "step " << samples[s]["step"];
+    EXPECT_EQ(samples[s]["commanded"], reference[s]["commanded"]);
   }
   const auto a = Figures(dir / "ref.jsonl", params), b = Figures(log, params);
-  EXPECT_DOUBLE_EQ(a.accuracy, b.accuracy);
-  EXPECT_DOUBLE_EQ(a.repeatability, b.repeatability);
-  EXPECT_DOUBLE_EQ(a.reversal, b.reversal);
-  EXPECT_DOUBLE_EQ(a.systematic, b.systematic);
-  EXPECT_DOUBLE_EQ(a.mean_bidirectional, b.mean_bidirectional);
+  EXPECT_EQ(FiguresToJson(a, 1000), FiguresToJson(b, 1000));  // every figure, bit for bit
   EXPECT_NEAR(a.reversal * 1000, 20, 2);  // the figures are meaningful, not trivially equal
 }
 
@@ -144,7 +145,7 @@ INSTANTIATE_TEST_SUITE_P(KillPoints, Iso230Resume,
                                            std::vector<size_t>{90, 91, 140},
                                            std::vector<size_t>{161}));
 
-TEST(Iso230Run, ResumeRefusesChangedBenchOrCompletedRun) {
+TEST(Iso230Run, ResumeRefusesChangedBench) {
   TempDir dir;
   const nlohmann::json bench = DefaultBenchJson();
   RunAndKillAt(bench, Params(5, 2), dir / "run.jsonl", false, 10);
@@ -153,7 +154,93 @@ TEST(Iso230Run, ResumeRefusesChangedBenchOrCompletedRun) {
   RunControl c;
   EXPECT_THROW(RunIso(changed, Params(5, 2), dir / "run.jsonl", true, c), ProtocolError);
   EXPECT_EQ(RunIso(bench, Params(5, 2), dir / "run.jsonl", true, c).status, RunStatus::completed);
-  EXPECT_THROW(RunIso(bench, Params(5, 2), dir / "run.jsonl", true, c), ProtocolError);
+}
+
+// A run killed after its stop record (before the report) must still give
+// its report: resuming it succeeds without running or writing anything.
+TEST(Iso230Run, ResumeOfCompletedRunReturnsCompletedAndLeavesLogAlone) {
+  TempDir dir;
+  const nlohmann::json bench = DefaultBenchJson();
+  RunControl c;
+  ASSERT_EQ(RunIso(bench, Params(5, 2), dir / "run.jsonl", false, c).status, RunStatus::completed);
+  const auto size = std::filesystem::file_size(dir / "run.jsonl");
+  Bench b = LoadBenchJson(bench, "test");
+  const Protocol p = MakeIso230Protocol(Params(5, 2), b.devices.axis("phantom_stage"));
+  const RunResult r = ResumeRun(p, b.devices, InfoFor(bench), dir / "run.jsonl", c);
+  EXPECT_EQ(r.status, RunStatus::completed);
+  EXPECT_EQ(r.next_step, p.steps.size());
+  EXPECT_EQ(std::filesystem::file_size(dir / "run.jsonl"), size);
+  EXPECT_EQ(b.devices.axis("phantom_stage").lifecycle(), Lifecycle::inactive);  // nothing moved
+}
+
+TEST(Iso230Run, OverrunLeavingNoTargetRangeIsRefusedWithTheAllowedRange) {
+  Bench b = LoadBenchJson(DefaultBenchJson(), "test");
+  Iso230Params p = Params(5, 2);
+  p.overrun = 60;
+  try {
+    MakeIso230Protocol(p, b.devices.axis("phantom_stage"));
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("overrun 60 mm is outside the allowed range (0, 49.5) mm "
+                                               "for phantom_stage"));
+  }
+  p.overrun = 0;
+  EXPECT_THROW(MakeIso230Protocol(p, b.devices.axis("phantom_stage")), std::invalid_argument);
+  p.overrun = 49;
+  EXPECT_NO_THROW(MakeIso230Protocol(p, b.devices.axis("phantom_stage")));
+}
+
+std::string EvaluationError(const std::filesystem::path& log) {
+  try {
+    EvaluateIso230RunLog(log, Iso230ParamsFromRunLog(log));
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// Rewrites line `line` (from 1) of a run log.
+void EditLine(const std::filesystem::path& log, size_t line,
+              const std::function<void(nlohmann::json&)>& edit) {
+  std::ifstream in(log);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  nlohmann::json j = nlohmann::json::parse(lines.at(line - 1));
+  edit(j);
+  lines.at(line - 1) = j.dump();
+  std::ofstream out(log);
+  for (const std::string& l : lines) out << l << "\n";
+}
+
+TEST(Iso230Run, BadSamplesAndParametersInTheLogAreNamedByFileAndLine) {
+  TempDir dir;
+  RunControl c;
+  const auto log = dir / "run.jsonl";
+  RunIso(DefaultBenchJson(), Params(5, 2), log, false, c);
+  const auto copy = dir / "bad.jsonl";
+  const auto fresh = [&] {
+    std::filesystem::copy_file(log, copy, std::filesystem::copy_options::overwrite_existing);
+  };
+  // Line 1 is the start record, line 2 the first sample.
+  fresh();
+  EditLine(copy, 2, [](auto& j) { j["tags"].erase("cycle"); });
+  EXPECT_THAT(EvaluationError(copy), ::testing::HasSubstr("run log " + copy.string() +
+                                                          ": line 2: sample tags: \"cycle\" missing"));
+  fresh();
+  EditLine(copy, 3, [](auto& j) { j["tags"]["target"] = 9; });
+  EXPECT_THAT(EvaluationError(copy),
+              ::testing::HasSubstr("line 3: sample tags: \"target\" is 9 (expected an integer in [0, 4])"));
+  fresh();
+  EditLine(copy, 3, [&](auto& j) { j["tags"] = ReadRunLog(log).records[1]["tags"]; });
+  EXPECT_THAT(EvaluationError(copy), ::testing::HasSubstr("line 3: ISO 230-2: target 0 up, cycle 0 "
+                                                          "recorded twice (also run log " +
+                                                          copy.string() + ": line 2)"));
+  fresh();
+  EditLine(copy, 1, [](auto& j) { j["protocol"]["parameters"]["cycles"] = "two"; });
+  EXPECT_THAT(EvaluationError(copy), ::testing::HasSubstr("line 1: ISO 230-2 parameters: \"cycles\" is "
+                                                          "\"two\" (expected an integer >= 2)"));
+  fresh();
+  EXPECT_EQ(EvaluationError(copy), "(no error)");
 }
 
 TEST(Iso230Run, EvaluationRejectsMissingOrDuplicateSamples) {
