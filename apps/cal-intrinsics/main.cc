@@ -260,11 +260,7 @@ nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOpti
 
 // The one camera of a bench file or id (fixtures/benches/<id>.json).
 rigs::BenchCamera LoadBenchCamera(const std::string& arg) {
-  const bool is_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
-  const fs::path file = is_path ? fs::path(arg) : fs::path(CALBENCH_FIXTURES_DIR) / "benches" / (arg + ".json");
-  if (!fs::is_regular_file(file)) {
-    throw UsageError("--bench " + arg + ": cannot read " + file.string() + " (give 'sim', a bench id or a path)");
-  }
+  const fs::path file = rigs::ResolveBenchFile(arg, CALBENCH_FIXTURES_DIR);
   const rigs::Bench bench = rigs::LoadBench(file);
   if (bench.cameras.size() != 1) {
     throw UsageError(file.string() + ": a bench for cal-intrinsics needs exactly one device of type "

@@ -1,6 +1,7 @@
 #include "rigs/protocol/bench.h"
 
 #include <fstream>
+#include <set>
 
 #include "libcal/io/sha256.h"
 #include "rigs/gpiod/gpiod_stage.h"
@@ -37,6 +38,12 @@ class Node {
     return has(key) ? at(key).number() : fallback;
   }
   double number(const std::string& key) const { return at(key).number(); }
+  // A physical magnitude that cannot be negative (a time, a noise sigma).
+  double nonnegative(const std::string& key, double fallback) const {
+    const double v = number(key, fallback);
+    if (!(v >= 0)) at(key).fail("expected a number >= 0, got " + j_.at(key).dump());
+    return v;
+  }
   int64_t integer(const std::string& key, int64_t fallback) const {
     if (!has(key)) return fallback;
     if (!j_.at(key).is_number_integer()) at(key).fail("expected an integer");
@@ -76,7 +83,7 @@ StepperConfig ParseCalibration(const Node& d) {
   const Node soft = d.at("soft_limits");
   soft.size(2);
   c.limits = {soft.at(0).number(), soft.at(1).number(), d.number("max_speed"), d.number("max_accel")};
-  c.settle_time_s = d.number("settle_time_s", 0);
+  c.settle_time_s = d.nonnegative("settle_time_s", 0);
   if (d.has("homing")) {
     const Node h = d.at("homing");
     HomingConfig& o = c.homing;
@@ -99,10 +106,10 @@ StepperConfig ParseCalibration(const Node& d) {
 SimStageConfig ParseSimStage(const Node& s, double calibrated_steps_per_unit) {
   SimStageConfig p;
   p.steps_per_unit = s.number("steps_per_unit", calibrated_steps_per_unit);
-  p.backlash = s.number("backlash", 0);
-  p.speed_limit = s.number("speed_limit", 0);
+  p.backlash = s.nonnegative("backlash", 0);
+  p.speed_limit = s.nonnegative("speed_limit", 0);
   p.lost_step_fraction = s.number("lost_step_fraction", 1);
-  p.position_noise = s.number("position_noise", 0);
+  p.position_noise = s.nonnegative("position_noise", 0);
   p.home_switch = s.number("home_switch", 0);
   p.home_side = static_cast<int>(s.integer("home_side", -1));
   p.limit_min = s.number("limit_min", p.limit_min);
@@ -173,7 +180,7 @@ void AddInterferometer(Bench& b, const std::string& name, const Node& d) {
                           "(a simulated interferometer can only observe a simulated stage)");
   b.measures[name] = axis;
   b.devices.references[name] = std::make_shared<SimInterferometer>(
-      name, b.carriages.at(axis), d.number("noise", 0), static_cast<uint64_t>(d.integer("seed", 1)));
+      name, b.carriages.at(axis), d.nonnegative("noise", 0), static_cast<uint64_t>(d.integer("seed", 1)));
 }
 
 Joints ParseJoints(const Node& n) {
@@ -197,8 +204,8 @@ void AddRobot(Bench& b, const std::string& name, const Node& d) {
   if (d.has("joint_offset_error")) c.joint_offset_error = ParseJoints(d.at("joint_offset_error"));
   if (d.has("start")) c.start = ParseJoints(d.at("start"));
   c.max_joint_speed = d.number("max_joint_speed", c.max_joint_speed);
-  c.encoder_noise = d.number("encoder_noise", 0);
-  c.repeatability = d.number("repeatability", c.repeatability);
+  c.encoder_noise = d.nonnegative("encoder_noise", 0);
+  c.repeatability = d.nonnegative("repeatability", c.repeatability);
   c.absent = d.boolean("absent", false);
   c.seed = static_cast<uint64_t>(d.integer("seed", 1));
   b.devices.robots[name] = std::make_shared<SimRobot>(name, c, b.devices.clock);
@@ -292,7 +299,28 @@ Bench LoadBenchJson(const nlohmann::json& j, const std::string& source, const Be
   return b;
 }
 
+std::filesystem::path ResolveBenchFile(const std::string& arg,
+                                       const std::filesystem::path& fixtures_root) {
+  namespace fs = std::filesystem;
+  const bool is_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
+  const fs::path file = is_path ? fs::path(arg) : fixtures_root / "benches" / (arg + ".json");
+  if (fs::is_regular_file(file)) return file;
+  if (fs::is_directory(file)) throw BenchError(file.string() + ": is a directory, not a bench file");
+  if (is_path) throw BenchError(file.string() + ": no such bench file");
+  std::set<std::string> known;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(fixtures_root / "benches", ec))
+    if (e.path().extension() == ".json") known.insert(e.path().stem().string());
+  std::string ids;
+  for (const std::string& id : known) ids += (ids.empty() ? "" : ", ") + id;
+  throw BenchError("bench \"" + arg + "\": neither a bench file nor a bench id (no " +
+                   file.string() + "; ids: " + (ids.empty() ? "none found" : ids) +
+                   "; a path needs a '/' or the .json suffix)");
+}
+
 Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) {
+  if (std::filesystem::is_directory(file))
+    throw BenchError(file.string() + ": is a directory, not a bench file");
   std::ifstream in(file);
   if (!in) throw BenchError(file.string() + ": cannot open bench file");
   json j = json::parse(in, nullptr, /*allow_exceptions=*/false);

@@ -8,7 +8,7 @@
 //      "<name>": {"type": "linear_axis" | "rotary_axis", "backend": "sim" | "gpiod",
 //                 "calibration_id": "...", "steps_per_unit": 400,
 //                 "soft_limits": [min, max], "max_speed": 40, "max_accel": 400,
-//                 "settle_time_s": 0.1,
+//                 "settle_time_s": 0.1,  (times, noise sigmas, backlash: >= 0)
 //                 "homing": {"direction": -1, "seek_speed": 10, "approach_speed": 0.5,
 //                            "backoff": 2, "retract": 1, "home_position": 0},
 //                 "backlash_compensation": {"enabled": true, "final_direction": 1,
@@ -81,6 +81,12 @@ struct BenchOptions {
   // gpiochip, ...) fails here, naming it, before anything can move.
   bool configure = true;
 };
+
+// A --bench argument of any tool: a path if it has a '/' or ends in
+// ".json", else a bench id, <fixtures_root>/benches/<id>.json. Throws
+// BenchError naming what was looked for (and the ids there are).
+std::filesystem::path ResolveBenchFile(const std::string& arg,
+                                       const std::filesystem::path& fixtures_root);
 
 Bench LoadBench(const std::filesystem::path& file, const BenchOptions& options = {});
 // Same from parsed JSON; `source` names it in errors.

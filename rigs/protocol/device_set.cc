@@ -3,10 +3,19 @@
 namespace calbench::rigs {
 
 namespace {
+// "no such axis on this bench (there are: a, b)".
+template <class Map>
+std::string NotFound(const Map& map, const std::string& kind) {
+  std::string names;
+  for (const auto& entry : map) names += (names.empty() ? "" : ", ") + entry.first;
+  return "no such " + kind + " on this bench (" +
+         (names.empty() ? "it has none" : "there are: " + names) + ")";
+}
+
 template <class Map>
 auto& Find(const Map& map, const std::string& name, const char* kind) {
   const auto it = map.find(name);
-  if (it == map.end()) throw DeviceError(name, std::string("no such ") + kind + " on this bench");
+  if (it == map.end()) throw DeviceError(name, NotFound(map, kind));
   return *it->second;
 }
 }  // namespace
@@ -31,7 +40,7 @@ bool DeviceSet::has(const std::string& name) const { return all().count(name) > 
 Device& DeviceSet::device(const std::string& name) const {
   const auto d = all();
   const auto it = d.find(name);
-  if (it == d.end()) throw DeviceError(name, "no such device on this bench");
+  if (it == d.end()) throw DeviceError(name, NotFound(d, "device"));
   return *it->second;
 }
 

@@ -69,6 +69,69 @@ TEST(Bench, ErrorsNameFileAndJsonPath) {
   EXPECT_THAT(LoadError(j), HasSubstr("phantom_stage: invalid configuration: steps per unit"));
 }
 
+TEST(Bench, NegativeTimesAndNoiseAreRefusedNamingFileAndJsonPath) {
+  const auto with = [](const std::string& device, const std::string& pointer, double v) {
+    nlohmann::json j = DefaultBenchJson();
+    j["devices"][device][nlohmann::json::json_pointer(pointer)] = v;
+    return LoadError(j);
+  };
+  EXPECT_THAT(with("phantom_stage", "/settle_time_s", -0.1),
+              HasSubstr("test.json: /devices/phantom_stage/settle_time_s: expected a number >= 0, got -0.1"));
+  EXPECT_THAT(with("phantom_stage", "/sim/position_noise", -0.0002),
+              HasSubstr("test.json: /devices/phantom_stage/sim/position_noise: expected a number >= 0"));
+  EXPECT_THAT(with("phantom_stage", "/sim/backlash", -0.02),
+              HasSubstr("/devices/phantom_stage/sim/backlash: expected a number >= 0"));
+  EXPECT_THAT(with("phantom_interferometer", "/noise", -0.0005),
+              HasSubstr("test.json: /devices/phantom_interferometer/noise: expected a number >= 0"));
+  EXPECT_THAT(with("robot", "/encoder_noise", -1e-5),
+              HasSubstr("test.json: /devices/robot/encoder_noise: expected a number >= 0"));
+  EXPECT_EQ(with("phantom_stage", "/settle_time_s", 0), "(no error)");
+}
+
+TEST(Bench, DirectoryAsBenchFileIsNamedAsSuch) {
+  TempDir dir;
+  try {
+    LoadBench(dir / "");
+    FAIL();
+  } catch (const BenchError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("is a directory, not a bench file"));
+  }
+  EXPECT_THROW(ResolveBenchFile((dir / "").string(), CALBENCH_FIXTURES_DIR), BenchError);
+}
+
+// --bench takes a fixture id like the other tools' fixture options, or a path.
+TEST(Bench, BenchArgumentResolvesIdsAndPathsAndListsTheIdsThereAre) {
+  const std::filesystem::path fixtures = CALBENCH_FIXTURES_DIR;
+  EXPECT_EQ(ResolveBenchFile("sim-default", fixtures), fixtures / "benches" / "sim-default.json");
+  TempDir dir;
+  const auto own = WriteJson(dir / "mine.json", DefaultBenchJson());
+  EXPECT_EQ(ResolveBenchFile(own.string(), fixtures), own);
+  try {
+    ResolveBenchFile("sim-defualt", fixtures);
+    FAIL();
+  } catch (const BenchError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("bench \"sim-defualt\": neither a bench file nor a bench id"));
+    EXPECT_THAT(e.what(), HasSubstr("ids: camera-v4l2, gpiod-stage, mirror-sim, sim-default"));
+  }
+  try {
+    ResolveBenchFile((dir / "missing.json").string(), fixtures);
+    FAIL();
+  } catch (const BenchError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("missing.json: no such bench file"));
+  }
+}
+
+TEST(Bench, UnknownAxisListsTheAxesThereAre) {
+  const Bench b = LoadBenchJson(DefaultBenchJson(), "test.json", {.configure = false});
+  try {
+    b.devices.axis("nope");
+    FAIL();
+  } catch (const DeviceError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("nope: no such axis on this bench (there are: marker_rotary, "
+                                    "needle_stage, phantom_stage)"));
+  }
+}
+
 TEST(Bench, AbsentSimulatedDeviceFailsAtLoadNamingIt) {
   nlohmann::json j = DefaultBenchJson();
   j["devices"]["needle_stage"]["sim"]["absent"] = true;
