@@ -1,21 +1,44 @@
 // cal-axis-test: ISO 230-2 positioning accuracy and repeatability test of one
 // axis of a bench, against its reference measurement (interferometer).
 //
-//   cal-axis-test --bench FILE --axis NAME --runlog RUN.jsonl -o REPORT.json
-//                 [--targets N] [--cycles 5] [--dry-run] [--resume RUN.jsonl]
+//   cal-axis-test --bench BENCH --axis NAME --runlog RUN.jsonl -o REPORT.json
+//                 [--targets 11] [--cycles 5] [--overrun 2] [--force] [--dry-run]
+//   cal-axis-test --bench BENCH --resume RUN.jsonl -o REPORT.json [--force]
+//   cal-axis-test --report RUN.jsonl -o REPORT.json [--force]
+//
+// BENCH is a bench file or a bench id (fixtures/benches/<id>.json). The
+// report is computed from the run log alone, so --report writes it again from
+// any completed log, and --resume of a completed log writes its report. The
+// run log fixes the protocol: with --resume, --axis, --targets, --cycles and
+// --overrun may only repeat the log's values; a different value is refused.
+// The report path is checked before the run starts; an existing report is
+// replaced only with --force (the old one is kept as REPORT.bak-<UTC time>),
+// and it is written atomically: complete or not at all. One process at a
+// time writes a run log (it is locked).
 //
 // Ctrl-C once: pause at the next checkpoint (then resume or abort); twice:
 // abort. A killed run continues with --resume RUN.jsonl.
+//
+// Exit status: 0 report written (or --dry-run without problems); 1 error
+// (bench, run log, device or report file); 2 usage error, or problems found
+// by --dry-run; 3 aborted; 4 failed.
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <atomic>
+#include <cctype>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
+#include <cstring>
+#include <filesystem>
+#include <initializer_list>
 #include <iostream>
+#include <sstream>
 #include <string>
 
-#include "libcal/io/sha256.h"
+#include "libcal/io/atomic_file.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/iso230_protocol.h"
 #include "rigs/protocol/runner.h"
@@ -23,6 +46,12 @@
 namespace {
 
 using namespace calbench::rigs;
+namespace fs = std::filesystem;
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // The only global state: the signal handler's view of the run control and
 // of the axis under test (the library takes both by reference).
@@ -49,19 +78,37 @@ void InstallSigint(RunControl& control, Axis& axis) {
   sigaction(SIGINT, &sa, nullptr);
 }
 
-bool AskOperator(const std::string& question) {
-  std::cout << question << std::flush;
-  std::string answer;
-  if (!std::getline(std::cin, answer)) return false;
-  return !answer.empty() && (answer[0] == 'y' || answer[0] == 'r');
+// Asks until the answer is one of `words` or its first letter (any case);
+// an empty line or a typo asks again. Returns the word's first letter, or 0
+// when stdin ends or Ctrl-C interrupts the prompt.
+char AskOperator(const std::string& question, std::initializer_list<std::string> words) {
+  for (;;) {
+    std::cout << question << std::flush;
+    std::string answer;
+    if (!std::getline(std::cin, answer)) return 0;
+    std::string a;
+    for (char c : answer)
+      if (!std::isspace((unsigned char)c)) a += char(std::tolower((unsigned char)c));
+    for (const std::string& w : words)
+      if (a == w || a == w.substr(0, 1)) return w[0];
+    std::string list;
+    for (const std::string& w : words) list += (list.empty() ? "" : " or ") + w;
+    std::cout << "please answer " << list << "\n";
+  }
 }
 
 struct Options {
-  std::string bench, axis, runlog, resume, report, operator_name;
+  std::string bench, axis, runlog, resume, report_of, report, operator_name;
   int targets = 11, cycles = 5;
   double overrun = 2;
-  bool dry_run = false;
+  bool dry_run = false, force = false;
 };
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
 
 void PrintFigures(const calbench::accuracy::AxisFigures& f) {
   const double um = 1000;
@@ -74,11 +121,54 @@ void PrintFigures(const calbench::accuracy::AxisFigures& f) {
   std::printf("  E  = %8.2f   (E up %.2f, E down %.2f)\n", um * f.systematic, um * f.systematic_up,
               um * f.systematic_down);
   std::printf("  M  = %8.2f\n", um * f.mean_bidirectional);
+  std::fflush(stdout);
 }
 
-Iso230Params MakeParams(const Options& o, const Bench& bench) {
-  if (!o.resume.empty())  // the run log fixes the protocol; flags cannot change it
-    return Iso230ParamsFromJson(ReadStartRecord(o.resume).at("protocol").at("parameters"));
+// Refuses, before anything runs, a report that could not be written: a
+// 20-minute test must not end in a failure to write its output.
+void CheckReportPath(const fs::path& report, bool force) {
+  const std::string name = "-o " + report.string();
+  const fs::path dir = report.parent_path().empty() ? fs::path(".") : report.parent_path();
+  if (fs::is_directory(report)) throw UsageError(name + ": is a directory; give the report's file name");
+  if (!fs::is_directory(dir)) throw UsageError(name + ": folder " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw UsageError(name + ": cannot write in folder " + dir.string() + ": " + std::strerror(errno));
+  if (fs::exists(fs::symlink_status(report)) && !force)
+    throw UsageError(name + ": the file exists; pass --force to replace it (the old report is kept as " +
+                     report.filename().string() + ".bak-<UTC time>)");
+}
+
+// With --resume the run log fixes the protocol: an option may repeat the
+// log's value, never change it.
+void CheckResumeOptions(const CLI::App& app, const Options& o, const Iso230Params& logged) {
+  const auto refuse = [&](const std::string& option, const std::string& given,
+                          const std::string& in_log) {
+    throw UsageError(option + " " + given + " differs from the run log's " + in_log + ": " +
+                     o.resume + " fixes the protocol (drop " + option + " to resume)");
+  };
+  if (app.count("--axis") && o.axis != logged.axis) refuse("--axis", o.axis, logged.axis);
+  if (app.count("--targets") && o.targets != logged.targets)
+    refuse("--targets", std::to_string(o.targets), std::to_string(logged.targets));
+  if (app.count("--cycles") && o.cycles != logged.cycles)
+    refuse("--cycles", std::to_string(o.cycles), std::to_string(logged.cycles));
+  if (app.count("--overrun") && o.overrun != logged.overrun)
+    refuse("--overrun", Num(o.overrun), Num(logged.overrun));
+  if (app.count("--runlog") && fs::path(o.runlog) != fs::path(o.resume))
+    throw UsageError("--runlog " + o.runlog + " with --resume " + o.resume +
+                     ": give the run log once, as --resume");
+}
+
+Iso230Params MakeParams(const CLI::App& app, const Options& o, const Bench& bench) {
+  if (!o.resume.empty()) {
+    const Iso230Params logged = Iso230ParamsFromRunLog(o.resume);
+    CheckResumeOptions(app, o, logged);
+    return logged;
+  }
+  try {
+    bench.devices.axis(o.axis);
+  } catch (const DeviceError& e) {
+    throw UsageError("--axis " + std::string(e.what()));
+  }
   Iso230Params p;
   p.axis = o.axis;
   p.reference = bench.reference_for(o.axis);
@@ -86,6 +176,14 @@ Iso230Params MakeParams(const Options& o, const Bench& bench) {
   p.cycles = o.cycles;
   p.overrun = o.overrun;
   return p;
+}
+
+Protocol MakeProtocol(const Iso230Params& params, const Bench& bench) {
+  try {
+    return MakeIso230Protocol(params, bench.devices.axis(params.axis));
+  } catch (const std::invalid_argument& e) {  // options that leave no protocol (--overrun)
+    throw UsageError(e.what());
+  }
 }
 
 int DryRun(const Protocol& p, const Bench& bench) {
@@ -96,21 +194,64 @@ int DryRun(const Protocol& p, const Bench& bench) {
   return problems.empty() ? 0 : 2;
 }
 
-int Run(const Options& o) {
-  Bench bench = LoadBench(o.bench);
-  const Iso230Params params = MakeParams(o, bench);
-  const Protocol protocol = MakeIso230Protocol(params, bench.devices.axis(params.axis));
+// The report of a run, from its run log alone (so that a resumed run and
+// --report give the uninterrupted run's report).
+nlohmann::json ReportOf(const fs::path& log) {
+  const RunLogContents contents = ReadRunLog(log);
+  if (!RunCompleted(contents))
+    throw RunLogError("run log " + log.string() + ": the run has not completed; continue it with "
+                      "--resume " + log.string());
+  const nlohmann::json start = ReadStartRecord(log);
+  const Iso230Params params = Iso230ParamsFromRunLog(log);
+  const auto figures = EvaluateIso230RunLog(log, params);
+  PrintFigures(figures);
+  return {{"test", "ISO 230-2:2014"},
+          {"units", "um"},
+          {"bench_file", start.at("bench_file")},
+          {"bench_sha256", start.at("bench_sha256")},
+          {"runlog", log.string()},
+          {"parameters", ToJson(params)},
+          {"figures", FiguresToJson(figures, 1000)}};
+}
+
+int WriteReport(const Options& o, const fs::path& log) {
+  const std::string text = ReportOf(log).dump(2) + "\n";
+  calbench::WriteOptions w;
+  w.force = o.force;
+  try {
+    const calbench::WriteResult r = calbench::WriteFileAtomically(o.report, text, w);
+    std::printf("report: %s\n", r.path.c_str());
+    if (r.backup) std::printf("(the previous report is kept as %s)\n", r.backup->c_str());
+  } catch (const calbench::FileWriteError& e) {
+    std::fprintf(stderr,
+                 "cal-axis-test: cannot write the report: %s\nno report written; the run log "
+                 "%s is complete: write the report with --report %s -o REPORT\n",
+                 e.what(), log.c_str(), log.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+int Run(const CLI::App& app, const Options& o) {
+  if (!o.dry_run) CheckReportPath(o.report, o.force);
+  if (!o.report_of.empty()) return WriteReport(o, o.report_of);
+
+  const fs::path bench_file = ResolveBenchFile(o.bench, CALBENCH_FIXTURES_DIR);
+  Bench bench = LoadBench(bench_file);
+  const Iso230Params params = MakeParams(app, o, bench);
+  const Protocol protocol = MakeProtocol(params, bench);
   if (o.dry_run) return DryRun(protocol, bench);
 
   RunControl control;
   InstallSigint(control, bench.devices.axis(params.axis));
-  control.on_pause = [] { return AskOperator("paused. [r]esume or [a]bort? "); };
-  control.on_prompt = [](const std::string& text) { return AskOperator(text + " [y/n] "); };
+  control.on_pause = [] { return AskOperator("paused. [r]esume or [a]bort? ", {"resume", "abort"}) == 'r'; };
+  control.on_prompt = [](const std::string& text) { return AskOperator(text + " [y/n] ", {"yes", "no"}) == 'y'; };
   const RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, o.operator_name,
-                     o.bench, bench.sha256};
+                     bench_file, bench.sha256};
   const std::string log = o.resume.empty() ? o.runlog : o.resume;
   std::printf("running %s on %s (%zu steps, about %.0f s)\n", protocol.name.c_str(),
               params.axis.c_str(), protocol.steps.size(), EstimateDuration(protocol, bench.devices));
+  std::fflush(stdout);
   const RunResult r = o.resume.empty() ? StartRun(protocol, bench.devices, info, log, control)
                                        : ResumeRun(protocol, bench.devices, info, log, control);
   if (r.status != RunStatus::completed) {
@@ -118,14 +259,8 @@ int Run(const Options& o) {
                  ToString(r.status), r.next_step, r.message.c_str(), log.c_str());
     return r.status == RunStatus::aborted ? 3 : 4;
   }
-  const auto figures = EvaluateIso230Samples(ReadSamples(log), params);
-  PrintFigures(figures);
-  nlohmann::json report = {{"test", "ISO 230-2:2014"}, {"units", "um"},
-                           {"bench_file", o.bench},   {"bench_sha256", bench.sha256},
-                           {"runlog", log},           {"parameters", ToJson(params)},
-                           {"figures", FiguresToJson(figures, 1000)}};
-  std::ofstream(o.report) << report.dump(2) << "\n";
-  return 0;
+  if (!r.message.empty()) std::printf("%s: %s\n", log.c_str(), r.message.c_str());
+  return WriteReport(o, log);
 }
 
 }  // namespace
@@ -133,27 +268,39 @@ int Run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"ISO 230-2 positioning test of one bench axis"};
   Options o;
-  app.add_option("--bench", o.bench, "bench file (fixtures/benches/*.json)")->required();
-  app.add_option("--axis", o.axis, "axis to test (bench device name)");
-  app.add_option("--targets", o.targets, "number of target positions")->check(CLI::Range(2, 1000));
-  app.add_option("--cycles", o.cycles, "bidirectional cycles")->check(CLI::Range(2, 100));
-  app.add_option("--overrun", o.overrun, "overrun beyond the end targets (axis units)");
-  app.add_flag("--dry-run", o.dry_run, "list, check and time the protocol; move nothing");
-  app.add_option("--resume", o.resume, "continue the run recorded in this run log");
-  app.add_option("--runlog", o.runlog, "run log to create (JSON Lines)");
+  auto* bench = app.add_option("--bench", o.bench, "bench file or id (fixtures/benches/<id>.json)");
+  auto* axis = app.add_option("--axis", o.axis, "axis to test (bench device name)");
+  auto* targets = app.add_option("--targets", o.targets, "number of target positions")
+                      ->check(CLI::Range(2, 1000));
+  auto* cycles = app.add_option("--cycles", o.cycles, "bidirectional cycles")->check(CLI::Range(2, 100));
+  auto* overrun = app.add_option("--overrun", o.overrun,
+                                 "overrun beyond the end targets (axis units), > 0 and under a "
+                                 "quarter of the soft range");
+  auto* dry_run = app.add_flag("--dry-run", o.dry_run, "list, check and time the protocol; move nothing");
+  auto* resume = app.add_option("--resume", o.resume,
+                                "continue the run recorded in this run log (it fixes the protocol)");
+  auto* runlog = app.add_option("--runlog", o.runlog, "run log to create (JSON Lines)");
+  app.add_option("--report", o.report_of, "write the report of this completed run log; run nothing")
+      ->excludes(bench, axis, targets, cycles, overrun, dry_run, resume, runlog);
   app.add_option("-o,--output", o.report, "report file (JSON, figures in um)");
+  app.add_flag("--force", o.force, "replace an existing report (the old one is kept as .bak-<UTC time>)");
   if (const char* user = std::getenv("USER")) o.operator_name = user;
   app.add_option("--operator", o.operator_name, "operator name for the run log (default $USER)");
   CLI11_PARSE(app, argc, argv);
   try {
-    if (o.resume.empty() && o.axis.empty()) throw CLI::RequiredError("--axis");
-    if (!o.dry_run && o.resume.empty() && o.runlog.empty()) throw CLI::RequiredError("--runlog");
+    if (o.report_of.empty() && o.bench.empty()) throw CLI::RequiredError("--bench");
+    if (o.report_of.empty() && o.resume.empty() && o.axis.empty()) throw CLI::RequiredError("--axis");
+    if (!o.dry_run && o.report_of.empty() && o.resume.empty() && o.runlog.empty())
+      throw CLI::RequiredError("--runlog");
     if (!o.dry_run && o.report.empty()) throw CLI::RequiredError("-o");
   } catch (const CLI::Error& e) {
     return app.exit(e);
   }
   try {
-    return Run(o);
+    return Run(app, o);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "cal-axis-test: %s\n", e.what());
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cal-axis-test: %s\n", e.what());
     return 1;
