@@ -286,15 +286,15 @@ int main(int argc, char** argv) {
   app.add_flag("--force", o.force, "replace an existing report (the old one is kept as .bak-<UTC time>)");
   if (const char* user = std::getenv("USER")) o.operator_name = user;
   app.add_option("--operator", o.operator_name, "operator name for the run log (default $USER)");
-  CLI11_PARSE(app, argc, argv);
   try {
+    app.parse(argc, argv);
     if (o.report_of.empty() && o.bench.empty()) throw CLI::RequiredError("--bench");
     if (o.report_of.empty() && o.resume.empty() && o.axis.empty()) throw CLI::RequiredError("--axis");
     if (!o.dry_run && o.report_of.empty() && o.resume.empty() && o.runlog.empty())
       throw CLI::RequiredError("--runlog");
     if (!o.dry_run && o.report.empty()) throw CLI::RequiredError("-o");
-  } catch (const CLI::Error& e) {
-    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help is not an error
   }
   try {
     return Run(app, o);

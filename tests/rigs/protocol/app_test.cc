@@ -156,7 +156,7 @@ TEST(CalAxisTestApp, KillNineAtArbitraryTimesThenResumeGivesSameReport) {
     if (first == 0) continue;  // finished before the kill: nothing to resume
     ASSERT_EQ(first, -SIGKILL);
     if (!std::filesystem::exists(log)) continue;  // killed before the log existed
-    ASSERT_FALSE(std::filesystem::exists(report));
+    if (std::filesystem::exists(report)) continue;  // killed after the report: nothing lost
     ASSERT_EQ(Wait(Spawn(RunArgs(log, report, true), dir / "o.txt")), 0) << Read(dir / "o.txt");
     ++resumed;
     ExpectEachSampleOnce(log, 50);
@@ -363,6 +363,12 @@ TEST(CalAxisTestApp, BadArgumentsAreNamedWithWhatThereIs) {
   EXPECT_EQ(run({"--bench", "sim-defualt", "--axis", "phantom_stage"}), 1);
   EXPECT_THAT(Read(dir / "o.txt"), HasSubstr("ids: camera-v4l2, gpiod-stage, mirror-sim, sim-default"));
   EXPECT_FALSE(std::filesystem::exists(dir / "run.jsonl"));
+  // --report evaluates a log alone; a bench given with it would be ignored.
+  EXPECT_EQ(Wait(Spawn({"--report", (dir / "run.jsonl").string(), "--bench", "sim-default", "-o",
+                        (dir / "r.json").string()},
+                       dir / "o.txt")),
+            2);
+  EXPECT_THAT(Read(dir / "o.txt"), HasSubstr("excludes"));
 }
 
 }  // namespace
