@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "libcal/io/document_error.h"
 #include "rigs/protocol/runner.h"
 
 namespace calbench::rigs {
@@ -22,21 +23,21 @@ namespace {
 
 [[noreturn]] void BadParameter(const std::string& key, const json& j, const char* expected) {
   throw std::invalid_argument("ISO 230-2 parameters: \"" + key + "\" " +
-                              (j.contains(key) ? "is " + j.at(key).dump() : std::string("missing")) +
+                              (j.contains(key) ? "is " + DescribeValue(j.at(key)) : "missing") +
                               " (expected " + expected + ")");
 }
 
-int Count(const json& j, const std::string& key, int min) {
-  if (!j.contains(key) || !j.at(key).is_number_integer() || j.at(key).get<int64_t>() < min ||
-      j.at(key).get<int64_t>() > 100000)
-    BadParameter(key, j, min == 2 ? "an integer >= 2" : "an integer >= 0");
-  return j.at(key).get<int>();
+int Count(const json& j, const std::string& key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer() || *it < 2 || *it > 100000)
+    BadParameter(key, j, "an integer >= 2");
+  return it->get<int>();
 }
 
-double Number(const json& j, const std::string& key, double min, const char* expected) {
-  if (!j.contains(key) || !j.at(key).is_number() || !(j.at(key).get<double>() >= min))
-    BadParameter(key, j, expected);
-  return j.at(key).get<double>();
+double Number(const json& j, const std::string& key, bool (*ok)(double), const char* expected) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number() || !ok(it->get<double>())) BadParameter(key, j, expected);
+  return it->get<double>();
 }
 
 }  // namespace
@@ -48,14 +49,16 @@ Iso230Params Iso230ParamsFromJson(const json& j) {
     if (!j.contains(key) || !j.at(key).is_string()) BadParameter(key, j, "a device name");
   p.axis = j.at("axis").get<std::string>();
   p.reference = j.at("reference").get<std::string>();
-  p.targets = Count(j, "targets", 2);
-  p.cycles = Count(j, "cycles", 2);
-  p.overrun = Number(j, "overrun", 0, "a number > 0");
-  if (!(p.overrun > 0)) BadParameter("overrun", j, "a number > 0");
-  p.speed = Number(j, "speed", 0, "a number >= 0");
-  p.dwell_s = Number(j, "dwell_s", 0, "a number >= 0");
-  p.first = Number(j, "first", -1e300, "a number");
-  p.last = Number(j, "last", -1e300, "a number");
+  const auto positive = [](double v) { return v > 0; };
+  const auto nonnegative = [](double v) { return v >= 0; };
+  const auto any = [](double) { return true; };
+  p.targets = Count(j, "targets");
+  p.cycles = Count(j, "cycles");
+  p.overrun = Number(j, "overrun", positive, "a number > 0");
+  p.speed = Number(j, "speed", nonnegative, "a number >= 0");
+  p.dwell_s = Number(j, "dwell_s", nonnegative, "a number >= 0");
+  p.first = Number(j, "first", any, "a number");
+  p.last = Number(j, "last", any, "a number");
   return p;
 }
 
@@ -63,7 +66,7 @@ Iso230Params Iso230ParamsFromRunLog(const std::filesystem::path& runlog) {
   const json start = ReadStartRecord(runlog);
   const json& protocol = start.at("protocol");
   if (protocol.at("name") != "iso230-2")
-    throw RunLogError(RunLogPlace(runlog, 1) + ": protocol " + protocol.at("name").dump() +
+    throw RunLogError(RunLogPlace(runlog, 1) + ": protocol " + DescribeValue(protocol.at("name")) +
                       " is not an ISO 230-2 test (iso230-2)");
   try {
     return Iso230ParamsFromJson(protocol.at("parameters"));
@@ -124,7 +127,7 @@ struct SampleKey {
 SampleKey KeyOf(const json& tags, const Iso230Params& p, const std::string& place) {
   const auto bad = [&](const std::string& key, const std::string& expected) {
     throw std::invalid_argument(place + ": sample tags: \"" + key + "\" " +
-                                (tags.contains(key) ? "is " + tags.at(key).dump() : "missing") +
+                                (tags.contains(key) ? "is " + DescribeValue(tags.at(key)) : "missing") +
                                 " (expected " + expected + ")");
   };
   const auto index = [&](const char* key, int n) {

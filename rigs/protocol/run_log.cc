@@ -13,6 +13,8 @@
 #include <optional>
 #include <sstream>
 
+#include "libcal/io/document_error.h"
+
 namespace calbench::rigs {
 
 namespace {
@@ -74,21 +76,13 @@ bool IsAny(const json&) { return true; }
 bool IsStatus(const json& v) { return v == "completed" || v == "aborted" || v == "failed"; }
 constexpr const char* kStep = "a step number, an integer >= 0";
 
-// A value for a message: scalars as written (shortened), containers by kind
-// (never dumped: they may be huge or deeply nested).
-std::string Describe(const json& v) {
-  if (v.is_structured()) return std::string("an ") + (v.is_object() ? "object" : "array");
-  std::string s = v.dump();
-  return s.size() > 40 ? s.substr(0, 40) + "..." : s;
-}
-
 // The first of `fields` that `o` lacks or holds with the wrong kind ("" if none).
 std::string FieldProblem(const json& o, const std::string& what, std::initializer_list<Field> fields) {
   for (const Field& f : fields) {
     const auto it = o.find(f.key);
     if (it == o.end()) return what + ": \"" + f.key + "\" missing (expected " + f.expected + ")";
     if (!f.ok(*it))
-      return what + ": \"" + f.key + "\" is " + Describe(*it) + " (expected " + f.expected + ")";
+      return what + ": \"" + f.key + "\" is " + DescribeValue(*it) + " (expected " + f.expected + ")";
   }
   return "";
 }
@@ -122,7 +116,7 @@ std::string RecordProblem(const json& r) {
   if (t == "stop")
     return FieldProblem(r, what, {{"status", "completed, aborted or failed", IsStatus},
                                   {"next_step", kStep, IsStep}});
-  return "unknown record type " + Describe(*type) + " (start, resume, sample, prompt, stop)";
+  return "unknown record type \"" + t + "\" (start, resume, sample, prompt, stop)";
 }
 
 }  // namespace

@@ -229,7 +229,7 @@ TEST(Iso230Run, BadSamplesAndParametersInTheLogAreNamedByFileAndLine) {
   fresh();
   EditLine(copy, 3, [](auto& j) { j["tags"]["target"] = 9; });
   EXPECT_THAT(EvaluationError(copy),
-              ::testing::HasSubstr("line 3: sample tags: \"target\" is 9 (expected an integer in [0, 4])"));
+              ::testing::HasSubstr("line 3: sample tags: \"target\" is integer 9 (expected an integer in [0, 4])"));
   fresh();
   EditLine(copy, 3, [&](auto& j) { j["tags"] = ReadRunLog(log).records[1]["tags"]; });
   EXPECT_THAT(EvaluationError(copy), ::testing::HasSubstr("line 3: ISO 230-2: target 0 up, cycle 0 "
@@ -238,7 +238,7 @@ TEST(Iso230Run, BadSamplesAndParametersInTheLogAreNamedByFileAndLine) {
   fresh();
   EditLine(copy, 1, [](auto& j) { j["protocol"]["parameters"]["cycles"] = "two"; });
   EXPECT_THAT(EvaluationError(copy), ::testing::HasSubstr("line 1: ISO 230-2 parameters: \"cycles\" is "
-                                                          "\"two\" (expected an integer >= 2)"));
+                                                          "string \"two\" (expected an integer >= 2)"));
   fresh();
   EXPECT_EQ(EvaluationError(copy), "(no error)");
 }

@@ -107,10 +107,10 @@ TEST(RunLog, RecordWithMissingOrWrongFieldIsNamedByFileLineAndField) {
   nlohmann::json text_measured = Sample(2);
   text_measured["measured"] = "1.2";
   EXPECT_THAT(write(text_measured),
-              HasSubstr("line 3: sample record: \"measured\" is \"1.2\" (expected a number)"));
+              HasSubstr("line 3: sample record: \"measured\" is string \"1.2\" (expected a number)"));
   EXPECT_THAT(write({{"type", "stop"}, {"status", "done"}, {"next_step", 4}}),
-              HasSubstr("line 3: stop record: \"status\" is \"done\" (expected completed, aborted or failed)"));
-  EXPECT_THAT(write({{"type", "prompt"}, {"step", -1}}), HasSubstr("line 3: prompt record: \"step\" is -1"));
+              HasSubstr("line 3: stop record: \"status\" is string \"done\" (expected completed, aborted or failed)"));
+  EXPECT_THAT(write({{"type", "prompt"}, {"step", -1}}), HasSubstr("line 3: prompt record: \"step\" is integer -1"));
   EXPECT_THAT(write({{"type", "sampel"}}), HasSubstr("line 3: unknown record type \"sampel\""));
   EXPECT_THAT(write({{"step", 2}}), HasSubstr("line 3: record without a \"type\""));
   nlohmann::json start = Start();
