@@ -198,8 +198,8 @@ TEST(CalAxisTestApp, KillAtTheReportThenResumeWritesTheSameReport) {
   const std::string ref_log = (dir / "ref.jsonl").string(), ref = (dir / "ref.json").string();
   ASSERT_EQ(Wait(Spawn(RunArgs(ref_log, ref, false, 2), dir / "o.txt")), 0);
   const int killed = Wait(Spawn(RunArgs(log, report, false, 2), dir / "o.txt", -1, nullptr,
-                                {"/usr/bin/strace", "-f", "-o", "/dev/null", "-e", "trace=link,linkat",
-                                 "-e", "inject=link,linkat:signal=SIGKILL"}));
+                                {"/usr/bin/strace", "-f", "-o", "/dev/null", "-e",
+                                 "inject=?link,?linkat:signal=SIGKILL"}));  // ?: either may not exist
   if (killed == 1 && Read(dir / "o.txt").find("ptrace") != std::string::npos)
     GTEST_SKIP() << "ptrace not permitted: " << Read(dir / "o.txt");
   ASSERT_EQ(killed, -SIGKILL) << Read(dir / "o.txt");  // strace dies of its tracee's signal
