@@ -2,11 +2,13 @@
 
 #include <ceres/ceres.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <string>
 
 #include "libcal/mirror/cost_functions.h"
 
@@ -92,6 +94,23 @@ ceres::Solver::Summary Solve(MirrorProblem* mp, int max_iterations) {
   return summary;
 }
 
+bool AllFinite(const PoseBlock& b) {
+  return std::all_of(b.begin(), b.end(), [](double x) { return std::isfinite(x); });
+}
+
+// A solve whose summary says it failed (or whose parameters are not finite)
+// is never used: absurd inputs (a mirror 1e18 mm thick) make Ceres fail,
+// and its parameter blocks are then meaningless.
+void RequireUsable(const ceres::Solver::Summary& summary, const MirrorProblem& mp,
+                   const std::string& what) {
+  const bool finite = AllFinite(mp.board) && std::all_of(mp.mirrors.begin(), mp.mirrors.end(), AllFinite);
+  if (summary.IsSolutionUsable() && finite && std::isfinite(summary.final_cost)) return;
+  throw std::runtime_error("mirror calibration: " + what + " failed (Ceres: " +
+                           (finite ? summary.message : "non-finite parameters") +
+                           "); check the mirror and board fixtures (thicknesses, sizes) and the "
+                           "images");
+}
+
 // Residual statistics of a set of residual blocks (loss not applied).
 ResidualStats Stats(ceres::Problem* problem, const std::vector<ceres::ResidualBlockId>& ids,
                     double* sum_squares) {
@@ -113,8 +132,27 @@ ResidualStats Stats(ceres::Problem* problem, const std::vector<ceres::ResidualBl
   return s;
 }
 
+// True if every residual and Jacobian entry of the problem is finite: the
+// covariance's SVD (Eigen) must never see a NaN or an infinity.
+bool JacobianIsFinite(ceres::Problem* problem) {
+  double cost = 0;
+  std::vector<double> residuals;
+  ceres::CRSMatrix jacobian;
+  if (!problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, &jacobian)) {
+    return false;
+  }
+  const auto finite = [](double x) { return std::isfinite(x); };
+  return std::isfinite(cost) && std::all_of(residuals.begin(), residuals.end(), finite) &&
+         std::all_of(jacobian.values.begin(), jacobian.values.end(), finite);
+}
+
 // Covariance of the board block in angle-axis (unit residual weights).
 Matrix6d BoardCovariance(MirrorProblem* mp) {
+  if (!JacobianIsFinite(mp->problem.get())) {
+    throw std::runtime_error(
+        "mirror calibration: the refined problem has non-finite residuals or derivatives; no "
+        "covariance can be computed (check the mirror and board fixtures)");
+  }
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
   co.null_space_rank = 0;
@@ -127,6 +165,10 @@ Matrix6d BoardCovariance(MirrorProblem* mp) {
   }
   Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
   covariance.GetCovarianceBlock(mp->board.data(), mp->board.data(), C.data());
+  if (!C.allFinite()) {
+    throw std::runtime_error("mirror calibration: the covariance is not finite (degenerate mirror poses "
+                             "or fixtures)");
+  }
   return C;
 }
 
@@ -154,7 +196,8 @@ std::vector<LeaveOneOutChange> LeaveOneOut(const MirrorSetup& setup,
   for (std::size_t i = 0; i < views.size(); ++i) {
     auto mp = BuildProblem(setup, views, full.T_camera_transducerboard, full.T_camera_mirrorboard,
                            options.huber_px, i);
-    Solve(mp.get(), options.max_iterations);
+    RequireUsable(Solve(mp.get(), options.max_iterations), *mp,
+                  "the leave-one-out solve without " + views[i].name);
     out.push_back({views[i].name,
                    CompareTransforms(FromBlock(mp->board), full.T_camera_transducerboard)});
   }
@@ -184,6 +227,7 @@ MirrorCalibration RefineMirrorCalibration(const MirrorSetup& setup,
   auto mp = BuildProblem(setup, views, CombineViews(views), mirror_init, options.huber_px,
                          std::nullopt);
   const ceres::Solver::Summary summary = Solve(mp.get(), options.max_iterations);
+  RequireUsable(summary, *mp, "the joint refinement");
 
   MirrorCalibration out;
   out.T_camera_transducerboard = FromBlock(mp->board);

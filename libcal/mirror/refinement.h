@@ -63,7 +63,9 @@ struct MirrorCalibration {
 
 // Refines from the closed-form views (PrepareView). Throws
 // std::invalid_argument with fewer than setup.min_images views, and
-// std::runtime_error if the covariance is rank deficient.
+// std::runtime_error if a Ceres solve fails (its summary says the solution is
+// not usable, or the parameters are not finite; the result is never used)
+// or the covariance is rank deficient or not finite.
 MirrorCalibration RefineMirrorCalibration(const MirrorSetup& setup,
                                           std::span<const MirrorView> views,
                                           const RefinementOptions& options = {});

@@ -138,6 +138,32 @@ TEST(ToLeftTwistCovariance, MapsOmegaDtToTheExpTwist) {
   EXPECT_GT((xi - d).norm(), 1e-4);  // the conversion is not the identity here
 }
 
+// Issue 9: a mirror fixture with board_thickness / glass_thickness 9.2e18 made
+// Ceres fail; the refinement used its result anyway and the covariance step
+// crashed in Eigen's SVD. A failed or non-finite solve must be refused with
+// a message, never used and never crash.
+TEST_F(RefinementTest, RefusesAFailedSolveInsteadOfUsingIt) {
+  MirrorSetup absurd = setup_;
+  absurd.mirror.board_thickness_mm = 9.2e18;
+  absurd.mirror.glass_thickness_mm = 9.2e18;
+  // As cal-mirror runs it: the closed form and the refinement both with the
+  // fixture's absurd mirror.
+  std::vector<MirrorView> views;
+  for (std::size_t i = 0; i < poses_.size(); ++i) {
+    const RawMirrorView raw = ProjectMirrorView(setup_.lens, rig_, poses_[i], SlabModel::kRefraction,
+                                                "image " + std::to_string(i));
+    const ViewOutcome out = PrepareView(absurd, raw);
+    if (out.view) views.push_back(*out.view);
+  }
+  ASSERT_GE(int(views.size()), absurd.min_images);
+  try {
+    RefineMirrorCalibration(absurd, views);
+    FAIL() << "an absurd mirror gave a calibration";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("failed"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(RefinementTest, RefusesTooFewImages) {
   auto views = Views(setup_, 1, 0.1);
   views.resize(2);
