@@ -45,30 +45,36 @@ std::vector<Candidate> TransducerCandidates(const MirrorSetup& setup, const Plan
 // Picks the candidate consistent with the prior, or explains why none is.
 std::optional<Candidate> ResolveLabelling(const MirrorSetup& setup,
                                           const std::vector<Candidate>& candidates,
-                                          std::string* why) {
+                                          double* prior_angle, std::string* why) {
+  *prior_angle = 0;
   if (candidates.size() == 1) return candidates.front();
   if (!setup.prior) {
     *why = "the transducer board is symmetric (" + std::to_string(candidates.size()) +
-           " labellings fit equally well) and no mounting prior was given to choose one";
+           " labellings fit equally well) and no labelling prior was given to choose one";
     return std::nullopt;
   }
   const Candidate* best = nullptr;
   double best_angle = 1e9;
   for (const Candidate& c : candidates) {
-    const double a = RotationAngleBetween(c.T_camera_board.rotation(),
-                                          setup.prior->T_camera_transducerboard.rotation());
+    const Eigen::Vector3d x = c.T_camera_board.rotation().col(0);
+    const double a = std::acos(std::clamp(x.dot(setup.prior->board_x_camera.normalized()), -1.0, 1.0));
     if (a < best_angle) best_angle = a, best = &c;
   }
   if (best_angle > setup.prior->tolerance_rad) {
-    *why = "no labelling of the transducer board is within " +
-           Fixed(Degrees(setup.prior->tolerance_rad)) + " deg of the mounting prior (nearest " +
+    *why = "no labelling of the transducer board has its x axis within " +
+           Fixed(Degrees(setup.prior->tolerance_rad)) + " deg of the labelling prior (nearest " +
            Fixed(Degrees(best_angle)) + " deg): check the prior or the board";
     return std::nullopt;
   }
+  *prior_angle = best_angle;
   return *best;
 }
 
 }  // namespace
+
+BoardPrior BoardPriorFromPose(const RigidTransform& T_camera_transducerboard, double tolerance_rad) {
+  return {T_camera_transducerboard.rotation().col(0), tolerance_rad};
+}
 
 Plane ReflectingPlaneToward(const Plane& front_surface, const MirrorSpec& spec, SlabModel slab,
                             const Eigen::Vector3d& target) {
@@ -94,7 +100,7 @@ ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw) {
   // shows no transducer board at all, and the tilt is the thing to fix.
   const double tilt = std::acos(std::clamp(front.normal.z(), -1.0, 1.0));
   if (tilt < setup.min_mirror_tilt_rad) {
-    return Refuse(raw.name, "mirror nearly parallel to the image plane (normal " +
+    return Refuse(raw.name, "mirror nearly parallel to the image plane (total tilt: normal " +
                                 Fixed(Degrees(tilt)) + " deg from the optical axis, need >= " +
                                 Fixed(Degrees(setup.min_mirror_tilt_rad)) + " deg): tilt it");
   }
@@ -107,8 +113,9 @@ ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw) {
     return Refuse(raw.name, "pose of the reflected transducer board could not be estimated");
   }
   std::string why;
-  const auto chosen =
-      ResolveLabelling(setup, TransducerCandidates(setup, front, *virtual_board), &why);
+  double prior_angle = 0;
+  const auto chosen = ResolveLabelling(setup, TransducerCandidates(setup, front, *virtual_board),
+                                       &prior_angle, &why);
   if (!chosen) return Refuse(raw.name, why);
   MirrorView view{raw.name,
                   mirror_board.corners_px,
@@ -116,7 +123,8 @@ ViewOutcome PrepareView(const MirrorSetup& setup, const RawMirrorView& raw) {
                   mirror_board.T_camera_board,
                   chosen->T_camera_board,
                   front,
-                  chosen->name};
+                  chosen->name,
+                  prior_angle};
   return {std::move(view), ""};
 }
 

@@ -18,15 +18,22 @@
 
 namespace calbench {
 
-// A prior on T_camera_transducerboard, e.g. from the camera mount's nominal
-// pose on the transducer. It resolves the square transducer board's four
-// equally good labellings: the labelling within tolerance_rad of the prior
-// rotation is taken; with none, the image is refused. The tolerance must be
-// below 45 degrees so that at most one labelling can pass.
-struct MountingPrior {
-  RigidTransform T_camera_transducerboard;
-  double tolerance_rad = 0.5235987755982988;  // 30 degrees
+// A prior on the transducer board's orientation: the direction, in the
+// camera frame, of the board's x axis (from its first inner corner along its
+// first row). It resolves the square transducer board's four equally good
+// labellings, which share the board's normal and differ by quarter turns of
+// the x axis: the labelling whose x axis is within tolerance_rad of the
+// prior is taken; with none, the image is refused. The tolerance must be
+// below 45 degrees so that at most one labelling can pass. It can come from
+// the camera mount's nominal pose on the transducer (BoardPriorFromPose) or
+// be given directly.
+struct BoardPrior {
+  Eigen::Vector3d board_x_camera = Eigen::Vector3d::UnitX();  // unit vector
+  double tolerance_rad = 0.5235987755982988;                  // 30 degrees
 };
+
+// The prior of an approximate T_camera_transducerboard (its x axis).
+BoardPrior BoardPriorFromPose(const RigidTransform& T_camera_transducerboard, double tolerance_rad);
 
 // Everything the solver needs besides the images.
 struct MirrorSetup {
@@ -35,9 +42,9 @@ struct MirrorSetup {
   ChessboardGrid transducer_board;  // on the transducer, seen in the mirror
   MirrorSpec mirror;
   SlabModel slab = SlabModel::kRefraction;
-  std::optional<MountingPrior> prior;
-  // A mirror whose normal is within this angle of the optical axis is
-  // refused: the pose of a small fronto-parallel planar target has a
+  std::optional<BoardPrior> prior;
+  // A mirror whose normal is within this angle of the optical axis (the
+  // total tilt, not a horizontal or vertical component) is refused: the pose of a small fronto-parallel planar target has a
   // near-degenerate tilt (two PnP minima of nearly equal cost), and every
   // tilt error of the mirror plane doubles in the mirrored pose.
   double min_mirror_tilt_rad = 0.08726646259971647;  // 5 degrees
@@ -61,6 +68,9 @@ struct MirrorView {
   RigidTransform T_camera_transducerboard;
   Plane front_surface;  // mirror front glass surface (MirrorFrontSurface)
   std::string labelling;  // transducer-board symmetry applied, for reports
+  // Angle between the chosen labelling's board x axis and the prior's (0
+  // when the board is not symmetric and no prior was needed).
+  double prior_angle_rad = 0;
 };
 
 // A labelled view, or the reason the image is unusable.

@@ -19,6 +19,14 @@ class ClosedFormTest : public ::testing::Test {
     return ProjectMirrorView(setup_.lens, rig_, poses_[i], SlabModel::kRefraction,
                              "image " + std::to_string(i));
   }
+  // Image 0 with the transducer corners in the order a detector starting at
+  // another corner reports them (in-plane symmetry r).
+  RawMirrorView Scrambled(std::size_t r) const {
+    RawMirrorView raw = Exact(0);
+    raw.transducer_board_px =
+        test::ScrambleAs(*raw.transducer_board_px, InPlaneSymmetries(rig_.transducer_board)[r]);
+    return raw;
+  }
   MirrorRig rig_ = test::StandardRig();
   MirrorSetup setup_ = test::SetupFor(rig_);
   std::vector<RigidTransform> poses_;
@@ -44,10 +52,7 @@ TEST_F(ClosedFormTest, RecoversTheBoardPerImageOnExactData) {
 
 TEST_F(ClosedFormTest, CorrectsARotatedTransducerLabellingWithThePrior) {
   for (std::size_t r = 1; r < 4; ++r) {
-    RawMirrorView raw = Exact(0);
-    raw.transducer_board_px =
-        test::ScrambleAs(*raw.transducer_board_px, InPlaneSymmetries(rig_.transducer_board)[r]);
-    const ViewOutcome out = PrepareView(setup_, raw);
+    const ViewOutcome out = PrepareView(setup_, Scrambled(r));
     ASSERT_TRUE(out.view) << out.message;
     EXPECT_NE(out.view->labelling, "identity");
     EXPECT_LT(CompareTransforms(out.view->T_camera_transducerboard, rig_.T_camera_transducerboard)
@@ -63,15 +68,34 @@ TEST_F(ClosedFormTest, RefusesALabellingThePriorCannotResolve) {
       Eigen::AngleAxisd(Deg(45), Eigen::Vector3d::UnitZ()).toRotationMatrix(),
       rig_.transducer_board.Centre() -
           Eigen::AngleAxisd(Deg(45), Eigen::Vector3d::UnitZ()) * rig_.transducer_board.Centre());
-  setup.prior->T_camera_transducerboard = rig_.T_camera_transducerboard * turn;
+  setup.prior = BoardPriorFromPose(rig_.T_camera_transducerboard * turn, Deg(30));
   const ViewOutcome out = PrepareView(setup, Exact(0));
   EXPECT_FALSE(out.view);
-  EXPECT_NE(out.message.find("mounting prior"), std::string::npos) << out.message;
+  EXPECT_NE(out.message.find("labelling prior"), std::string::npos) << out.message;
 
   setup.prior.reset();
   const ViewOutcome none = PrepareView(setup, Exact(0));
   EXPECT_FALSE(none.view);
   EXPECT_NE(none.message.find("symmetric"), std::string::npos) << none.message;
+}
+
+// Issue 9: the prior can be given as a direction (cal-mirror --board-prior):
+// the board's x axis in the camera frame, here only roughly right (25 deg
+// off the true axis, out of the board plane too), picks the true labelling
+// from every detector order, and reports how far from the prior it was.
+TEST_F(ClosedFormTest, ResolvesTheLabellingFromAnApproximateXAxisDirection) {
+  const Eigen::Vector3d x_true = rig_.T_camera_transducerboard.rotation().col(0);
+  const Eigen::Vector3d tilt_axis = x_true.cross(Eigen::Vector3d(0.3, -0.5, 0.8)).normalized();
+  MirrorSetup setup = setup_;
+  setup.prior = BoardPrior{Eigen::AngleAxisd(Deg(25), tilt_axis) * x_true * 3.0, Deg(30)};
+  for (std::size_t r = 0; r < 4; ++r) {
+    const ViewOutcome out = PrepareView(setup, Scrambled(r));
+    ASSERT_TRUE(out.view) << out.message;
+    EXPECT_NEAR(out.view->prior_angle_rad, Deg(25), Deg(0.5));
+    EXPECT_LT(CompareTransforms(out.view->T_camera_transducerboard, rig_.T_camera_transducerboard)
+                  .translation_mm,
+              0.1);
+  }
 }
 
 TEST_F(ClosedFormTest, RefusesMissingBoardsWithTheImageName) {

@@ -43,7 +43,7 @@ inline MirrorSetup SetupFor(const MirrorRig& rig, bool with_prior = true) {
     // A mounting prior 10 deg and 5 mm off the truth, as a CAD nominal is.
     const RigidTransform off =
         RigidTransform::FromRotationVector(Eigen::Vector3d(Deg(6), Deg(-5), Deg(6)), {3, -4, 0});
-    setup.prior = MountingPrior{off * rig.T_camera_transducerboard, Deg(30)};
+    setup.prior = BoardPriorFromPose(off * rig.T_camera_transducerboard, Deg(30));
   }
   return setup;
 }
