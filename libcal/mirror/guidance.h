@@ -20,6 +20,8 @@ struct MirrorPoseAdvice {
   // atan2(n_x, n_z)) and about the x axis (vertical: atan2(n_y, n_z)).
   double horizontal_spread_rad = 0;
   double vertical_spread_rad = 0;
+  // The ranges in words, naming the components (for the final summary).
+  std::string spread;
   // What to do next, e.g. "turn the mirror to face further left". "Left"
   // and "right", "up" and "down" are as seen in the image (camera -x/+x,
   // -y/+y): the direction the mirror's reflecting face should turn to.

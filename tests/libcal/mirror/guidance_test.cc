@@ -22,6 +22,14 @@ TEST(AdviseNextMirrorPose, AsksForTheMissingSideAndStopsWhenSpread) {
   MirrorPoseAdvice a = AdviseNextMirrorPose(normals, 3, Deg(15));
   EXPECT_FALSE(a.enough);
   EXPECT_NE(a.message.find("further left"), std::string::npos) << a.message;
+  // Issue 9: the advice names the component it means ("tilt 8.7 deg ...
+  // tilts so far -2..-2 deg" read as a contradiction), and so does the summary.
+  EXPECT_NE(a.message.find("horizontal tilt of the mirror normal so far -6..-2 deg"),
+            std::string::npos)
+      << a.message;
+  EXPECT_NE(a.spread.find("horizontal -6..-2 deg (range 4), vertical -10..10 deg (range 20)"),
+            std::string::npos)
+      << a.spread;
   normals.push_back(Normal(12, 0));
   a = AdviseNextMirrorPose(normals, 3, Deg(15));
   EXPECT_TRUE(a.enough) << a.message;
