@@ -3,86 +3,72 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <set>
 #include <stdexcept>
 
 #include "libcal/io/calibration_document.h"
+#include "libcal/io/document_error.h"
 #include "libcal/io/fixtures.h"
 
 namespace calbench {
 namespace {
 
-using nlohmann::json;
-
-[[noreturn]] void Fail(const std::filesystem::path& file, const std::string& what) {
-  throw std::runtime_error(file.string() + ": " + what);
-}
-
-json ReadJson(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) Fail(file, "cannot be read");
-  try {
-    return json::parse(in);
-  } catch (const json::exception& e) {
-    Fail(file, std::string("is not valid JSON (") + e.what() + ")");
-  }
-}
+// Every read goes through libcal/io's JsonNode, so an error names the file,
+// the JSON Pointer and what was expected ("bench.json: /render/seed:
+// expected an integer, got string \"1\"").
 
 // Unknown members are errors, as in libcal/io's fixtures: a typo must not
 // silently fall back to a default.
-void CheckMembers(const std::filesystem::path& file, const json& j,
-                  const std::set<std::string>& allowed, const std::string& where = "") {
-  if (!j.is_object()) Fail(file, where + " must be an object");
-  for (const auto& [key, value] : j.items()) {
-    if (!allowed.count(key)) Fail(file, "unknown member '" + where + key + "'");
+void CheckMembers(const JsonNode& node, const std::set<std::string>& allowed) {
+  node.RequireObject();
+  for (const auto& [key, value] : node.value().items()) {
+    if (!allowed.count(key)) node.At(key).Fail("unknown member \"" + key + "\"");
   }
 }
 
-const json& Member(const std::filesystem::path& file, const json& j, const std::string& key) {
-  if (!j.contains(key)) Fail(file, "missing member '" + key + "'");
-  return j.at(key);
-}
-
-double Number(const std::filesystem::path& file, const json& j, const std::string& key) {
-  const json& v = Member(file, j, key);
-  if (!v.is_number()) Fail(file, "'" + key + "' must be a number");
-  return v.get<double>();
-}
-
-std::string Text(const std::filesystem::path& file, const json& j, const std::string& key) {
-  const json& v = Member(file, j, key);
-  if (!v.is_string()) Fail(file, "'" + key + "' must be a string");
-  return v.get<std::string>();
-}
-
-void CheckKind(const std::filesystem::path& file, const json& j, const std::string& kind) {
-  if (Text(file, j, "kind") != kind) Fail(file, "'kind' must be \"" + kind + "\"");
-  if (Member(file, j, "units") != json{{"length", "mm"}}) {
-    Fail(file, "'units' must be {\"length\": \"mm\"}");
-  }
+void CheckKind(const JsonNode& root, const std::string& kind) {
+  const JsonNode k = root.At("kind");
+  if (k.String() != kind) k.FailExpected("\"" + kind + "\"");
+  const JsonNode units = root.At("units");
+  if (units.value() != nlohmann::json{{"length", "mm"}}) units.FailExpected("{\"length\": \"mm\"}");
 }
 
 // A row-major 4x4 rigid transform; the rotation must be orthonormal to 1e-6
 // (files carry ~9 digits) and is re-orthonormalised.
-RigidTransform Transform(const std::filesystem::path& file, const json& j, const std::string& key) {
-  const json& m = Member(file, j, key);
+RigidTransform Transform(const JsonNode& m) {
   Eigen::Matrix4d M;
-  if (!m.is_array() || m.size() != 4) Fail(file, "'" + key + "' must be a 4x4 matrix");
-  for (int r = 0; r < 4; ++r) {
-    if (!m[std::size_t(r)].is_array() || m[std::size_t(r)].size() != 4) {
-      Fail(file, "'" + key + "' must be a 4x4 matrix");
-    }
-    for (int c = 0; c < 4; ++c) M(r, c) = m[std::size_t(r)][std::size_t(c)].get<double>();
+  m.ArraySize(4);
+  for (std::size_t r = 0; r < 4; ++r) {
+    m.At(r).ArraySize(4);
+    for (std::size_t c = 0; c < 4; ++c) M(long(r), long(c)) = m.At(r).At(c).Number();
   }
   const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
       std::abs(R.determinant() - 1) > 1e-6 ||
       (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 0) {
-    Fail(file, "'" + key + "' is not a rigid transform (orthonormal rotation, last row 0 0 0 1)");
+    m.Fail("not a rigid transform (orthonormal rotation, last row 0 0 0 1)");
   }
   return {ProjectToSO3(R), M.topRightCorner<3, 1>()};
+}
+
+std::vector<double> Numbers(const JsonNode& array, std::size_t size) {
+  std::vector<double> out;
+  for (std::size_t i = 0; i < array.ArraySize(size); ++i) out.push_back(array.At(i).Number());
+  return out;
+}
+
+// A number within [lo, hi]: a physical quantity of a bench.
+double NumberIn(const JsonNode& node, double lo, double hi, const std::string& what) {
+  const double x = node.Number();
+  if (!(x >= lo && x <= hi)) node.FailExpected(what);
+  return x;
+}
+
+std::uint64_t Seed(const JsonNode& node) {
+  const long long s = node.Integer();
+  if (s < 0) node.FailExpected("a seed >= 0");
+  return std::uint64_t(s);
 }
 
 double Radians(double deg) { return deg * std::numbers::pi / 180.0; }
@@ -120,68 +106,95 @@ MirrorFixtureSpec LoadMirrorFixture(const std::filesystem::path& file) {
 }
 
 TransducerFixture LoadTransducerFixture(const std::filesystem::path& file) {
-  const json j = ReadJson(file);
-  CheckMembers(file, j, {"id", "kind", "units", "description", "notes", "board_id",
-                         "T_transducer_board", "camera_mount_prior"});
-  CheckKind(file, j, "transducer");
+  const nlohmann::json j = ReadJsonFile(file.string());
+  const JsonNode root(j, file.string());
+  CheckMembers(root, {"id", "kind", "units", "description", "notes", "board_id",
+                      "T_transducer_board", "camera_mount_prior"});
+  CheckKind(root, "transducer");
   TransducerFixture t;
-  t.id = Text(file, j, "id");
-  t.board_id = Text(file, j, "board_id");
-  t.T_transducer_board = Transform(file, j, "T_transducer_board");
-  if (j.contains("camera_mount_prior")) {
-    const json& p = j.at("camera_mount_prior");
-    CheckMembers(file, p, {"T_transducer_camera", "tolerance_deg"}, "camera_mount_prior/");
-    t.T_transducer_camera_prior = Transform(file, p, "T_transducer_camera");
-    t.prior_tolerance_rad = Radians(Number(file, p, "tolerance_deg"));
+  t.id = root.At("id").NonEmptyString();
+  t.board_id = root.At("board_id").NonEmptyString();
+  t.T_transducer_board = Transform(root.At("T_transducer_board"));
+  if (const auto p = root.Find("camera_mount_prior")) {
+    CheckMembers(*p, {"T_transducer_camera", "tolerance_deg"});
+    t.T_transducer_camera_prior = Transform(p->At("T_transducer_camera"));
+    const JsonNode tolerance = p->At("tolerance_deg");
+    t.prior_tolerance_rad = Radians(tolerance.Number());
     if (!(t.prior_tolerance_rad > 0 && t.prior_tolerance_rad < Radians(45))) {
-      Fail(file, "camera_mount_prior/tolerance_deg must be in (0, 45): at 45 deg two labellings "
-                 "of the square board would both pass");
+      tolerance.FailExpected("a tolerance in (0, 45) deg: at 45 deg two labellings of the square "
+                             "board would both pass");
     }
   }
   return t;
 }
 
 MirrorBenchFile LoadMirrorBench(const std::filesystem::path& file) {
-  const json j = ReadJson(file);
-  CheckMembers(file, j, {"id", "kind", "units", "description", "notes", "camera", "mirror",
-                         "transducer", "T_transducer_camera", "mirror_layout", "mirror_poses",
-                         "render"});
-  CheckKind(file, j, "mirror-bench");
+  const nlohmann::json j = ReadJsonFile(file.string());
+  const JsonNode root(j, file.string());
+  CheckMembers(root, {"id", "kind", "units", "description", "notes", "camera", "mirror",
+                      "transducer", "T_transducer_camera", "mirror_layout", "mirror_poses",
+                      "render"});
+  CheckKind(root, "mirror-bench");
   MirrorBenchFile b;
-  b.id = Text(file, j, "id");
-  b.camera = Text(file, j, "camera");
-  b.mirror_id = Text(file, j, "mirror");
-  b.transducer_id = Text(file, j, "transducer");
-  b.T_transducer_camera = Transform(file, j, "T_transducer_camera");
-  const json& layout = Member(file, j, "mirror_layout");
-  CheckMembers(file, layout, {"width", "height", "mirror_board_origin", "reflective_region"},
-               "mirror_layout/");
-  b.mirror_width_mm = Number(file, layout, "width");
-  b.mirror_height_mm = Number(file, layout, "height");
-  const auto origin = Member(file, layout, "mirror_board_origin").get<std::vector<double>>();
-  const auto region = Member(file, layout, "reflective_region").get<std::vector<double>>();
-  if (origin.size() != 2 || region.size() != 4) {
-    Fail(file, "mirror_layout: mirror_board_origin is [x, y], reflective_region [x0, y0, x1, y1]");
+  b.id = root.At("id").NonEmptyString();
+  b.camera = root.At("camera").NonEmptyString();
+  b.mirror_id = root.At("mirror").NonEmptyString();
+  b.transducer_id = root.At("transducer").NonEmptyString();
+  b.T_transducer_camera = Transform(root.At("T_transducer_camera"));
+  const JsonNode layout = root.At("mirror_layout");
+  CheckMembers(layout, {"width", "height", "mirror_board_origin", "reflective_region"});
+  b.mirror_width_mm = NumberIn(layout.At("width"), 1, 2000, "a mirror width of 1 .. 2000 mm");
+  b.mirror_height_mm = NumberIn(layout.At("height"), 1, 2000, "a mirror height of 1 .. 2000 mm");
+  const auto origin = Numbers(layout.At("mirror_board_origin"), 2);
+  const auto region = Numbers(layout.At("reflective_region"), 4);
+  if (!(region[0] < region[2] && region[1] < region[3])) {
+    layout.At("reflective_region").FailExpected("[x0, y0, x1, y1] with x0 < x1 and y0 < y1");
   }
   b.mirror_board_origin_mm = {origin[0], origin[1]};
   b.reflective_region = {region[0], region[1], region[2], region[3]};
-  const json& poses = Member(file, j, "mirror_poses");
-  CheckMembers(file, poses, {"count", "seed", "min_distance", "max_distance", "min_tilt_deg",
-                             "max_roll_deg"}, "mirror_poses/");
-  b.poses.num_poses = int(Number(file, poses, "count"));
-  b.poses.seed = std::uint64_t(Number(file, poses, "seed"));
-  b.poses.min_distance_mm = Number(file, poses, "min_distance");
-  b.poses.max_distance_mm = Number(file, poses, "max_distance");
-  b.poses.min_tilt_rad = Radians(Number(file, poses, "min_tilt_deg"));
-  b.poses.max_roll_rad = Radians(Number(file, poses, "max_roll_deg"));
-  const json& render = Member(file, j, "render");
-  CheckMembers(file, render, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "seed"},
-               "render/");
-  b.render.samples_per_axis = int(Number(file, render, "samples_per_axis"));
-  b.render.blur_sigma_px = Number(file, render, "blur_sigma_px");
-  b.render.read_noise_grey = Number(file, render, "read_noise_grey");
-  b.sensor_seed = std::uint64_t(Number(file, render, "seed"));
+  const JsonNode poses = root.At("mirror_poses");
+  CheckMembers(poses, {"count", "seed", "min_distance", "max_distance", "min_tilt_deg",
+                       "max_roll_deg"});
+  b.poses.num_poses = poses.At("count").PositiveInt();
+  b.poses.seed = Seed(poses.At("seed"));
+  b.poses.min_distance_mm = NumberIn(poses.At("min_distance"), 1, 1e4, "a distance of 1 .. 10000 mm");
+  b.poses.max_distance_mm = NumberIn(poses.At("max_distance"), b.poses.min_distance_mm, 1e4,
+                                     "a distance from min_distance to 10000 mm");
+  b.poses.min_tilt_rad = Radians(NumberIn(poses.At("min_tilt_deg"), 0, 80, "an angle of 0 .. 80 deg"));
+  b.poses.max_roll_rad = Radians(NumberIn(poses.At("max_roll_deg"), 0, 180, "an angle of 0 .. 180 deg"));
+  const JsonNode render = root.At("render");
+  CheckMembers(render, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "seed"});
+  b.render.samples_per_axis = render.At("samples_per_axis").PositiveInt();
+  if (b.render.samples_per_axis > 64) render.At("samples_per_axis").FailExpected("1 .. 64 samples");
+  b.render.blur_sigma_px = NumberIn(render.At("blur_sigma_px"), 0, 100, "a blur of 0 .. 100 px");
+  b.render.read_noise_grey = NumberIn(render.At("read_noise_grey"), 0, 255, "a noise of 0 .. 255 grey levels");
+  b.sensor_seed = Seed(render.At("seed"));
   return b;
+}
+
+Eigen::Vector3d ParseDirection(const std::string& text, const std::string& what) {
+  std::vector<double> v;
+  std::string rest = text;
+  for (std::size_t pos; !rest.empty(); rest = pos == std::string::npos ? "" : rest.substr(pos + 1)) {
+    pos = rest.find(',');
+    const std::string item = rest.substr(0, pos);
+    std::size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || item.find_first_not_of(" ", used) != std::string::npos || !std::isfinite(x)) {
+      throw std::runtime_error(what + " " + text + ": expected three numbers X,Y,Z");
+    }
+    v.push_back(x);
+  }
+  const Eigen::Vector3d d = v.size() == 3 ? Eigen::Vector3d(v[0], v[1], v[2]) : Eigen::Vector3d::Zero();
+  if (v.size() != 3 || !(d.norm() > 0)) {
+    throw std::runtime_error(what + " " + text + ": expected a direction X,Y,Z (not all zero)");
+  }
+  return d.normalized();
 }
 
 MirrorRig MakeBenchRig(const MirrorBenchFile& bench, const MirrorSetup& setup,
@@ -200,7 +213,7 @@ MirrorRig MakeBenchRig(const MirrorBenchFile& bench, const MirrorSetup& setup,
 
 LensModel LoadCameraModel(const std::filesystem::path& document) {
   const CalibrationDocument doc = ReadDocument(document);
-  if (doc.cameras.empty()) Fail(document, "has no camera");
+  if (doc.cameras.empty()) throw DocumentError(document.string(), "/cameras", "has no camera");
   const auto& c = doc.cameras.front();
   return LensModel(c.lensmodel, c.intrinsics, {c.imager_size[0], c.imager_size[1]});
 }

@@ -1,7 +1,8 @@
 // cal-mirror's inputs: fixture files (boards and mirrors through libcal/io's
 // loader; transducers and mirror benches, which libcal/io does not know,
-// here), and the camera's intrinsics document. Every failure is a
-// std::runtime_error whose message starts with the file.
+// here, read through libcal/io's JsonNode), and the camera's intrinsics
+// document. Every failure is a std::runtime_error (DocumentError for JSON)
+// whose message starts with the file and, in a JSON file, the JSON Pointer.
 #pragma once
 
 #include <filesystem>
@@ -68,6 +69,10 @@ MirrorBenchFile LoadMirrorBench(const std::filesystem::path& file);
 // T_transducer_board, boards and mirror from the setup, layout from the file.
 MirrorRig MakeBenchRig(const MirrorBenchFile& bench, const MirrorSetup& setup,
                        const TransducerFixture& transducer);
+
+// "X,Y,Z" (three finite numbers, not all zero) as a unit vector; throws
+// std::runtime_error naming `what` (the option) otherwise.
+Eigen::Vector3d ParseDirection(const std::string& text, const std::string& what);
 
 // The first camera of a camera-intrinsics calibration document.
 LensModel LoadCameraModel(const std::filesystem::path& document);

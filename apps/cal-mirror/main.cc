@@ -39,6 +39,9 @@ struct Options {
   std::string images, mirror, mirror_board, transducer, transducer_board, camera, bench;
   std::string output, save_images, slab = "refraction", operator_name;
   int min_images = 3;
+  double min_tilt_deg = 5;
+  std::string board_prior;
+  double board_prior_tolerance_deg = 30;
   bool force = false, skip_bad = false, thorough = false;
   std::string fixtures_root = CALBENCH_FIXTURES_DIR;
 };
@@ -56,6 +59,7 @@ struct ImageSource {
 struct Inputs {
   std::optional<MirrorSetup> setup;
   TransducerFixture transducer;
+  std::string prior_source;  // where setup->prior came from, for the report
   std::vector<std::string> fixture_ids;
   std::vector<fs::path> input_files;
   std::optional<RigidTransform> truth;
@@ -90,8 +94,27 @@ std::vector<fs::path> ListImages(const std::string& spec) {
   return out;
 }
 
-MountingPrior PriorFrom(const TransducerFixture& t) {
-  return {t.T_transducer_camera_prior->inverse() * t.T_transducer_board, t.prior_tolerance_rad};
+double Rad(double deg) { return deg * std::numbers::pi / 180.0; }
+
+// The labelling prior: --board-prior if given, else the transducer fixture's
+// camera mount prior, else none (fine for a board without symmetry).
+void SetPrior(const Options& o, Inputs* in) {
+  if (!o.board_prior.empty()) {
+    in->setup->prior = BoardPrior{ParseDirection(o.board_prior, "--board-prior"),
+                                  Rad(o.board_prior_tolerance_deg)};
+    in->prior_source = "--board-prior";
+  } else if (in->transducer.T_transducer_camera_prior) {
+    const TransducerFixture& t = in->transducer;
+    in->setup->prior = BoardPriorFromPose(
+        t.T_transducer_camera_prior->inverse() * t.T_transducer_board, t.prior_tolerance_rad);
+    in->prior_source = "camera_mount_prior of transducer fixture " + t.id;
+  }
+  if (in->setup->prior) {
+    const Eigen::Vector3d x = in->setup->prior->board_x_camera;
+    std::printf("labelling prior (%s): transducer board x axis towards (%.2f, %.2f, %.2f) in the "
+                "camera frame, within %.0f deg\n",
+                in->prior_source.c_str(), x.x(), x.y(), x.z(), Deg(in->setup->prior->tolerance_rad));
+  }
 }
 
 // Fixtures common to both modes.
@@ -112,7 +135,8 @@ Inputs LoadFixtures(const Options& o, const std::string& mirror_arg,
   in.setup = MirrorSetup{std::move(lens), mb.grid, tb.grid, mirror.spec};
   in.setup->slab = ParseSlab(o.slab);
   in.setup->min_images = o.min_images;
-  if (in.transducer.T_transducer_camera_prior) in.setup->prior = PriorFrom(in.transducer);
+  in.setup->min_mirror_tilt_rad = Rad(o.min_tilt_deg);
+  SetPrior(o, &in);
   in.fixture_ids = {mirror.id, mb.id, tb.id, in.transducer.id};
   in.input_files = {mirror_file, transducer_file, mb_file, tb_file};
   return in;
@@ -158,32 +182,84 @@ ImageSource FileSource(const Options& o, Inputs* in) {
   return src;
 }
 
-// Step by step: detect, label and solve each image, with advice after each.
-std::vector<MirrorView> ProcessImages(const Inputs& in, const ImageSource& src, const Options& o,
-                                      int* refused, MirrorPoseAdvice* advice) {
-  std::vector<MirrorView> views;
-  std::vector<Eigen::Vector3d> normals;
-  for (std::size_t i = 0; i < src.names.size(); ++i) {
+// Where --save-images puts image `name`: its stem with .png ("mirror-02.png"
+// stays "mirror-02.png", a bench's "pose-3" becomes "pose-3.png").
+fs::path SavedImagePath(const std::string& folder, const std::string& name) {
+  return fs::path(folder) / fs::path(name).replace_extension(".png");
+}
+
+// Saving into the images folder would overwrite the inputs.
+void CheckSaveFolder(const Options& o, const ImageSource& src) {
+  if (o.save_images.empty()) return;
+  for (std::size_t i = 0; i < src.files.size(); ++i) {
+    std::error_code ec;
+    if (fs::equivalent(SavedImagePath(o.save_images, src.names[i]), src.files[i], ec)) {
+      throw CLI::ValidationError("--save-images", o.save_images + " would overwrite the input " +
+                                                      src.files[i].string() +
+                                                      "; choose another folder");
+    }
+  }
+}
+
+// One image: load, save, detect, label and solve; every failure (an
+// unreadable or odd image, an OpenCV assertion) is this image's refusal.
+ViewOutcome ProcessImage(const Inputs& in, const ImageSource& src, const Options& o,
+                         std::size_t i) {
+  try {
     const ImageU8 image = src.load(i);
-    if (!o.save_images.empty()) WriteImage((fs::path(o.save_images) / (src.names[i] + ".png")).string(), image);
+    if (!o.save_images.empty()) WriteImage(SavedImagePath(o.save_images, src.names[i]).string(), image);
     const RawMirrorView raw =
         DetectMirrorView(image, in.setup->mirror_board, in.setup->transducer_board, src.names[i],
                          o.thorough ? DetectionEffort::kThorough : DetectionEffort::kQuick);
-    const ViewOutcome out = PrepareView(*in.setup, raw);
+    return PrepareView(*in.setup, raw);
+  } catch (const std::bad_alloc&) {
+    return {std::nullopt, src.names[i] + ": cannot be processed: out of memory (image too large?)"};
+  } catch (const std::exception& e) {
+    return {std::nullopt, src.names[i] + ": cannot be processed: " + e.what()};
+  }
+}
+
+std::string RefusalHint(const std::string& message, const Options& o) {
+  if (message.find("not found") != std::string::npos && !o.thorough) {
+    return " (check focus and glare, or try --thorough-detection)";
+  }
+  if (message.find("nearly parallel") != std::string::npos) {
+    return " (or lower --min-tilt if the pose is right)";
+  }
+  return "";
+}
+
+// Step by step: each image with advice after it; the images used.
+std::vector<MirrorView> ProcessImages(const Inputs& in, const ImageSource& src, const Options& o,
+                                      int* refused, MirrorPoseAdvice* advice,
+                                      std::vector<fs::path>* used_files) {
+  std::vector<MirrorView> views;
+  std::vector<Eigen::Vector3d> normals;
+  for (std::size_t i = 0; i < src.names.size(); ++i) {
+    const ViewOutcome out = ProcessImage(in, src, o, i);
     std::printf("[%zu/%zu] ", i + 1, src.names.size());
     if (!out.view) {
-      const bool not_found = out.message.find("not found") != std::string::npos;
-      std::printf("REFUSED %s%s\n", out.message.c_str(),
-                  not_found && !o.thorough ? " (check focus and glare, or try --thorough-detection)" : "");
+      std::printf("REFUSED %s%s\n", out.message.c_str(), RefusalHint(out.message, o).c_str());
+      std::fflush(stdout);
       ++*refused;
       continue;
     }
-    normals.push_back(out.view->front_surface.normal);
+    const Eigen::Vector3d n = out.view->front_surface.normal;
+    normals.push_back(n);
     *advice = AdviseNextMirrorPose(normals, o.min_images);
-    std::printf("%s: accepted, mirror tilt %.1f deg, transducer labelling '%s'; next: %s\n",
-                src.names[i].c_str(), Deg(std::acos(std::clamp(out.view->front_surface.normal.z(), -1.0, 1.0))),
-                out.view->labelling.c_str(), advice->message.c_str());
+    std::printf("%s: accepted, mirror normal %.1f deg from the optical axis (horizontal %.1f, "
+                "vertical %.1f deg), transducer labelling '%s'",
+                src.names[i].c_str(), Deg(std::acos(std::clamp(n.z(), -1.0, 1.0))),
+                Deg(std::atan2(n.x(), n.z())), Deg(std::atan2(n.y(), n.z())),
+                out.view->labelling.c_str());
+    if (in.setup->prior) std::printf(" (%.1f deg from the prior)", Deg(out.view->prior_angle_rad));
+    // After the last image there is no next pose to ask for: the summary
+    // after the loop says what the set lacks.
+    if (i + 1 < src.names.size()) std::printf("; next: %s", advice->message.c_str());
+    std::printf("\n");
+    std::fflush(stdout);
     views.push_back(*out.view);
+    if (i < src.files.size()) used_files->push_back(src.files[i]);
   }
   return views;
 }
@@ -213,10 +289,12 @@ int Run(const Options& o, int argc, char** argv) {
   Inputs in;
   std::shared_ptr<MirrorBenchRenderer> renderer;
   const ImageSource src = o.bench.empty() ? FileSource(o, &in) : BenchSource(o, &in, &renderer);
+  CheckSaveFolder(o, src);
   if (!o.save_images.empty()) fs::create_directories(o.save_images);
   int refused = 0;
   MirrorPoseAdvice advice;
-  const std::vector<MirrorView> views = ProcessImages(in, src, o, &refused, &advice);
+  std::vector<fs::path> used_files;
+  const std::vector<MirrorView> views = ProcessImages(in, src, o, &refused, &advice, &used_files);
   if (refused > 0 && !o.skip_bad) {
     std::printf("%d of %zu image(s) refused (see above); nothing written. Retake or remove them, "
                 "or pass --skip-bad.\n", refused, src.names.size());
@@ -227,20 +305,32 @@ int Run(const Options& o, int argc, char** argv) {
                 views.size());
     return 1;
   }
-  if (!advice.enough) std::printf("warning: mirror poses spread too little: %s\n", advice.message.c_str());
   MirrorRun run;
+  if (!advice.enough) {
+    // The spread is advice, not a requirement (the covariance shows what a
+    // narrow spread costs): said once, here and in the document.
+    run.warnings.push_back("mirror poses spread less than advised (" + advice.spread +
+                           "); the calibration's covariance reflects the narrower spread; for a "
+                           "better-conditioned result add images: " + advice.message);
+  }
+  if (refused > 0) {
+    run.warnings.push_back(std::to_string(refused) + " of " + std::to_string(src.names.size()) +
+                           " image(s) refused and skipped (--skip-bad)");
+  }
+  for (const std::string& w : run.warnings) std::printf("warning: %s\n", w.c_str());
   run.setup = &*in.setup;
   run.transducer = &in.transducer;
   run.views = views;
   run.calibration = RefineMirrorCalibration(*in.setup, views);
   run.advice = advice;
+  run.prior_source = in.prior_source;
   run.truth_T_camera_transducerboard = in.truth;
   PrintCalibration(run.calibration, in.truth);
   ProvenanceRequest req;
   req.tool = "cal-mirror";
   req.operator_name = o.operator_name;
   req.inputs = in.input_files;
-  req.inputs.insert(req.inputs.end(), src.files.begin(), src.files.end());
+  req.inputs.insert(req.inputs.end(), used_files.begin(), used_files.end());
   req.fixture_ids = in.fixture_ids;
   req.command_line = CommandLine(argc, argv);
   run.provenance = MakeProvenance(req);
@@ -278,7 +368,20 @@ int main(int argc, char** argv) {
   app.add_option("--slab-model", o.slab, "refraction (default), glass-thickness or ignored");
   app.add_option("--min-images", o.min_images, "fewest usable images to solve (default 3)")
       ->check(CLI::Range(2, 1000));
-  app.add_option("--save-images", o.save_images, "also save the processed images (PNG) here");
+  app.add_option("--save-images", o.save_images,
+                 "also save the processed images here, as <name without extension>.png");
+  app.add_option("--min-tilt", o.min_tilt_deg,
+                 "refuse images whose mirror normal is less than DEG from the optical axis "
+                 "(total tilt; default 5)")
+      ->check(CLI::Range(0.0, 45.0));
+  auto* board_prior = app.add_option("--board-prior", o.board_prior,
+                 "labelling prior X,Y,Z: the transducer board's x axis (first inner corner along "
+                 "the first row) as a direction in the camera frame (x right, y down, z forward); "
+                 "replaces the transducer fixture's camera_mount_prior");
+  app.add_option("--board-prior-tolerance", o.board_prior_tolerance_deg,
+                 "how far (deg) the board's x axis may be from --board-prior (default 30)")
+      ->check(CLI::Range(0.1, 44.9))
+      ->needs(board_prior);
   app.add_option("--operator", o.operator_name, "who ran the calibration (provenance)");
   app.add_option("--fixtures", o.fixtures_root, "fixtures root folder");
   CLI11_PARSE(app, argc, argv);

@@ -28,6 +28,7 @@ json PerImage(const MirrorRun& run) {
     const MirrorView& v = run.views[i];
     images.push_back({{"name", v.name},
                       {"transducer_labelling", v.labelling},
+                      {"labelling_prior_angle_rad", v.prior_angle_rad},
                       {"mirror_normal", Vec(v.front_surface.normal)},
                       {"mirror_tilt_rad", std::acos(std::clamp(v.front_surface.normal.z(), -1.0, 1.0))},
                       {"front_surface_offset", v.front_surface.offset}});
@@ -59,8 +60,15 @@ json Results(const MirrorRun& run) {
             {"leave_one_out", LeaveOneOutJson(cal)},
             {"mirror_normal_spread_rad",
              {run.advice.horizontal_spread_rad, run.advice.vertical_spread_rad}},
+            {"min_mirror_tilt_rad", run.setup->min_mirror_tilt_rad},
             {"converged", cal.converged},
+            {"warnings", run.warnings},
             {"images", PerImage(run)}};
+  if (run.setup->prior) {
+    r["labelling_prior"] = {{"source", run.prior_source},
+                            {"board_x_camera", Vec(run.setup->prior->board_x_camera.normalized())},
+                            {"tolerance_rad", run.setup->prior->tolerance_rad}};
+  }
   if (run.truth_T_camera_transducerboard) {
     const TransformError e =
         CompareTransforms(cal.T_camera_transducerboard, *run.truth_T_camera_transducerboard);

@@ -19,6 +19,9 @@ struct MirrorRun {
   std::vector<MirrorView> views;
   MirrorCalibration calibration;
   MirrorPoseAdvice advice;
+  std::string prior_source;  // where the labelling prior came from ("" if none)
+  // Said in the terminal and recorded as results.warnings.
+  std::vector<std::string> warnings;
   Provenance provenance;
   // Simulated benches know the truth; recorded as results.simulation.
   std::optional<RigidTransform> truth_T_camera_transducerboard;

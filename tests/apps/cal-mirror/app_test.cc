@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <string>
 
 #include "apps/cal-mirror/inputs.h"
@@ -52,12 +53,14 @@ class CalMirrorApp : public ::testing::Test {
     const Result r = RunApp("--bench mirror-sim -o " + (*dir_ / "bench.json").string() +
                             " --save-images " + (*dir_ / "good").string());
     ASSERT_EQ(r.code, 0) << r.output;
+    bench_output_ = new std::string(r.output);
     BuildRig();
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
     delete rig_;
+    delete bench_output_;
   }
 
   static void WriteCameraDocument() {
@@ -115,11 +118,13 @@ class CalMirrorApp : public ::testing::Test {
   }
 
   static fs::path* dir_;
+  static std::string* bench_output_;
   static MirrorRig* rig_;
   static RigidTransform truth_, T_transducer_board_;
 };
 
 fs::path* CalMirrorApp::dir_ = nullptr;
+std::string* CalMirrorApp::bench_output_ = nullptr;
 MirrorRig* CalMirrorApp::rig_ = nullptr;
 RigidTransform CalMirrorApp::truth_, CalMirrorApp::T_transducer_board_;
 
@@ -208,8 +213,167 @@ TEST_F(CalMirrorApp, RefusesATransducerLabellingThePriorCannotResolve) {
   const fs::path out = *dir_ / "turned.json";
   const Result r = RunApp(ImageArgs(Folder("turned", 3), out, fixture.string()));
   EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("mounting prior"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("labelling prior"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Issue 9: --save-images wrote "mirror-02.png.png"; the saved image keeps
+// its name (bench images, named pose-N, get .png). Saving into the images
+// folder would overwrite the inputs and is refused.
+TEST_F(CalMirrorApp, SavesImagesUnderTheirOwnNames) {
+  EXPECT_TRUE(fs::exists(*dir_ / "good/pose-0.png"));  // from the bench run
+  EXPECT_FALSE(fs::exists(*dir_ / "good/pose-0.png.png"));
+  const fs::path f = Folder("save", 3);
+  const fs::path saved = *dir_ / "saved";
+  const Result r = RunApp(ImageArgs(f, *dir_ / "save.json") + " --save-images " + saved.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (int i = 0; i < 3; ++i) {
+    const std::string name = "pose-" + std::to_string(i) + ".png";
+    EXPECT_TRUE(fs::exists(saved / name)) << name;
+    EXPECT_FALSE(fs::exists(saved / (name + ".png"))) << name;
+  }
+  const Result over = RunApp(ImageArgs(f, *dir_ / "save-over.json") + " --save-images " + f.string());
+  EXPECT_EQ(over.code, 2) << over.output;
+  EXPECT_NE(over.output.find("would overwrite the input"), std::string::npos) << over.output;
+  EXPECT_FALSE(fs::exists(*dir_ / "save-over.json"));
+}
+
+// Issue 9: the 5 deg minimum tilt had no override; --min-tilt lowers it, and
+// the refusal says it is the total tilt and names the option.
+TEST_F(CalMirrorApp, MinTiltOverridesTheNearlyParallelRefusal) {
+  const fs::path f = Folder("min-tilt", 3);
+  // Normal 3 deg from the optical axis, both boards in view.
+  const Eigen::Vector3d z = -Eigen::Vector3d(0.0, std::tan(3 * std::numbers::pi / 180), 1).normalized();
+  const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitX().dot(z) * z).normalized();
+  Eigen::Matrix3d R;
+  R << x, z.cross(x), z;
+  RenderInto(f / "flat.png", RigidTransform(R, Eigen::Vector3d(20, 0, 150)), {});
+  const Result strict = RunApp(ImageArgs(f, *dir_ / "strict.json"));
+  EXPECT_EQ(strict.code, 1) << strict.output;
+  EXPECT_NE(strict.output.find("REFUSED flat.png: mirror nearly parallel to the image plane (total "
+                               "tilt: normal "),
+            std::string::npos)
+      << strict.output;
+  EXPECT_NE(strict.output.find("deg from the optical axis, need >= 5.0 deg)"), std::string::npos)
+      << strict.output;
+  EXPECT_NE(strict.output.find("--min-tilt"), std::string::npos) << strict.output;
+  const Result relaxed = RunApp(ImageArgs(f, *dir_ / "relaxed.json") + " --min-tilt 2 --skip-bad");
+  EXPECT_EQ(relaxed.output.find("nearly parallel"), std::string::npos) << relaxed.output;
+  const Result range = RunApp(ImageArgs(f, *dir_ / "x.json") + " --min-tilt 60");
+  EXPECT_NE(range.code, 0);
+  EXPECT_NE(range.output.find("--min-tilt"), std::string::npos) << range.output;
+}
+
+// Issue 9: the labelling prior could only come from a transducer fixture.
+// Without one the square board cannot be labelled; --board-prior (the
+// board's x axis in the camera frame) resolves it and is recorded.
+TEST_F(CalMirrorApp, BoardPriorFromTheCommandLineResolvesTheLabelling) {
+  std::ifstream in(kFixtures / "transducers/transducer-sim-linear.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j.erase("camera_mount_prior");
+  const fs::path fixture = *dir_ / "no-prior.json";
+  std::ofstream(fixture) << j.dump(2);
+  const fs::path f = Folder("board-prior", 3);
+  const Result none = RunApp(ImageArgs(f, *dir_ / "no-prior-out.json", fixture.string()));
+  EXPECT_EQ(none.code, 1) << none.output;
+  EXPECT_NE(none.output.find("no labelling prior"), std::string::npos) << none.output;
+  // The true board x axis in the camera frame, rounded as a user would.
+  const Eigen::Vector3d x = truth_.rotation().col(0);
+  char arg[64];
+  std::snprintf(arg, sizeof arg, "%.1f,%.1f,%.1f", x.x(), x.y(), x.z());
+  const fs::path out = *dir_ / "board-prior.json";
+  const Result r = RunApp(ImageArgs(f, out, fixture.string()) + " --board-prior " + arg);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const CalibrationDocument doc = ReadDocument(out);
+  EXPECT_EQ(doc.results.at("labelling_prior").at("source"), "--board-prior");
+  EXPECT_LT(CompareTransforms(doc.FindTransform("T_camera_transducerboard")->transform, truth_)
+                .translation_mm,
+            0.2);
+  const Result bad = RunApp(ImageArgs(f, *dir_ / "bad-prior.json", fixture.string()) +
+                            " --board-prior 1,0");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--board-prior 1,0: expected"), std::string::npos) << bad.output;
+}
+
+// Issue 9: the shipped transducer fixture's mount prior must match the
+// shipped bench (it was 5 deg off): every bench image's chosen labelling has
+// its x axis within 1 deg of the prior's (PnP noise only).
+TEST_F(CalMirrorApp, ShippedPriorMatchesTheShippedBench) {
+  const CalibrationDocument doc = ReadDocument(*dir_ / "bench.json");
+  const auto& images = doc.results.at("images");
+  ASSERT_EQ(images.size(), 10u);
+  for (const auto& image : images) {
+    EXPECT_LT(image.at("labelling_prior_angle_rad").get<double>(), 1 * std::numbers::pi / 180)
+        << image.dump();
+  }
+}
+
+// Issue 9: one odd image (1x1, not an image at all) aborted the whole run
+// with an OpenCV message naming nothing. Each is refused by name; with
+// --skip-bad the rest is solved, and provenance lists only the images used.
+TEST_F(CalMirrorApp, RefusesOddImagesByNameAndSkipsThem) {
+  const fs::path f = Folder("odd", 3);
+  WriteImage((f / "tiny.png").string(), ImageU8(1, 1, 128));
+  std::ofstream(f / "garbage.png") << "this is not a PNG file";
+  const fs::path out = *dir_ / "odd.json";
+  const Result r = RunApp(ImageArgs(f, out));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("REFUSED tiny.png:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("REFUSED garbage.png:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("[5/5]"), std::string::npos) << r.output;  // the run went on
+  EXPECT_FALSE(fs::exists(out));
+  const Result skip = RunApp(ImageArgs(f, out) + " --skip-bad");
+  ASSERT_EQ(skip.code, 0) << skip.output;
+  const CalibrationDocument doc = ReadDocument(out);
+  for (const auto& input : doc.provenance.inputs) {
+    EXPECT_EQ(input.path.find("garbage"), std::string::npos) << input.path;
+  }
+  EXPECT_NE(doc.results.at("warnings").dump().find("2 of 5 image(s) refused"), std::string::npos);
+}
+
+// Issue 9: "type must be number, but is string" named neither the file nor
+// the member.
+TEST_F(CalMirrorApp, NamesTheFileAndMemberOfABadBenchValue) {
+  std::ifstream in(kFixtures / "benches/mirror-sim.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["mirror_poses"]["count"] = "10";
+  j["mirror_layout"]["reflective_region"][2] = "70";
+  const fs::path bench = *dir_ / "bad-bench.json";
+  std::ofstream(bench) << j.dump(2);
+  const Result r = RunApp("--bench " + bench.string() + " -o " + (*dir_ / "bad-bench-out.json").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(bench.string() + ": /mirror_layout/reflective_region/2: expected a number"),
+            std::string::npos)
+      << r.output;
+  j["mirror_layout"]["reflective_region"][2] = 70;
+  std::ofstream(bench) << j.dump(2);
+  const Result count = RunApp("--bench " + bench.string() + " -o " + (*dir_ / "bad-bench-out.json").string());
+  EXPECT_EQ(count.code, 2) << count.output;
+  EXPECT_NE(count.output.find(bench.string() + ": /mirror_poses/count: expected an integer"),
+            std::string::npos)
+      << count.output;
+}
+
+// Issue 9: the guidance named no component ("tilt 8.7 deg ... tilts so far
+// -2..-2 deg") and asked "turn further right" to the end of a run that then
+// passed. Each image now gives its total and component tilts, the last one
+// asks for nothing, and a spread short of the advice is a warning in the
+// terminal and in the document (the shipped bench's horizontal range is short).
+TEST_F(CalMirrorApp, GuidanceNamesTiltComponentsAndEndsWithAWarning) {
+  const std::string& out = *bench_output_;
+  EXPECT_NE(out.find("mirror normal"), std::string::npos) << out;
+  EXPECT_NE(out.find("deg from the optical axis (horizontal"), std::string::npos) << out;
+  const std::size_t last = out.find("[10/10]");
+  ASSERT_NE(last, std::string::npos) << out;
+  const std::string last_line = out.substr(last, out.find('\n', last) - last);
+  EXPECT_EQ(last_line.find("next:"), std::string::npos) << last_line;
+  EXPECT_NE(out.find("warning: mirror poses spread less than advised (mirror normal tilt: horizontal"),
+            std::string::npos)
+      << out;
+  const CalibrationDocument doc = ReadDocument(*dir_ / "bench.json");
+  ASSERT_EQ(doc.results.at("warnings").size(), 1u) << doc.results.dump();
+  EXPECT_NE(doc.results.at("warnings")[0].get<std::string>().find("spread less than advised"),
+            std::string::npos);
 }
 
 }  // namespace
