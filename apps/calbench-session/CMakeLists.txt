@@ -1,6 +1,12 @@
-calbench_app(calbench-session
-  SOURCES main.cc stages.cc report.cc sim_targets.cc tools.cc stage_camera.cc stage_mirror.cc stage_axis.cc
-  DEPS calbench::cal calbench::rigs nlohmann_json::nlohmann_json)
+# The support library holds everything but main(), so that the session's
+# tests drive the same code (argument checks, goals, report, seeds).
+calbench_module(calbench_session_support
+  SOURCES stages.cc report.cc seeds.cc sim_targets.cc tools.cc stage_camera.cc stage_mirror.cc
+          stage_axis.cc
+  DEPS calbench::cal calbench::rigs cal_mirror_app_support nlohmann_json::nlohmann_json)
+target_compile_definitions(calbench_session_support PRIVATE
+    CALBENCH_VERSION="${PROJECT_VERSION}" CALBENCH_GIT_HASH="${CALBENCH_GIT_HASH}")
+calbench_app(calbench-session SOURCES main.cc DEPS calbench_session_support)
 # The session drives the tools as processes; build them with it.
 foreach(tool cal-intrinsics cal-mirror cal-axis-test)
   if(TARGET ${tool})

@@ -4,6 +4,7 @@
 // collects what every stage measured against the twins' ground truth.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -21,14 +22,39 @@ struct Context {
   std::string command_line;
 };
 
-// What a stage reports: a headline, lines for the human report, and the
-// same numbers in machine-readable form.
+// A figure a stage measured and the goal it must meet. Both the stage's
+// verdict (StageResult::ok) and the report are computed from the list of
+// goals, so they cannot disagree.
+struct Goal {
+  enum class Bound { kBelow, kAtLeast, kAbove };  // measured < limit, >= limit, > limit
+  std::string figure;  // what was measured, e.g. "T_camera_transducer translation error"
+  std::string unit;    // "mm", "deg", "px", "%", "um"
+  double measured = 0;
+  Bound bound = Bound::kBelow;
+  double limit = 0;
+
+  // False for a measurement that is not finite.
+  bool ok() const;
+  // The goal as text: "< 0.4 mm", ">= 99 %".
+  std::string GoalText() const;
+};
+
+// What a stage reports: its goals, lines for the human report, and numbers
+// in machine-readable form. A stage that could not measure (a tool failed,
+// an exception) records why in failures.
 struct StageResult {
   std::string name;
-  bool ok = true;
+  std::vector<Goal> goals;
+  std::vector<std::string> failures;
+  std::vector<std::string> warnings;  // shown, but not part of the verdict
   std::vector<std::string> lines;
   nlohmann::json numbers = nlohmann::json::object();
+  // Which random seeds the session seed drove in this stage, and to what.
+  nlohmann::json seeds = nlohmann::json::object();
   std::vector<std::filesystem::path> files;
+
+  // ok: it measured (no failures), has goals, and meets every one.
+  bool ok() const;
 };
 
 struct Stage {
@@ -40,6 +66,10 @@ struct Stage {
 // The stages in bench order: camera intrinsics first (every later chain
 // inherits its error), then the transducer calibrations, then accuracy.
 std::vector<Stage> AllStages();
+
+// The stages named in `only` (all when empty), in bench order. Throws
+// std::invalid_argument for an unknown name, listing the stages there are.
+std::vector<Stage> SelectStages(const std::vector<Stage>& all, const std::vector<std::string>& only);
 
 // Stage implementations (one file each).
 StageResult RunCameraSessionStage(const Context& ctx);

@@ -1,6 +1,7 @@
 // Stage 3: ISO 230-2 positioning tests of the bench's linear stages: the
 // phantom stage (20 um backlash, uncompensated) and the needle stage
 // (10 um backlash, compensated by finishing every move from one side).
+#include "apps/calbench-session/seeds.h"
 #include "apps/calbench-session/session.h"
 #include "apps/calbench-session/tools.h"
 #include "libcal/io/document_error.h"
@@ -25,7 +26,10 @@ StageResult RunAxisStage(const Context& ctx) {
   StageResult result;
   const auto dir = ctx.out_dir / "axis-tests";
   std::filesystem::create_directories(dir);
-  const auto bench = ctx.fixtures_dir / "benches" / "sim-default.json";
+  // The bench as run: the shipped one with its seeds from --seed.
+  const auto bench = WriteSeededBench(ctx.fixtures_dir / "benches" / "sim-default.json",
+                                      dir / "sim-default.json", ctx.seed, &result.seeds);
+  result.files.push_back(bench);
   for (const AxisCase& c : kCases) {
     const auto report = dir / (std::string(c.axis) + ".json");
     const ToolRun run = RunTool("cal-axis-test",
@@ -35,9 +39,8 @@ StageResult RunAxisStage(const Context& ctx) {
                                 dir / (std::string(c.axis) + ".log"));
     result.files.push_back(run.log);
     if (run.exit_code != 0) {
-      result.ok = false;
-      result.lines.push_back(std::string(c.axis) + ": cal-axis-test failed (exit " +
-                             std::to_string(run.exit_code) + "), see " + run.log.string());
+      result.failures.push_back(std::string(c.axis) + ": cal-axis-test failed (exit " +
+                                std::to_string(run.exit_code) + "), see " + run.log.string());
       continue;
     }
     result.files.push_back(report);
@@ -52,7 +55,8 @@ StageResult RunAxisStage(const Context& ctx) {
     result.numbers[c.axis] = {{"A_um", figures.at("A")}, {"R_um", figures.at("R")},
                               {"B_um", figures.at("B")}, {"E_um", figures.at("E")},
                               {"M_um", figures.at("M")}};
-    result.ok = result.ok && figures.at("B").get<double>() < c.max_reversal_um;
+    result.goals.push_back({std::string(c.axis) + " reversal error B", "um",
+                            figures.at("B").get<double>(), Goal::Bound::kBelow, c.max_reversal_um});
   }
   return result;
 }

@@ -61,8 +61,7 @@ void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
       dir / "cal-intrinsics.log");
   result->files.push_back(run.log);
   if (run.exit_code != 0) {
-    result->ok = false;
-    result->lines.push_back("cal-intrinsics failed (exit " + std::to_string(run.exit_code) +
+    result->failures.push_back("cal-intrinsics failed (exit " + std::to_string(run.exit_code) +
                             "), see " + run.log.string());
     return;
   }
@@ -118,7 +117,12 @@ void CalibrateAndScore(const Context& ctx, const std::filesystem::path& dir,
   // of its own projection uncertainty (99.7 % for Gaussian errors; 99 %
   // leaves room for a few grid cells), and under 0.1 px where it claims
   // 0.033 px.
-  result->ok = fraction >= 0.99 && valid_fraction > 0 && in_region.max_px < 0.1;
+  result->goals.push_back({"imager share where the projection difference is within 3 sigma of the "
+                           "reported uncertainty", "%", 100 * fraction, Goal::Bound::kAtLeast, 99});
+  result->goals.push_back({"valid-region share of the imager", "%", 100 * valid_fraction,
+                           Goal::Bound::kAbove, 0});
+  result->goals.push_back({"projection difference in the valid region, max", "px", in_region.max_px,
+                           Goal::Bound::kBelow, 0.1});
 }
 
 }  // namespace
@@ -169,6 +173,7 @@ StageResult RunCameraSessionStage(const Context& ctx) {
                          " through the needle paper's camera (LENSMODEL_OPENCV5, 1288x964), "
                          "noise sigma 2 grey levels");
   result.numbers["views"] = poses.size();
+  result.seeds = {{"poses", poses_options.seed}, {"sensor_noise", render.seed}};
   CalibrateAndScore(ctx, dir, truth, &result);
   return result;
 }

@@ -1,0 +1,190 @@
+// calbench-session on cheap paths only (its stages take minutes): argument
+// handling, goals and verdicts, the report, and how --seed reaches the benches.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include "apps/cal-mirror/inputs.h"
+#include "apps/calbench-session/report.h"
+#include "apps/calbench-session/seeds.h"
+#include "apps/calbench-session/session.h"
+#include "libcal/io/document_error.h"
+
+namespace calbench::session {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
+const fs::path kApp = fs::path(CALBENCH_BINARY_DIR) / "apps/calbench-session/calbench-session";
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("calbench-session-test-" + std::to_string(getpid()) + "-" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string ReadText(const fs::path& f) {
+  std::ifstream in(f);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct AppRun {
+  int code = -1;
+  std::string output;
+};
+
+AppRun RunApp(const std::string& args) {
+  AppRun r;
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen((kApp.string() + " " + args + " 2>&1").c_str(), "r"), pclose);
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), int(buf.size()), pipe.get())) r.output += buf.data();
+  const int status = pclose(pipe.release());
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// Issue 9: `--only intrinsics` (a typo of camera-intrinsics) ran nothing,
+// wrote an empty report and exited 0.
+TEST(CalbenchSession, RefusesAnUnknownStageNameListingTheStages) {
+  const fs::path dir = TempDir("only");
+  const AppRun r = RunApp("--only intrinsics --out " + (dir / "session").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown stage 'intrinsics'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("camera-intrinsics, camera-to-transducer, axis-tests"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "session"));  // nothing written
+  // One bad name among good ones is refused too.
+  const AppRun mixed = RunApp("--only camera-to-transducer,axes --out " + (dir / "session").string());
+  EXPECT_EQ(mixed.code, 2) << mixed.output;
+  EXPECT_NE(mixed.output.find("unknown stage 'axes'"), std::string::npos) << mixed.output;
+  EXPECT_FALSE(fs::exists(dir / "session"));
+  fs::remove_all(dir);
+}
+
+TEST(SelectStages, KeepsBenchOrderAndRejectsUnknownNames) {
+  const auto all = AllStages();
+  EXPECT_EQ(SelectStages(all, {}).size(), all.size());
+  const auto two = SelectStages(all, {"axis-tests", "camera-intrinsics"});
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].name, "camera-intrinsics");
+  EXPECT_EQ(two[1].name, "axis-tests");
+  EXPECT_THROW(SelectStages(all, {"intrinsics"}), std::invalid_argument);
+}
+
+TEST(StageResult, VerdictFollowsTheGoals) {
+  StageResult r;
+  EXPECT_FALSE(r.ok());  // measured nothing
+  r.goals.push_back({"error", "mm", 0.1, Goal::Bound::kBelow, 0.4});
+  r.goals.push_back({"share", "%", 99.5, Goal::Bound::kAtLeast, 99});
+  EXPECT_TRUE(r.ok());
+  r.goals.push_back({"region", "%", 0, Goal::Bound::kAbove, 0});
+  EXPECT_FALSE(r.ok());
+  r.goals.back().measured = 3;
+  EXPECT_TRUE(r.ok());
+  r.goals[0].measured = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(r.ok());  // a NaN never meets a goal
+  r.goals[0].measured = 0.1;
+  r.failures.push_back("tool failed");
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.goals[1].GoalText(), ">= 99 %");
+}
+
+// Issue 9: report.md must say ok / FAIL per stage with each goal and its
+// measured figure (the mirror goal lived only in code); report.json the same.
+TEST(WriteReport, GivesEveryStageItsVerdictGoalsAndFigures) {
+  const fs::path dir = TempDir("report");
+  Context ctx;
+  ctx.out_dir = dir;
+  ctx.seed = 7;
+  ctx.operator_name = "tester";
+  StageResult good, bad, broken;
+  good.name = "camera-intrinsics";
+  good.goals.push_back({"valid region max difference", "px", 0.05, Goal::Bound::kBelow, 0.1});
+  bad.name = "camera-to-transducer";
+  bad.goals.push_back({"translation error", "mm", 0.5, Goal::Bound::kBelow, 0.4});
+  bad.goals.push_back({"rotation error", "deg", 0.1, Goal::Bound::kBelow, 0.2});
+  bad.warnings.push_back("mirror poses spread less than advised");
+  bad.seeds = {{"/render/seed", 6001}};
+  broken.name = "axis-tests";
+  broken.failures.push_back("cal-axis-test failed (exit 2)");
+  const std::vector<StageResult> results{good, bad, broken};
+  EXPECT_FALSE(AllOk(results));
+  WriteReport(ctx, results, {});
+
+  const std::string md = ReadText(dir / "report.md");
+  EXPECT_NE(md.find("verdict: **FAIL** (missed: camera-to-transducer, axis-tests)"), std::string::npos) << md;
+  EXPECT_NE(md.find("## camera-intrinsics: ok"), std::string::npos) << md;
+  EXPECT_NE(md.find("| valid region max difference | 0.05 px | < 0.1 px | ok |"), std::string::npos) << md;
+  EXPECT_NE(md.find("## camera-to-transducer: FAIL"), std::string::npos) << md;
+  EXPECT_NE(md.find("| translation error | 0.5 mm | < 0.4 mm | FAIL |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| rotation error | 0.1 deg | < 0.2 deg | ok |"), std::string::npos) << md;
+  EXPECT_NE(md.find("- warning: mirror poses spread less than advised"), std::string::npos) << md;
+  EXPECT_NE(md.find("\"/render/seed\":6001"), std::string::npos) << md;
+  EXPECT_NE(md.find("## axis-tests: FAIL"), std::string::npos) << md;
+  EXPECT_NE(md.find("- FAILED: cal-axis-test failed (exit 2)"), std::string::npos) << md;
+
+  const nlohmann::json j = ReadJsonFile((dir / "report.json").string());
+  EXPECT_EQ(j.at("ok"), false);
+  EXPECT_EQ(j.at("seed"), 7);
+  ASSERT_EQ(j.at("stages").size(), 3u);
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const auto& s = j.at("stages")[i];
+    EXPECT_EQ(s.at("ok"), results[i].ok()) << s.dump();
+    ASSERT_EQ(s.at("goals").size(), results[i].goals.size());
+    for (std::size_t k = 0; k < results[i].goals.size(); ++k) {
+      EXPECT_EQ(s.at("goals")[k].at("measured"), results[i].goals[k].measured);
+      EXPECT_EQ(s.at("goals")[k].at("ok"), results[i].goals[k].ok());
+      EXPECT_EQ(s.at("goals")[k].at("goal"), results[i].goals[k].GoalText());
+    }
+  }
+  EXPECT_EQ(j.at("stages")[1].at("goals")[0].at("figure"), "translation error");
+  EXPECT_EQ(j.at("stages")[2].at("failures")[0], "cal-axis-test failed (exit 2)");
+  fs::remove_all(dir);
+}
+
+// Issue 9: --seed changed only the camera stage. The mirror and axis benches
+// are run from copies whose every seed follows it; seed 1 is the shipped bench.
+TEST(ReseedBench, EverySeedOfTheShippedBenchesFollowsTheSessionSeed) {
+  for (const char* name : {"mirror-sim.json", "sim-default.json"}) {
+    const nlohmann::json shipped = ReadJsonFile((kFixtures / "benches" / name).string());
+    nlohmann::json seeds1, seeds3;
+    EXPECT_EQ(ReseedBench(shipped, 1, &seeds1), shipped) << name;
+    const nlohmann::json reseeded = ReseedBench(shipped, 3, &seeds3);
+    ASSERT_GE(seeds3.size(), 2u) << name;
+    std::set<std::uint64_t> distinct;
+    for (const auto& [pointer, value] : seeds3.items()) {
+      const nlohmann::json::json_pointer p(pointer);
+      EXPECT_EQ(reseeded.at(p), value);
+      EXPECT_EQ(value.get<std::uint64_t>(), shipped.at(p).get<std::uint64_t>() + 2000) << pointer;
+      distinct.insert(value.get<std::uint64_t>());
+    }
+    EXPECT_EQ(distinct.size(), seeds3.size()) << name;  // devices keep distinct seeds
+  }
+  const fs::path dir = TempDir("seeds");
+  nlohmann::json seeds;
+  const fs::path file = WriteSeededBench(kFixtures / "benches/mirror-sim.json", dir / "mirror-sim.json", 2, &seeds);
+  const MirrorBenchFile bench = LoadMirrorBench(file);  // the loader cal-mirror and the stage use
+  EXPECT_EQ(bench.poses.seed, 1011u);
+  EXPECT_EQ(bench.sensor_seed, 1001u);
+  EXPECT_EQ(seeds.at("/mirror_poses/seed"), 1011);
+  EXPECT_EQ(seeds.at("/render/seed"), 1001);
+  EXPECT_EQ(seeds.at("bench"), "mirror-sim.json");
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace calbench::session
