@@ -1,7 +1,9 @@
 #include "libcal/camera/detection.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "libcal/camera/apriltag_api.h"
 #include "libcal/camera/opencv_api.h"
@@ -40,21 +42,53 @@ std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid) {
   return out;
 }
 
-std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board,
-                                              const ChessboardDetectOptions& options) {
+ChessboardOutcome DetectChessboardReported(const ImageU8& image, const ChessboardSpec& board,
+                                           const ChessboardDetectOptions& options) {
   // OpenCV locates and labels the corners; the symmetric refinement makes
   // them accurate (~0.01 px on the ray-traced twin, where OpenCV's own
   // sub-pixel corners are off by 0.04-0.18 px RMS on tilted boards).
-  std::optional<std::vector<Eigen::Vector2d>> corners;
-  if (options.quick_locator) corners = FindChessboardCornersQuick(image, board.cols, board.rows);
-  if (!corners) corners = FindChessboardCorners(image, board.cols, board.rows);
-  if (!corners) return std::nullopt;
-  RefineChessboardSaddles(image, board.cols, board.rows, &*corners);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  ChessboardSearchOptions search;
+  search.budget_s = options.budget_s;
+  search.quick_first = options.quick_locator;
+  ChessboardSearch found = SearchChessboard(image, board.cols, board.rows, search);
+  ChessboardOutcome out;
+  out.budget_exceeded = found.budget_exceeded;
+  out.refusal = found.refusal;
+  out.seconds = found.seconds;
+  if (!found.corners) return out;
+  try {
+    RefineChessboardSaddles(image, board.cols, board.rows, &*found.corners);
+  } catch (const OpenCvError& e) {
+    out.refusal = std::string("corner refinement failed (") + e.what() + ")";
+    return out;
+  }
   BoardDetection d;
   d.imager = {image.width, image.height};
-  d.pixels = std::move(*corners);
+  d.pixels = std::move(*found.corners);
   d.weights.assign(d.pixels.size(), 1.0);
-  return d;
+  out.detection = std::move(d);
+  out.seconds = elapsed();
+  return out;
+}
+
+std::string ChessboardOutcome::Describe(const ChessboardDetectOptions& options) const {
+  if (!refusal.empty()) return refusal;
+  if (detection) return "board found";
+  if (budget_exceeded) {
+    char budget[32];
+    std::snprintf(budget, sizeof budget, "%g", options.budget_s);
+    return std::string("detection budget of ") + budget + " s exceeded, board not found";
+  }
+  return "board NOT FOUND";
+}
+
+std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board,
+                                              const ChessboardDetectOptions& options) {
+  return DetectChessboardReported(image, board, options).detection;
 }
 
 namespace {

@@ -57,17 +57,35 @@ std::vector<Eigen::Vector3d> TargetPoints(const ChessboardSpec& board);
 // frame: origin at tag first_id's bottom-left corner, x right, y up.
 std::vector<Eigen::Vector3d> TargetPoints(const AprilGridSpec& grid);
 
-// Chessboard corners: found by OpenCV (findChessboardCornersSB, falling back
-// to the classic detector + cornerSubPix), then refined to the point of symmetry of
-// each saddle (saddle_refinement.h); all weights 1. nullopt if the whole
+// Chessboard corners: located by OpenCV (SearchChessboard, opencv_api.h:
+// findChessboardCornersSB, then the classic detector behind its fast
+// check, each call bounded and the time budget
+// checked between them), then refined to the point of symmetry of each
+// saddle (saddle_refinement.h); all weights 1. No detection if the whole
 // board is not found: a partial chessboard has no unambiguous corner
-// labels. With quick_locator, OpenCV's classic detector with its fast
-// check is tried first (tens of ms per frame against ~0.3 s for
-// findChessboardCornersSB): for live views and Monte Carlo runs. The
-// refined corners do not depend on which detector located them.
+// labels. With quick_locator, the classic detector is tried first (tens
+// of ms per frame against ~0.3 s for findChessboardCornersSB): for live
+// views and Monte Carlo runs. The refined corners do not depend on which
+// detector located them.
 struct ChessboardDetectOptions {
   bool quick_locator = false;
+  // Per-image wall-time budget, s: no further locator starts after it
+  // (one that is running finishes; see SearchChessboard for their sizes).
+  double budget_s = 4.0;
 };
+
+// What happened to one image: the detection, or why there is none.
+struct ChessboardOutcome {
+  std::optional<BoardDetection> detection;
+  bool budget_exceeded = false;  // not found before the budget ran out
+  std::string refusal;           // non-empty: the image could not be searched, and why
+  double seconds = 0;            // wall time of the whole detection
+  // "board found", "board NOT FOUND", "budget of 4 s exceeded, board not found", or the refusal.
+  std::string Describe(const ChessboardDetectOptions& options) const;
+};
+ChessboardOutcome DetectChessboardReported(const ImageU8& image, const ChessboardSpec& board,
+                                           const ChessboardDetectOptions& options = {});
+// The detection alone.
 std::optional<BoardDetection> DetectChessboard(const ImageU8& image, const ChessboardSpec& board,
                                               const ChessboardDetectOptions& options = {});
 

@@ -6,7 +6,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <functional>
+#include <new>
+
+#include "libcal/camera/image_header.h"
 
 namespace calbench {
 namespace {
@@ -36,15 +41,28 @@ std::vector<Eigen::Vector2d> ToEigen(const std::vector<cv::Point2f>& pts) {
 }  // namespace
 
 ImageU8 ReadImage(const std::string& path) {
+  const std::optional<ImageHeaderSize> header = ReadImageHeaderSize(path);
+  if (!header) {
+    throw ImageFileError(path + ": cannot be read as an image (missing, unreadable, truncated, or "
+                                "not PNG, JPEG, BMP, TIFF, PNM or WebP)");
+  }
+  if (const std::string why = ImageSizeRefusal(header->width, header->height); !why.empty()) {
+    throw ImageFileError(path + ": its " + header->format + " header " + why);
+  }
   cv::Mat m;
   try {
     m = cv::imread(path, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& e) {
     throw ImageFileError(path + ": cannot be decoded (" + e.what() + ")");
+  } catch (const std::bad_alloc&) {
+    throw ImageFileError(path + ": cannot be decoded (out of memory)");
   }
   if (m.empty()) {
-    throw ImageFileError(path + ": cannot be read as an image (missing, unreadable or not an "
-                                "image format OpenCV knows)");
+    throw ImageFileError(path + ": cannot be decoded as " + header->format +
+                         " (corrupt or truncated)");
+  }
+  if (const std::string why = ImageSizeRefusal(m.cols, m.rows); !why.empty()) {
+    throw ImageFileError(path + ": decoded to " + why);
   }
   return FromMat(m);
 }
@@ -59,25 +77,111 @@ void WriteImage(const std::string& path, const ImageU8& image) {
   if (!ok) throw ImageFileError(path + ": cannot be written (check the folder and extension)");
 }
 
-std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8& image,
-                                                                  int cols, int rows) {
-  const cv::Mat m = View(image);
-  const cv::Size pattern(cols, rows);
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+const cv::TermCriteria kSubPixCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3);
+
+// The classic detector behind its fast check, on the image downscaled to
+// at most kClassicSearchSide px, corners refined at full resolution.
+std::optional<std::vector<cv::Point2f>> ClassicSearch(const cv::Mat& m, cv::Size pattern) {
+  const double scale = std::min(1.0, double(kClassicSearchSide) / std::max(m.cols, m.rows));
+  cv::Mat small = m;
+  if (scale < 1) cv::resize(m, small, cv::Size(), scale, scale, cv::INTER_AREA);
   std::vector<cv::Point2f> corners;
-  // No CALIB_CB_ACCURACY: its upsampled sub-pixel pass triples the cost
-  // (~0.9 s vs ~0.3 s per 1288 x 964 frame) and is superseded by the
-  // symmetric refinement that DetectChessboard applies to these corners.
-  if (cv::findChessboardCornersSB(m, pattern, corners, cv::CALIB_CB_EXHAUSTIVE)) {
-    return ToEigen(corners);
-  }
-  corners.clear();
-  if (!cv::findChessboardCorners(m, pattern, corners,
-                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+  if (!cv::findChessboardCorners(small, pattern, corners,
+                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+                                     cv::CALIB_CB_FAST_CHECK)) {
     return std::nullopt;
   }
-  cv::cornerSubPix(m, corners, cv::Size(5, 5), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
-  return ToEigen(corners);
+  if (scale < 1) {
+    // INTER_AREA maps pixel centres by (x + 0.5) / scale - 0.5.
+    for (auto& p : corners) p = (p + cv::Point2f(0.5f, 0.5f)) / float(scale) - cv::Point2f(0.5f, 0.5f);
+    const int half = std::max(2, int(std::lround(2.5 / scale)));
+    cv::cornerSubPix(m, corners, cv::Size(half, half), cv::Size(-1, -1), kSubPixCriteria);
+  }
+  return corners;
+}
+
+}  // namespace
+
+std::string ChessboardSearchRefusal(const ImageU8& image, int cols, int rows) {
+  if (cols <= 2 || rows <= 2) {
+    return "a " + std::to_string(cols) + " x " + std::to_string(rows) +
+           " chessboard cannot be searched (OpenCV needs more than 2 inner corners each way)";
+  }
+  if (image.pixels.size() != std::size_t(std::max(0, image.width)) * std::size_t(std::max(0, image.height))) {
+    return "image buffer does not match its size";
+  }
+  if (image.width < kMinSearchSide || image.height < kMinSearchSide) {
+    return std::to_string(image.width) + " x " + std::to_string(image.height) +
+           " px is too small to search for a chessboard (at least " + std::to_string(kMinSearchSide) +
+           " px each way)";
+  }
+  return ImageSizeRefusal(image.width, image.height);
+}
+
+ChessboardSearch SearchChessboard(const ImageU8& image, int cols, int rows,
+                                  const ChessboardSearchOptions& options) {
+  const Clock::time_point t0 = Clock::now();
+  ChessboardSearch out;
+  out.refusal = ChessboardSearchRefusal(image, cols, rows);
+  if (!out.refusal.empty()) return out;
+  const cv::Mat m = View(image);
+  const cv::Size pattern(cols, rows);
+  // Each stage: name, call. The budget is checked before every stage but
+  // the first.
+  const auto sb = [&](int flags) -> std::optional<std::vector<cv::Point2f>> {
+    std::vector<cv::Point2f> corners;
+    // No CALIB_CB_ACCURACY: its upsampled sub-pixel pass triples the cost
+    // and is superseded by the symmetric refinement DetectChessboard applies.
+    // No CALIB_CB_EXHAUSTIVE: on a 10 x 7 board partly outside a 1920 x
+    // 1080 view it ran for more than 8 minutes (without it: ~1 s).
+    if (!cv::findChessboardCornersSB(m, pattern, corners, flags)) return std::nullopt;
+    return corners;
+  };
+  struct Stage {
+    const char* name;
+    std::function<std::optional<std::vector<cv::Point2f>>()> run;
+  };
+  std::vector<Stage> stages;
+  const Stage classic{"classic", [&] { return ClassicSearch(m, pattern); }};
+  if (options.quick_first) stages.push_back(classic);
+  // CALIB_CB_NORMALIZE_IMAGE (histogram equalisation first): without it SB
+  // misses the board in some dim real photographs (opencv-stereo-right/right01.jpg).
+  stages.push_back({"SB", [&] { return sb(cv::CALIB_CB_NORMALIZE_IMAGE); }});
+  if (!options.quick_first) stages.push_back(classic);
+  try {
+    for (std::size_t k = 0; k < stages.size(); ++k) {
+      if (k > 0 && SecondsSince(t0) >= options.budget_s) {
+        out.budget_exceeded = true;
+        break;
+      }
+      if (auto corners = stages[k].run()) {
+        out.corners = ToEigen(*corners);
+        out.locator = stages[k].name;
+        break;
+      }
+    }
+  } catch (const cv::Exception& e) {
+    out.corners.reset();
+    out.refusal = std::string("OpenCV failed on it (") + e.what() + ")";
+  } catch (const std::bad_alloc&) {
+    out.corners.reset();
+    out.refusal = "out of memory while searching it";
+  }
+  out.seconds = SecondsSince(t0);
+  return out;
+}
+
+std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8& image,
+                                                                  int cols, int rows) {
+  return SearchChessboard(image, cols, rows).corners;
 }
 
 std::optional<RigidTransform> SolvePnPNormalized(std::span<const Eigen::Vector3d> points_object,
@@ -104,11 +208,18 @@ std::optional<RigidTransform> SolvePnPNormalized(std::span<const Eigen::Vector3d
       {tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)});
 }
 
+void LimitOpenCvThreads(int threads) { cv::setNumThreads(threads); }
+
 double SharpnessScore(const ImageU8& image) {
+  if (image.empty()) return 0;
   cv::Mat lap;
-  cv::Laplacian(View(image), lap, CV_64F);
   cv::Scalar mean, stddev;
-  cv::meanStdDev(lap, mean, stddev);
+  try {
+    cv::Laplacian(View(image), lap, CV_64F);
+    cv::meanStdDev(lap, mean, stddev);
+  } catch (const cv::Exception& e) {
+    throw OpenCvError(std::string("Laplacian failed: ") + e.what());
+  }
   return stddev[0] * stddev[0];
 }
 
@@ -129,8 +240,12 @@ void RefineCorners(const ImageU8& image, int half_window, std::vector<Eigen::Vec
     index.push_back(i);
   }
   if (pts.empty()) return;
-  cv::cornerSubPix(View(image), pts, cv::Size(half_window, half_window), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
+  try {
+    cv::cornerSubPix(View(image), pts, cv::Size(half_window, half_window), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
+  } catch (const cv::Exception& e) {
+    throw OpenCvError(std::string("cornerSubPix failed: ") + e.what());
+  }
   for (std::size_t k = 0; k < pts.size(); ++k) (*corners)[index[k]] = {pts[k].x, pts[k].y};
 }
 
@@ -218,12 +333,17 @@ std::vector<Eigen::Vector2d> LargestRegionOutline(const std::vector<std::uint8_t
 }
 
 std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma) {
+  if (image.empty()) return {};
   cv::Mat unit;
-  View(image).convertTo(unit, CV_32F, 1.0 / 255.0);
-  if (sigma > 0) {
-    const int radius = std::max(1, int(std::ceil(3 * sigma)));
-    cv::GaussianBlur(unit, unit, cv::Size(2 * radius + 1, 2 * radius + 1), sigma, sigma,
-                     cv::BORDER_REPLICATE);
+  try {
+    View(image).convertTo(unit, CV_32F, 1.0 / 255.0);
+    if (sigma > 0) {
+      const int radius = std::max(1, int(std::ceil(3 * sigma)));
+      cv::GaussianBlur(unit, unit, cv::Size(2 * radius + 1, 2 * radius + 1), sigma, sigma,
+                       cv::BORDER_REPLICATE);
+    }
+  } catch (const cv::Exception& e) {
+    throw OpenCvError(std::string("GaussianBlur failed: ") + e.what());
   }
   return std::vector<float>(unit.begin<float>(), unit.end<float>());
 }
@@ -232,13 +352,12 @@ std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma) {
 
 std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const ImageU8& image,
                                                                        int cols, int rows) {
-  std::vector<cv::Point2f> corners;
-  if (!cv::findChessboardCorners(View(image), cv::Size(cols, rows), corners,
-                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
-                                     cv::CALIB_CB_FAST_CHECK)) {
-    return std::nullopt;
+  if (!ChessboardSearchRefusal(image, cols, rows).empty()) return std::nullopt;
+  try {
+    if (auto corners = ClassicSearch(View(image), cv::Size(cols, rows))) return ToEigen(*corners);
+  } catch (const cv::Exception&) {
   }
-  return ToEigen(corners);
+  return std::nullopt;
 }
 
 }  // namespace calbench

@@ -21,16 +21,73 @@ class ImageFileError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Reads any format OpenCV's imread reads, converted to 8-bit grey.
+// OpenCV failed inside a wrapper below (an assertion on an input it cannot
+// handle); the message says which call and why.
+class OpenCvError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Reads PNG, JPEG, BMP, TIFF, PNM or WebP, converted to 8-bit grey. The
+// header is read first (image_header.h): a file of another format, or one
+// declaring a size beyond kMaxImageSide / kMaxImagePixels (a decompression
+// bomb), is refused before decoding, with an ImageFileError naming it.
 ImageU8 ReadImage(const std::string& path);
 // Writes by extension (.png recommended: lossless).
 void WriteImage(const std::string& path, const ImageU8& image);
 
-// Inner corners of a chessboard with cols x rows inner corners, in OpenCV's
-// order (row by row). Tries findChessboardCornersSB first (exhaustive
-// search, ~0.05-0.15 px on tilted boards), then findChessboardCorners +
-// cornerSubPix. Callers refine further with RefineChessboardSaddles
-// (saddle_refinement.h). nullopt if the board is not found.
+// ---- Chessboard search, bounded ----
+//
+// OpenCV's detectors cannot be interrupted, so every call is bounded by
+// construction and the time budget is checked between the calls:
+//  - images outside kMinSearchSide .. kMaxImageSide (image_header.h) are
+//    refused, not searched (OpenCV asserts on 1 px images and needs
+//    gigabytes on huge ones);
+//  - findChessboardCornersSB runs without CALIB_CB_ACCURACY and without
+//    CALIB_CB_EXHAUSTIVE: with it, a 10 x 7 board partly outside a
+//    1920 x 1080 view kept it busy for more than 8 minutes; without it the
+//    search is ~0.5-1 s at 1920 x 1080 whether or not a board is there;
+//  - the classic findChessboardCorners always runs with
+//    CALIB_CB_FAST_CHECK (without it, its quad search on a steep board or
+//    cluttered image runs for minutes), and on an image downscaled to at
+//    most kClassicSearchSide px: its quad search grows with the number of
+//    dark blobs, which the downscale caps. Its corners are refined back at
+//    full resolution.
+// Every OpenCV exception becomes a refusal that says what failed.
+inline constexpr int kMinSearchSide = 32;
+inline constexpr int kClassicSearchSide = 1024;
+
+struct ChessboardSearchOptions {
+  // Wall time after which no further stage starts (a stage running then
+  // still finishes: see above for their sizes). <= 0: only the first stage.
+  double budget_s = 4.0;
+  // Classic detector (downscaled, fast check) first: tens of ms when it
+  // finds the board, for live views and mirror frames.
+  bool quick_first = false;
+};
+
+struct ChessboardSearch {
+  // Inner corners in OpenCV's order (row by row); nullopt if not found.
+  std::optional<std::vector<Eigen::Vector2d>> corners;
+  // Not found because the budget ran out before every stage had run.
+  bool budget_exceeded = false;
+  // Non-empty: the image was not searched, or OpenCV failed on it; why.
+  std::string refusal;
+  std::string locator;  // the stage that found the board: "SB" or "classic"
+  double seconds = 0;
+};
+
+// Why an image cannot be searched for a cols x rows board, or empty.
+std::string ChessboardSearchRefusal(const ImageU8& image, int cols, int rows);
+
+// Inner corners of a chessboard with cols x rows inner corners: SB, then
+// the classic detector (first if quick_first), each bounded as above. Callers refine further with RefineChessboardSaddles
+// (saddle_refinement.h).
+ChessboardSearch SearchChessboard(const ImageU8& image, int cols, int rows,
+                                  const ChessboardSearchOptions& options = {});
+
+// SearchChessboard's corners with the default budget; nullopt if not found
+// or refused.
 std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8& image,
                                                                   int cols, int rows);
 
@@ -41,6 +98,10 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboardCorners(const ImageU8&
 std::optional<RigidTransform> SolvePnPNormalized(std::span<const Eigen::Vector3d> points_object,
                                                  std::span<const Eigen::Vector2d> normalized);
 
+// OpenCV's own worker threads (cv::setNumThreads): 1 when the caller runs
+// its own pool over images, so that the two do not oversubscribe the cores.
+void LimitOpenCvThreads(int threads);
+
 // Laplacian variance, a cheap sharpness score (higher = sharper) used to
 // reject blurred views at the bench.
 double SharpnessScore(const ImageU8& image);
@@ -49,7 +110,8 @@ double SharpnessScore(const ImageU8& image);
 
 // Sub-pixel corner refinement (cornerSubPix) in a (2 half_window + 1)^2
 // search window; corners are updated in place. Needs corners at least
-// half_window + 1 px inside the image (others are left unchanged).
+// half_window + 1 px inside the image (others are left unchanged). Throws
+// OpenCvError if OpenCV fails.
 void RefineCorners(const ImageU8& image, int half_window, std::vector<Eigen::Vector2d>* corners);
 
 // OpenCV's calibrateCamera, the classic comparison solver. One entry of
@@ -98,11 +160,11 @@ std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma);
 
 // ---- Appended for the mirror module (cal_mirror) ----
 
-// OpenCV's classic findChessboardCorners (adaptive threshold, normalised
-// image, fast check) without sub-pixel refinement: an order of magnitude
-// faster than FindChessboardCorners' exhaustive findChessboardCornersSB, for
+// OpenCV's classic findChessboardCorners only (adaptive threshold,
+// normalised image, fast check, downscaled as in SearchChessboard): an
+// order of magnitude faster than FindChessboardCorners' SB search, for
 // callers that refine with RefineCorners themselves. Same corner order;
-// nullopt if the board is not found.
+// nullopt if the board is not found or the image is refused.
 std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const ImageU8& image,
                                                                        int cols, int rows);
 
