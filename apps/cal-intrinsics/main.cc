@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "bench_session.h"
+#include "image_input.h"
 #include "rigs/camera/capture_camera.h"
 #include "rigs/protocol/bench.h"
 #include "libcal/camera/opencv_api.h"
@@ -54,6 +55,7 @@ struct Args {
   bool bench_mistakes = false;
   double distance_mm = 0;
   double valid_threshold_px = 0;  // 0: mrcal's default, 1 x the observation sigma
+  ImageInputOptions image_input;
 };
 
 class UsageError : public std::runtime_error {
@@ -117,38 +119,6 @@ std::vector<std::string> ExpandImages(const std::vector<std::string>& patterns) 
     globfree(&g);
   }
   return out;
-}
-
-std::optional<BoardDetection> Detect(const ImageU8& image, const CalibrationTarget& target) {
-  if (const auto* c = std::get_if<ChessboardSpec>(&target.spec)) return DetectChessboard(image, *c);
-  return DetectAprilGrid(image, std::get<AprilGridSpec>(target.spec));
-}
-
-// Reads and detects every image, reporting each; unreadable images and
-// views without the target are listed and skipped.
-std::vector<CornersVnlView> DetectImages(const std::vector<std::string>& paths,
-                                         const CalibrationTarget& target, ImagerSize* imager) {
-  std::vector<CornersVnlView> views;
-  for (const auto& path : paths) {
-    ImageU8 image;
-    try {
-      image = ReadImage(path);
-    } catch (const ImageFileError& e) {
-      fmt::print("  {}: SKIPPED, {}\n", path, e.what());
-      continue;
-    }
-    if (imager->width == 0) *imager = {image.width, image.height};
-    if (image.width != imager->width || image.height != imager->height) {
-      fmt::print("  {}: SKIPPED, {}x{} differs from the first image's {}x{}\n", path, image.width,
-                 image.height, imager->width, imager->height);
-      continue;
-    }
-    auto d = Detect(image, target);
-    if (d) fmt::print("  {}: {}/{} corners\n", path, d->NumValid(), target.NumCorners());
-    else fmt::print("  {}: target NOT FOUND\n", path);
-    views.push_back({path, std::move(d)});
-  }
-  return views;
 }
 
 ImagerSize ImagerForCorners(const Args& a, const std::vector<CornersVnlView>& views) {
@@ -393,9 +363,10 @@ int Run(const Args& a, int argc, char** argv) {
   std::vector<CornersVnlView> views;
   fmt::print("detections ({}):\n", target_id);
   if (!a.images.empty()) {
-    inputs = ExpandImages(a.images);
-    views = DetectImages(inputs, target, &imager);
-    std::erase_if(inputs, [](const std::string& p) { return !fs::is_regular_file(p); });
+    DetectedImages detected = DetectImages(ExpandImages(a.images), target, a.image_input);
+    imager = detected.imager;
+    views = std::move(detected.views);
+    inputs = std::move(detected.inputs);  // skipped images are not inputs: not hashed
   } else if (!a.corners.empty()) {
     views = LoadCorners(a, target, &imager);
     inputs = {a.corners};
@@ -434,6 +405,7 @@ int Run(const Args& a, int argc, char** argv) {
 void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--target", a.target, "target fixture id (fixtures/targets/<id>.json) or path");
   app.add_option("--images", a.images, "image globs or folders")->expected(1, -1);
+  AddImageInputOptions(app, &a.image_input);
   app.add_option("--corners", a.corners, "pre-detected corners, mrcal corners.vnl");
   app.add_option("--imagersize", a.imagersize, "W H (for --corners when the images are absent)")->expected(2);
   app.add_option("--object-width-n", a.width_n, "chessboard inner corners per row (overrides --target)");
