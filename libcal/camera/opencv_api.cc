@@ -87,8 +87,9 @@ double SecondsSince(Clock::time_point t0) {
 
 const cv::TermCriteria kSubPixCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3);
 
-// The classic detector behind its fast check, on the image downscaled to
-// at most kClassicSearchSide px, corners refined at full resolution.
+// The classic detector behind its fast check, with its quad filter, on the
+// image downscaled to at most kClassicSearchSide px; corners refined at
+// full resolution.
 std::optional<std::vector<cv::Point2f>> ClassicSearch(const cv::Mat& m, cv::Size pattern) {
   const double scale = std::min(1.0, double(kClassicSearchSide) / std::max(m.cols, m.rows));
   cv::Mat small = m;
@@ -96,7 +97,7 @@ std::optional<std::vector<cv::Point2f>> ClassicSearch(const cv::Mat& m, cv::Size
   std::vector<cv::Point2f> corners;
   if (!cv::findChessboardCorners(small, pattern, corners,
                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
-                                     cv::CALIB_CB_FAST_CHECK)) {
+                                     cv::CALIB_CB_FAST_CHECK | cv::CALIB_CB_FILTER_QUADS)) {
     return std::nullopt;
   }
   if (scale < 1) {

@@ -48,11 +48,14 @@ void WriteImage(const std::string& path, const ImageU8& image);
 //    1920 x 1080 view kept it busy for more than 8 minutes; without it the
 //    search is ~0.5-1 s at 1920 x 1080 whether or not a board is there;
 //  - the classic findChessboardCorners always runs with
-//    CALIB_CB_FAST_CHECK (without it, its quad search on a steep board or
-//    cluttered image runs for minutes), and on an image downscaled to at
-//    most kClassicSearchSide px: its quad search grows with the number of
-//    dark blobs, which the downscale caps. Its corners are refined back at
-//    full resolution.
+//    CALIB_CB_FAST_CHECK (without it, its quad search on a steep board
+//    ran for minutes; with it, an image without a board-like pattern is
+//    rejected in ~10-40 ms at 1920 x 1080) and CALIB_CB_FILTER_QUADS, on an
+//    image downscaled to at most kClassicSearchSide px: its quad search
+//    grows with the number of dark blobs, and on a board partly outside a
+//    1920 x 1080 view (which passes the fast check) it took > 30 s at full
+//    size, 1.6 s downscaled with the quad filter. Its corners are refined
+//    back at full resolution.
 // Every OpenCV exception becomes a refusal that says what failed.
 inline constexpr int kMinSearchSide = 32;
 inline constexpr int kClassicSearchSide = 1024;
@@ -161,7 +164,8 @@ std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma);
 // ---- Appended for the mirror module (cal_mirror) ----
 
 // OpenCV's classic findChessboardCorners only (adaptive threshold,
-// normalised image, fast check, downscaled as in SearchChessboard): an
+// normalised image, fast check, quad filter, downscaled as in
+// SearchChessboard): an
 // order of magnitude faster than FindChessboardCorners' SB search, for
 // callers that refine with RefineCorners themselves. Same corner order;
 // nullopt if the board is not found or the image is refused.

@@ -39,9 +39,15 @@ TEST(DetectionHardViews, EveryViewIsDecidedAndEveryBoardFoundIsTrue) {
     const bool full = v.visible_corners == hardviews::kCols * hardviews::kRows;
     if (o.detection) {
       ASSERT_TRUE(full) << v.view.name << ": a board found where it is not wholly visible";
-      EXPECT_LT(OrderedRms(o.detection->pixels, v.truth), 0.05) << v.view.name;
+      // A wrong label is off by a square (>= 10 px here). Typical views are
+      // refined to a few hundredths of a pixel; 65-70 deg views, whose
+      // squares are foreshortened to ~10 px, to ~0.1 px (the 2 x 2
+      // supersampled render's own edge error is part of that).
+      const double rms = OrderedRms(o.detection->pixels, v.truth);
+      const bool typical = v.view.name.starts_with("typical");
+      EXPECT_LT(rms, typical ? 0.05 : 0.25) << v.view.name;
+      typical_found += typical;
     }
-    if (v.view.name.starts_with("typical")) typical_found += o.detection.has_value();
   }
   EXPECT_EQ(typical_found, 3);
 }
