@@ -196,9 +196,13 @@ TEST(ImageInput, AppProgressIsFlushedIntoAPipeAndSkippedFilesAreNamed) {
   const fs::path d = Fresh("pipe");
   std::string images;
   for (const auto& p : WriteHostileFiles(d)) images += " '" + p + "'";
-  images += " " CALBENCH_REAL_DATA_DIR "/opencv-stereo-right/right01.jpg";
+  WriteImage((d / "blank.png").string(), ImageU8(640, 480, 200));
+  images += " " + (d / "blank.png").string() + " " CALBENCH_REAL_DATA_DIR "/opencv-stereo-right/right01.jpg";
   const fs::path log = d / "log.txt";
-  const std::string cmd = apptest::kCalIntrinsicsApp + " --target chessboard-9x6-25mm --jobs 2 --images" +
+  // A budget too small for the later locators: SB (always run) still finds
+  // the board in right01.jpg, the blank image says why it stopped.
+  const std::string cmd = apptest::kCalIntrinsicsApp +
+                          " --target chessboard-9x6-25mm --jobs 2 --detection-budget 0.0001 --images" +
                           images + " -o " + (d / "cam.json").string() + " 2>&1 | cat > " + log.string();
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream in(log);
@@ -213,6 +217,7 @@ TEST(ImageInput, AppProgressIsFlushedIntoAPipeAndSkippedFilesAreNamed) {
     EXPECT_LT(at, error) << name << "\n" << out;
   }
   EXPECT_LT(out.find("right01.jpg: 54/54 corners"), error) << out;
+  EXPECT_LT(out.find("blank.png: target NOT FOUND (detection budget of 0.0001 s exceeded"), error) << out;
   EXPECT_EQ(out.find("hash"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(d / "cam.json"));
 }
