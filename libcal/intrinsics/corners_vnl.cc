@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -14,6 +15,37 @@ std::optional<double> ParseNumber(const std::string& s) {
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ec != std::errc() || ptr != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
   return v;
+}
+
+// The weight of a level column: 2^-level, 0 for '-' or a negative level
+// (missing, as mrcal reads it); a fractional level is truncated as mrcal's
+// int(level) does.
+double LevelWeight(const std::string& field, const std::string& source, int line) {
+  if (field == "-") return 0.0;
+  const auto level = ParseNumber(field);
+  if (!level) {
+    throw CornersFileError(source, line, "level must be a number or '-', got '" + field + "'");
+  }
+  if (*level < 0) return 0.0;
+  if (*level >= kMaxCornerLevel + 1) {
+    throw CornersFileError(source, line,
+                           "level " + field + " is not a decimation level (0.." +
+                               std::to_string(kMaxCornerLevel) +
+                               "; weight = 2^-level; '-' or negative = corner not detected)");
+  }
+  return std::ldexp(1.0, -int(*level));
+}
+
+void CheckOnImager(const Eigen::Vector2d& q, ImagerSize imager, const std::string& source,
+                   int line) {
+  const double xmax = imager.width - 1 + kCornerImagerMarginPx;
+  const double ymax = imager.height - 1 + kCornerImagerMarginPx;
+  if (q.x() <= xmax && q.y() <= ymax) return;
+  std::ostringstream s;
+  s << "corner (" << q.x() << ", " << q.y() << ") lies off the " << imager.width << "x"
+    << imager.height << " imager (x <= " << xmax << ", y <= " << ymax
+    << "); wrong --imagersize, or not this camera's corners?";
+  throw CornersFileError(source, line, s.str());
 }
 
 // Accumulates the lines of one view.
@@ -71,26 +103,25 @@ std::vector<CornersVnlView> ReadCornersVnl(std::istream& in, int num_corners, Im
                                                    "' '" + f[2] + "'");
       }
       q = {*x, *y};
-      weight = 1.0;
-      if (f.size() == 4 && f[3] == "-") {
-        weight = 0;
-      } else if (f.size() == 4) {
-        const auto level = ParseNumber(f[3]);
-        if (!level) throw CornersFileError(source, number, "level must be a number or '-', got '" + f[3] + "'");
-        // mrcal: a negative level is a missing corner; the level is an integer.
-        weight = *level < 0 ? 0.0 : 1.0 / double(1 << int(*level));
-      }
+      weight = f.size() == 4 ? LevelWeight(f[3], source, number) : 1.0;
       if (q.x() < 0 || q.y() < 0) weight = 0;  // mrcal's convention for missing
+      if (weight > 0 && imager.width > 0) CheckOnImager(q, imager, source, number);
     }
     p.d.pixels.push_back(q);
     p.d.weights.push_back(weight);
   }
   Finish(&p, num_corners, source, &out);
+  if (out.empty()) {
+    throw CornersFileError(source, 0, "has no corner lines (empty, or comments only)");
+  }
   return out;
 }
 
 std::vector<CornersVnlView> ReadCornersVnlFile(const std::string& path, int num_corners,
                                                ImagerSize imager) {
+  if (std::filesystem::is_directory(path)) {
+    throw CornersFileError(path, 0, "is a directory; give the corners.vnl file itself");
+  }
   std::ifstream in(path);
   if (!in) throw CornersFileError(path, 0, "cannot be opened");
   return ReadCornersVnl(in, num_corners, imager, path);

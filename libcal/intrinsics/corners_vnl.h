@@ -6,8 +6,10 @@
 //   img02.png - -            (one line: target not found in this view)
 //
 // The corners of a view are consecutive lines, in the target's order (row
-// by row); weight = 2^-level, '-' or a negative level marks a missing
-// corner. This lets detections from mrgingham or any other tool feed the
+// by row); weight = 2^-level (level: mrgingham's decimation level, an
+// integer 0..kMaxCornerLevel; a fractional level is truncated as mrcal
+// does); '-' or a negative level marks a missing corner, and so does a
+// negative x or y (mrcal's reader). This lets detections from mrgingham or any other tool feed the
 // solvers, and lets our detections feed mrcal-calibrate-cameras.
 #pragma once
 
@@ -22,11 +24,14 @@
 
 namespace calbench {
 
-// A malformed corners file; what() is "<file>:<line>: <problem>".
+// A malformed corners file; what() is "<file>:<line>: <problem>", or
+// "<file>: <problem>" for the file as a whole (line 0).
 class CornersFileError : public std::runtime_error {
  public:
   CornersFileError(const std::string& file, int line, const std::string& detail)
-      : std::runtime_error(file + ":" + std::to_string(line) + ": " + detail), line_(line) {}
+      : std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " +
+                           detail),
+        line_(line) {}
   int line() const { return line_; }
 
  private:
@@ -39,14 +44,26 @@ struct CornersVnlView {
   std::optional<BoardDetection> detection;
 };
 
+// The largest decimation level accepted: 2^16 = 65536-fold decimation
+// leaves less than one pixel of any imager, so a larger level is not a
+// detection (and 1 << level would overflow).
+inline constexpr int kMaxCornerLevel = 16;
+// How far beyond the last pixel centre (W - 1, H - 1) a corner may lie:
+// sub-pixel refinement can put an edge corner up to half a pixel out.
+inline constexpr double kCornerImagerMarginPx = 1.0;
+
 // Reads corners for a target of num_corners corners, in file order. imager
-// is copied into each detection (the format does not carry it). source
-// names the stream in errors. Throws CornersFileError for a malformed line
-// (wrong column count, a non-numeric value) or a view with a corner count
-// other than 1 or num_corners.
+// is copied into each detection (the format does not carry it) and, if
+// non-zero, every corner must lie on it (x <= W - 1 + kCornerImagerMarginPx,
+// likewise y). source names the stream in errors. Throws CornersFileError
+// for a malformed line (wrong column count, a non-numeric or non-finite
+// value, a level above kMaxCornerLevel, a corner off the imager), a view
+// with a corner count other than 1 or num_corners, or no view at all (an
+// empty file).
 std::vector<CornersVnlView> ReadCornersVnl(std::istream& in, int num_corners, ImagerSize imager,
                                            const std::string& source);
-// As above from a file; throws CornersFileError (line 0) if unreadable.
+// As above from a file; throws CornersFileError (line 0) if it is a
+// directory or unreadable.
 std::vector<CornersVnlView> ReadCornersVnlFile(const std::string& path, int num_corners,
                                                ImagerSize imager);
 
