@@ -1,6 +1,6 @@
 #include "libcal/intrinsics/mrcal_solver.h"
 
-#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -238,16 +238,43 @@ Normal NormalEquations(const MrcalState& st, mrcal_problem_selections_t s) {
   return out;
 }
 
+// sigma^2 A^-1 B A^-1 for A = J'J, B = Jo'Jo, formed so that it is
+// symmetric and positive semi-definite by construction. Multiplying out
+// A^-1 B A^-1 with an LDLT inverse does not give that when A is
+// ill-conditioned, as it is for models with weakly observed parameters
+// (CAHVOR's axis, LATLON, a spline's edge knots: condition numbers beyond
+// 1e12): the product came out asymmetric by 2e-4 of its largest entry, or
+// with eigenvalues of -1e-3, and the calibration document refused it.
+// Here, with A = V L V' and V'BV = W G W' (both symmetric eigen-
+// decompositions, G's rounding-level negative values set to 0),
+// var = sigma^2 M M' with M = V L^-1 W G^1/2.
+Eigen::MatrixXd SandwichCovariance(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                   double sigma) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ea(A);
+  if (ea.info() != Eigen::Success) throw IntrinsicsError("J'J eigendecomposition failed");
+  const Eigen::VectorXd& l = ea.eigenvalues();
+  // Below this A is singular to working precision: some parameter
+  // combination is unobservable and has no finite variance.
+  if (l.minCoeff() <= 1e-15 * l.cwiseAbs().maxCoeff()) {
+    throw IntrinsicsError("singular J'J: the solve is degenerate (a lens parameter or a view "
+                          "pose is not determined by the corners)");
+  }
+  const Eigen::MatrixXd& V = ea.eigenvectors();
+  const Eigen::MatrixXd C = V.transpose() * B * V;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ec(0.5 * (C + C.transpose()));
+  const Eigen::VectorXd g = ec.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  const Eigen::MatrixXd M = V * l.cwiseInverse().asDiagonal() * ec.eigenvectors() * g.asDiagonal();
+  const Eigen::MatrixXd var = sigma * sigma * M * M.transpose();
+  return 0.5 * (var + var.transpose());
+}
+
 // Covariance in the layout IntrinsicsSolution documents: full intrinsics,
 // then 6 per frame, physical units.
 Eigen::MatrixXd StateCovariance(const MrcalState& st, mrcal_problem_selections_t s,
                                 double sigma) {
   const Normal n = NormalEquations(st, s);
   const int nstate = int(n.all.rows());
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(n.all);
-  if (ldlt.info() != Eigen::Success) throw IntrinsicsError("singular J'J: the solve is degenerate");
-  const Eigen::MatrixXd Ainv = ldlt.solve(Eigen::MatrixXd::Identity(nstate, nstate));
-  Eigen::MatrixXd var = sigma * sigma * Ainv * n.observations * Ainv;
+  Eigen::MatrixXd var = SandwichCovariance(n.all, n.observations, sigma);
   // Packed (unitless) -> physical: unpacking is a per-variable scale.
   std::vector<double> scale(std::size_t(nstate), 1.0);
   mrcal_unpack_solver_state_vector(scale.data(), 1, 0, int(st.frames.size()), 0, 0, s,
@@ -285,8 +312,17 @@ double ObservationSigma(const MrcalState& st, const std::vector<double>& x, int 
 
 }  // namespace
 
+std::optional<std::string> WhyMrcalCannotSolve(const std::string& lensmodel) {
+  const mrcal_lensmodel_t m = ParseModel(lensmodel);
+  if (mrcal_lensmodel_metadata(&m).has_gradients) return std::nullopt;
+  return lensmodel + " cannot be solved for: mrcal 2.2 has no gradients for it (its "
+         "optimiser aborts); calibrate a LENSMODEL_CAHVOR or a splined model and convert "
+         "with mrcal-convert-lensmodel";
+}
+
 IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
                                         const IntrinsicsOptions& options) {
+  if (const auto why = WhyMrcalCannotSolve(options.lensmodel)) throw IntrinsicsError(*why);
   const std::vector<int> views = UsableViews(problem, options);
   const mrcal_lensmodel_t final_model = ParseModel(options.lensmodel);
   const double f = SeedFocal(problem, views, options);

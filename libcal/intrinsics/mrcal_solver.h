@@ -22,6 +22,7 @@
 // This file and libcal/camera/lens_model.cc are the only callers of mrcal.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "libcal/camera/lens_model.h"
@@ -33,6 +34,13 @@ namespace calbench {
 // solver failure) and std::invalid_argument (unknown lens model).
 IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
                                         const IntrinsicsOptions& options);
+
+// Why mrcal cannot solve for a (valid) lens model, or nullopt if it can:
+// CAHVORE has no gradients in mrcal 2.2 and its optimiser asserts on it.
+// SolveIntrinsicsMrcal throws IntrinsicsError with this text; callers
+// check it before any work. Throws std::invalid_argument for an unknown
+// name.
+std::optional<std::string> WhyMrcalCannotSolve(const std::string& lensmodel);
 
 // mrcal .cameramodel files (camera at the reference: identity extrinsics).
 // Both throw std::runtime_error naming the file on failure.
