@@ -3,5 +3,5 @@
 # mrcal_solver.cc only (and libcal/camera/lens_model.cc).
 calbench_module(cal_intrinsics
   SOURCES target.cc intrinsics_problem.cc corners_vnl.cc seed.cc mrcal_solver.cc
-          opencv_solver.cc uncertainty.cc exports.cc cross_check.cc
+          opencv_solver.cc uncertainty.cc exports.cc cross_check.cc weak_data.cc
   DEPS cal_camera cal_geometry mrcal::mrcal)

@@ -3,6 +3,7 @@
 #include "libcal/intrinsics/mrcal_solver.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace calbench {
 namespace {
@@ -36,6 +37,15 @@ HalvesCrossCheck CrossCheckHalves(const IntrinsicsProblem& problem,
   std::vector<std::uint8_t> mask(me.valid.size());
   for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = me.sigma_px[i] < te && mo.sigma_px[i] < to;
   out.diff = CompareProjections(out.even.model, out.odd.model, cols, rows, mask, distance_mm, true);
+  double sum = 0;
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    if (!mask[i]) continue;
+    sum += me.rms_px[i] * me.rms_px[i] + mo.rms_px[i] * mo.rms_px[i];
+    ++out.compared_cells;
+  }
+  if (out.compared_cells > 0) out.expected_rms_px = std::sqrt(sum / out.compared_cells);
+  out.agree = out.compared_cells > 0 &&
+              out.diff.rms_px <= kCrossCheckAgreementFactor * out.expected_rms_px;
   return out;
 }
 

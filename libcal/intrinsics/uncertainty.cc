@@ -82,8 +82,10 @@ UncertaintyMap ComputeUncertaintyMap(const IntrinsicsSolution& solution, int col
   m.pixels = ImagerGrid(imager, cols, rows);
   m.threshold_px = threshold_px > 0 ? threshold_px : solution.sigma_px;
   for (const auto& q : m.pixels) {
-    const double s = WorstDirectionSigma(ProjectionCovariance(solution, q, options));
+    const Eigen::Matrix2d c = ProjectionCovariance(solution, q, options);
+    const double s = WorstDirectionSigma(c);
     m.sigma_px.push_back(s);
+    m.rms_px.push_back(std::sqrt(std::max(0.0, c.trace())));
     m.valid.push_back(s < m.threshold_px ? 1 : 0);
   }
   const Eigen::Vector2d centre((imager.width - 1) / 2.0, (imager.height - 1) / 2.0);

@@ -52,6 +52,9 @@ struct UncertaintyMap {
   int cols = 0, rows = 0;
   std::vector<Eigen::Vector2d> pixels;  // ImagerGrid
   std::vector<double> sigma_px;         // worst-direction sigma per cell
+  // sqrt(trace) of the covariance per cell: the RMS length of the
+  // projection error, what a measured 2-D difference is compared with.
+  std::vector<double> rms_px;
   double centre_sigma_px = 0;           // at the imager centre
   double threshold_px = 0;
   std::vector<std::uint8_t> valid;      // sigma_px < threshold
