@@ -1,3 +1,3 @@
 calbench_app(cal-intrinsics
-  SOURCES main.cc bench_session.cc
+  SOURCES main.cc bench_session.cc outputs.cc
   DEPS cal_intrinsics cal_io rigs_camera rigs_protocol fmt::fmt)

@@ -5,18 +5,20 @@
 //   cal-intrinsics --target chessboard-9x6-25mm --corners corners.vnl
 //                  --imagersize 640 480 --lensmodel LENSMODEL_OPENCV5 -o cam.json
 //
-// Exit status: 0 written, 1 input or solve error (nothing written), 2 usage.
+// Exit status: 0 written (weak data is warned about, in the terminal and in
+// results.warnings, not refused), 1 input or solve error (nothing written),
+// 2 usage, or an output or option refused before any detection or solve.
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 #include <glob.h>
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 
 #include "bench_session.h"
+#include "outputs.h"
 #include "rigs/camera/capture_camera.h"
 #include "rigs/protocol/bench.h"
 #include "libcal/camera/opencv_api.h"
@@ -26,6 +28,7 @@
 #include "libcal/intrinsics/mrcal_solver.h"
 #include "libcal/intrinsics/opencv_solver.h"
 #include "libcal/intrinsics/uncertainty.h"
+#include "libcal/intrinsics/weak_data.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/fixtures.h"
 #include "libcal/io/provenance.h"
@@ -54,12 +57,21 @@ struct Args {
   bool bench_mistakes = false;
   double distance_mm = 0;
   double valid_threshold_px = 0;  // 0: mrcal's default, 1 x the observation sigma
+  double min_valid_region = kDefaultMinValidRegion;
 };
 
 class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// Weak data is said in the terminal as it is found and kept for the
+// document.
+void Warn(std::optional<DataWarning> w, std::vector<DataWarning>* all) {
+  if (!w) return;
+  fmt::print("WARNING [{}]: {}\n", w->code, w->message);
+  all->push_back(std::move(*w));
+}
 
 // --- target -----------------------------------------------------------------
 
@@ -152,7 +164,10 @@ std::vector<CornersVnlView> DetectImages(const std::vector<std::string>& paths,
 }
 
 ImagerSize ImagerForCorners(const Args& a, const std::vector<CornersVnlView>& views) {
-  if (a.imagersize.size() == 2) return {a.imagersize[0], a.imagersize[1]};
+  if (a.imagersize.size() == 2) {
+    if (a.imagersize[0] <= 0 || a.imagersize[1] <= 0) throw UsageError("--imagersize W H must be positive");
+    return {a.imagersize[0], a.imagersize[1]};
+  }
   for (const auto& v : views) {
     for (const fs::path& p : {fs::path(v.filename), fs::path(a.corners).parent_path() / v.filename}) {
       if (!fs::exists(p)) continue;
@@ -163,11 +178,12 @@ ImagerSize ImagerForCorners(const Args& a, const std::vector<CornersVnlView>& vi
   throw UsageError("cannot find an image named in " + a.corners + " to get the imager size; give --imagersize W H");
 }
 
+// Read twice when the imager comes from an image the file names: the second
+// read checks every corner against it.
 std::vector<CornersVnlView> LoadCorners(const Args& a, const CalibrationTarget& target, ImagerSize* imager) {
-  auto views = ReadCornersVnlFile(a.corners, target.NumCorners(), {0, 0});
-  *imager = ImagerForCorners(a, views);
-  for (auto& v : views) {
-    if (v.detection) v.detection->imager = *imager;
+  *imager = ImagerForCorners(a, ReadCornersVnlFile(a.corners, target.NumCorners(), {0, 0}));
+  const auto views = ReadCornersVnlFile(a.corners, target.NumCorners(), *imager);
+  for (const auto& v : views) {
     if (v.detection) fmt::print("  {}: {}/{} corners\n", v.filename, v.detection->NumValid(), target.NumCorners());
     else fmt::print("  {}: target NOT FOUND\n", v.filename);
   }
@@ -223,7 +239,8 @@ double Fraction(const std::vector<std::uint8_t>& v) {
   return v.empty() ? 0.0 : double(std::count(v.begin(), v.end(), 1)) / double(v.size());
 }
 
-nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a) {
+nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a,
+                                 std::vector<DataWarning>* warnings) {
   const UncertaintyOptions u{a.distance_mm, UncertaintyMethod::kMeanFrames};
   const UncertaintyMap m = ComputeUncertaintyMap(s, a.grid_cols, a.grid_rows, a.valid_threshold_px, u);
   std::vector<double> sorted = m.sigma_px;
@@ -235,6 +252,7 @@ nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a) {
              m.cols, m.rows, median, sorted.back());
   fmt::print("  valid-intrinsics region (sigma < {:.3f} px): {:.0f}% of the imager\n",
              m.threshold_px, 100 * Fraction(m.valid));
+  Warn(SmallValidRegionWarning(Fraction(m.valid), a.min_valid_region, m.threshold_px), warnings);
   nlohmann::json region = nlohmann::json::array();
   for (const auto& q : m.valid_region_px) region.push_back({q.x(), q.y()});
   return {{"method", "mrcal mean-frames"},
@@ -248,11 +266,18 @@ nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a) {
                             {"fraction", Fraction(m.valid)}}}};
 }
 
-nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOptions& o, const Args& a) {
+nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOptions& o, const Args& a,
+                                std::vector<DataWarning>* warnings) {
   const HalvesCrossCheck c = CrossCheckHalves(p, o, a.grid_cols, a.grid_rows, a.distance_mm);
-  fmt::print("  cross-check (even vs odd views, implied transform fitted out): RMS {:.4f} px, max {:.4f} px\n",
-             c.diff.rms_px, c.diff.max_px);
+  const std::string verdict = c.compared_cells == 0 ? "no verdict" : c.agree ? "AGREE" : "DISAGREE";
+  fmt::print("  cross-check (even vs odd views, implied transform fitted out): RMS {:.4f} px, max {:.4f} px; "
+             "the halves' uncertainty predicts {:.4f} px RMS: {} (limit {:.0f}x)\n",
+             c.diff.rms_px, c.diff.max_px, c.expected_rms_px, verdict, kCrossCheckAgreementFactor);
+  Warn(CrossCheckWarning(c), warnings);
   return {{"rms_px", c.diff.rms_px}, {"max_px", c.diff.max_px},
+          {"expected_rms_px", c.expected_rms_px}, {"compared_cells", c.compared_cells},
+          {"agreement_factor", kCrossCheckAgreementFactor},
+          {"verdict", c.compared_cells == 0 ? "none" : c.agree ? "agree" : "disagree"},
           {"fx_even", c.even.model.fx()}, {"fx_odd", c.odd.model.fx()}};
 }
 
@@ -323,26 +348,7 @@ WriteOptions Write(const Args& a) {
   return w;
 }
 
-std::string TempName(const std::string& path) {
-  const fs::path p(path);
-  return (p.parent_path() / ("." + p.filename().string() + ".mrcal-tmp")).string();
-}
-
-// mrcal writes the file itself; write it aside, then move the content in
-// atomically with the same overwrite rule as every other output.
-void ExportCameramodel(const Args& a, const LensModel& model) {
-  const std::string tmp = TempName(a.cameramodel);
-  WriteMrcalCameramodel(tmp, model);
-  std::ifstream in(tmp);
-  std::stringstream text;
-  text << in.rdbuf();
-  fs::remove(tmp);
-  WriteFileAtomically(a.cameramodel, text.str(), Write(a));
-}
-
-void ExportOpenCv(const Args& a, const IntrinsicsProblem& p, const IntrinsicsSolution& s) {
-  const auto d = OpenCvDistortion(s.model);
-  if (!d) throw UsageError(s.model.name() + " has no OpenCV equivalent; --opencv-yaml needs OPENCV4/5/8");
+std::string OpenCvYamlText(const IntrinsicsProblem& p, const IntrinsicsSolution& s) {
   OpenCvCalibrationYaml y;
   y.calibration_time = FormatUtcIso8601(std::chrono::system_clock::now());
   y.nr_of_frames = int(s.used_views.size());
@@ -352,48 +358,89 @@ void ExportOpenCv(const Args& a, const IntrinsicsProblem& p, const IntrinsicsSol
   y.board_height = p.target.grid_height_n;
   y.square_size = p.target.grid_spacing_mm;
   y.fx = s.model.fx(), y.fy = s.model.fy(), y.cx = s.model.cx(), y.cy = s.model.cy();
-  y.distortion = *d;
+  y.distortion = *OpenCvDistortion(s.model);  // CheckBeforeWork refused other models
   y.avg_reprojection_error = s.rms_px;
-  WriteFileAtomically(a.opencv_yaml, OpenCvCalibrationYamlText(y), Write(a));
+  return OpenCvCalibrationYamlText(y);
 }
 
-void ExportRos(const Args& a, const LensModel& model) {
-  const auto y = RosCameraInfoYaml(model, "camera");
-  if (!y) throw UsageError(model.name() + " has no ROS camera_info equivalent");
-  WriteFileAtomically(a.ros_yaml, *y, Write(a));
+std::vector<OutputPath> Outputs(const Args& a) {
+  return {{"-o", a.out}, {"--cameramodel", a.cameramodel}, {"--opencv-yaml", a.opencv_yaml},
+          {"--ros-yaml", a.ros_yaml}, {"--write-corners", a.write_corners}};
 }
 
-void ExportCorners(const Args& a, const std::vector<CornersVnlView>& views, int n) {
-  std::ostringstream s;
-  WriteCornersVnl(s, views, n);
-  WriteFileAtomically(a.write_corners, s.str(), Write(a));
-}
-
-// Refuses before any output is written, so a later refusal cannot leave
-// half the outputs behind.
-void CheckOutputs(const Args& a) {
-  for (const auto& p : {a.out, a.cameramodel, a.opencv_yaml, a.ros_yaml, a.write_corners}) {
-    if (!p.empty() && fs::exists(p) && !a.force) {
-      throw UsageError(p + " exists; pass --force to replace it (the old file is kept as a backup)");
-    }
+// Every output's bytes, rendered and validated before any is written. The
+// document is checked by reading back exactly the text to be written.
+std::vector<RenderedOutput> RenderOutputs(const Args& a, const CalibrationDocument& doc,
+                                          const IntrinsicsProblem& p, const IntrinsicsSolution& s,
+                                          const std::vector<CornersVnlView>& views) {
+  std::vector<RenderedOutput> out;
+  const std::string text = SerializeDocument(doc);
+  (void)ParseDocument(text, a.out);
+  out.push_back({a.out, text});
+  if (!a.cameramodel.empty()) out.push_back({a.cameramodel, MrcalCameramodelText(s.model)});
+  if (!a.opencv_yaml.empty()) out.push_back({a.opencv_yaml, OpenCvYamlText(p, s)});
+  if (!a.ros_yaml.empty()) out.push_back({a.ros_yaml, *RosCameraInfoYaml(s.model, "camera")});
+  if (!a.write_corners.empty()) {
+    std::ostringstream c;
+    WriteCornersVnl(c, views, p.target.NumCorners());
+    out.push_back({a.write_corners, c.str()});
   }
+  return out;
 }
 
-int Run(const Args& a, int argc, char** argv) {
+// The document records the command line and input names as JSON, which is
+// UTF-8: a name that is not is refused before any work, not after the solve.
+void CheckUtf8(const std::string& what, const std::string& text) {
+  if (IsUtf8(text)) return;
+  throw UsageError(what + " '" + Printable(text) + "' is not valid UTF-8; the calibration "
+                   "document records it as JSON text, which must be: rename it (or use a path "
+                   "that is)");
+}
+
+// Everything that can be refused without detecting or solving: refused
+// here, it costs the user nothing.
+void CheckBeforeWork(const Args& a, int argc, char** argv) {
   if (int(a.images.empty()) + int(a.corners.empty()) + int(a.bench.empty()) != 2) {
     throw UsageError("give exactly one of --images, --corners and --bench");
   }
   if (a.solver != "mrcal" && a.solver != "opencv") throw UsageError("--solver is mrcal or opencv");
   if (!LensModel::IsValidName(a.lensmodel)) throw UsageError("unknown --lensmodel " + a.lensmodel);
-  CheckOutputs(a);
+  if (a.solver == "mrcal") {
+    if (const auto why = WhyMrcalCannotSolve(a.lensmodel)) throw UsageError("--lensmodel " + *why);
+  }
+  for (const auto& [option, path] : {std::pair{"--opencv-yaml", a.opencv_yaml}, {"--ros-yaml", a.ros_yaml}}) {
+    if (!path.empty() && !HasOpenCvEquivalent(a.lensmodel)) {
+      throw UsageError(std::string(option) + ": " + a.lensmodel + " has no OpenCV/ROS equivalent (" +
+                       kOpenCvEquivalentModels + " have); drop " + option + " or choose one of these");
+    }
+  }
+  if (!(a.min_valid_region >= 0 && a.min_valid_region <= 1)) {
+    throw UsageError("--min-valid-region is a share of the imager, 0..1");
+  }
+  for (int i = 1; i < argc; ++i) CheckUtf8("argument " + std::to_string(i), argv[i]);
+  CheckOutputPaths(Outputs(a), a.force);
+}
+
+nlohmann::json WarningsJson(const std::vector<DataWarning>& warnings) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& w : warnings) out.push_back({{"code", w.code}, {"message", w.message}});
+  return out;
+}
+
+int Run(const Args& a, int argc, char** argv) {
+  CheckBeforeWork(a, argc, argv);
   std::string target_id;
   const CalibrationTarget target = LoadTargetArg(a, &target_id);
   ImagerSize imager;
   std::vector<std::string> inputs;
   std::vector<CornersVnlView> views;
+  // A board larger than the declared one, if the image detection found one
+  // (filled by the image input, apps/cal-intrinsics/image_input.h).
+  std::optional<std::pair<int, int>> larger_board;
   fmt::print("detections ({}):\n", target_id);
   if (!a.images.empty()) {
     inputs = ExpandImages(a.images);
+    for (const auto& i : inputs) CheckUtf8("image name", i);
     views = DetectImages(inputs, target, &imager);
     std::erase_if(inputs, [](const std::string& p) { return !fs::is_regular_file(p); });
   } else if (!a.corners.empty()) {
@@ -410,24 +457,27 @@ int Run(const Args& a, int argc, char** argv) {
     imager = bench.imager;
     for (const auto& v : bench.views) views.push_back({v.name, v.detection});
   }
+  std::vector<DataWarning> warnings;
+  Warn(LargerBoardWarning(target.grid_width_n, target.grid_height_n, larger_board), &warnings);
   const IntrinsicsProblem problem = MakeProblem(target, imager, views);
   const IntrinsicsOptions options = SolveOptions(a);
   const IntrinsicsSolution s = a.solver == "mrcal" ? SolveIntrinsicsMrcal(problem, options)
                                                    : SolveIntrinsicsOpenCv(problem, options);
   PrintSolution(problem, s);
+  Warn(FewViewsWarning(s), &warnings);
   CalibrationDocument doc = MakeDocument(problem, s, target_id, inputs, argc, argv);
   doc.results = {{"solver", s.solver}, {"regularized", s.regularized}, {"views_used", s.used_views.size()},
                  {"outliers", s.num_outliers}, {"board_warp_mm", {s.board_warp.x(), s.board_warp.y()}}};
   if (s.solver == "mrcal") {
-    doc.results["uncertainty"] = ReportUncertainty(s, a);
-    if (a.cross_check) doc.results["cross_check_halves"] = ReportCrossCheck(problem, options, a);
+    doc.results["uncertainty"] = ReportUncertainty(s, a, &warnings);
+    if (a.cross_check) doc.results["cross_check_halves"] = ReportCrossCheck(problem, options, a, &warnings);
   }
-  WriteDocument(a.out, doc, Write(a));
-  fmt::print("\nwrote {}\n", a.out);
-  if (!a.cameramodel.empty()) ExportCameramodel(a, s.model);
-  if (!a.opencv_yaml.empty()) ExportOpenCv(a, problem, s);
-  if (!a.ros_yaml.empty()) ExportRos(a, s.model);
-  if (!a.write_corners.empty()) ExportCorners(a, views, target.NumCorners());
+  doc.results["warnings"] = WarningsJson(warnings);
+  const std::vector<RenderedOutput> outputs = RenderOutputs(a, doc, problem, s, views);
+  CommitAll(outputs, Write(a));
+  fmt::print("\n");
+  for (const auto& o : outputs) fmt::print("wrote {}\n", o.path);
+  if (!warnings.empty()) fmt::print("{} warning(s) about the data: see above and results.warnings\n", warnings.size());
   return 0;
 }
 
@@ -452,6 +502,9 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--valid-region-threshold", a.valid_threshold_px,
                  "valid-intrinsics region: projection sigma below this, px (default: mrcal's, 1 x the "
                  "observation sigma)");
+  app.add_option("--min-valid-region", a.min_valid_region,
+                 "warn if the valid-intrinsics region covers less than this share of the imager")
+      ->capture_default_str();
   app.add_option("--bench", a.bench,
                  "guided bench session with the bench's camera: a bench file or id (fixtures/benches), "
                  "or 'sim' = the simulated twin");
@@ -476,6 +529,9 @@ int main(int argc, char** argv) {
   try {
     return Run(a, argc, argv);
   } catch (const UsageError& e) {
+    fmt::print(stderr, "cal-intrinsics: {}\n", e.what());
+    return 2;
+  } catch (const OutputPathError& e) {
     fmt::print(stderr, "cal-intrinsics: {}\n", e.what());
     return 2;
   } catch (const std::exception& e) {

@@ -1,7 +1,15 @@
 #include "libcal/intrinsics/exports.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <iomanip>
 #include <sstream>
+#include <stdexcept>
+
+#include "libcal/intrinsics/mrcal_solver.h"
 
 namespace calbench {
 namespace {
@@ -21,14 +29,34 @@ void Matrix(std::ostringstream& s, const char* key, int rows, int cols,
 
 }  // namespace
 
+bool HasOpenCvEquivalent(const std::string& n) {
+  return n == "LENSMODEL_PINHOLE" || n == "LENSMODEL_OPENCV4" || n == "LENSMODEL_OPENCV5" ||
+         n == "LENSMODEL_OPENCV8";
+}
+
 std::optional<std::vector<double>> OpenCvDistortion(const LensModel& model) {
   const std::vector<double>& in = model.intrinsics();
-  const std::string& n = model.name();
-  if (n == "LENSMODEL_PINHOLE") return std::vector<double>(5, 0.0);
-  if (n == "LENSMODEL_OPENCV4" || n == "LENSMODEL_OPENCV5" || n == "LENSMODEL_OPENCV8") {
-    return std::vector<double>(in.begin() + 4, in.end());
+  if (!HasOpenCvEquivalent(model.name())) return std::nullopt;
+  if (model.name() == "LENSMODEL_PINHOLE") return std::vector<double>(5, 0.0);
+  return std::vector<double>(in.begin() + 4, in.end());
+}
+
+std::string MrcalCameramodelText(const LensModel& model) {
+  const int fd = ::memfd_create("cameramodel", MFD_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(std::string("memfd_create: ") + std::strerror(errno));
+  std::string text;
+  try {
+    WriteMrcalCameramodel("/proc/self/fd/" + std::to_string(fd), model);
+    char buffer[4096];
+    ::lseek(fd, 0, SEEK_SET);
+    for (ssize_t n; (n = ::read(fd, buffer, sizeof buffer)) > 0;) text.append(buffer, std::size_t(n));
+  } catch (...) {
+    ::close(fd);
+    throw;
   }
-  return std::nullopt;
+  ::close(fd);
+  if (text.empty()) throw std::runtime_error("mrcal wrote an empty .cameramodel");
+  return text;
 }
 
 std::optional<std::string> RosCameraInfoYaml(const LensModel& model, const std::string& camera_name) {

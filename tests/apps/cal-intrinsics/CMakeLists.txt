@@ -2,3 +2,7 @@ calbench_test(cal_intrinsics_app_test SOURCES cal_intrinsics_app_test.cc DEPS ca
 add_dependencies(cal_intrinsics_app_test cal-intrinsics)
 calbench_test(cal_intrinsics_bench_test SOURCES bench_session_test.cc DEPS cal_intrinsics cal_io)
 add_dependencies(cal_intrinsics_bench_test cal-intrinsics)
+calbench_test(cal_intrinsics_checks_test SOURCES cal_intrinsics_checks_test.cc DEPS cal_intrinsics cal_io)
+add_dependencies(cal_intrinsics_checks_test cal-intrinsics)
+calbench_test(cal_intrinsics_outputs_test
+  SOURCES outputs_test.cc ${PROJECT_SOURCE_DIR}/apps/cal-intrinsics/outputs.cc DEPS cal_io fmt::fmt)
