@@ -268,7 +268,13 @@ nlohmann::json ReportUncertainty(const IntrinsicsSolution& s, const Args& a,
 
 nlohmann::json ReportCrossCheck(const IntrinsicsProblem& p, const IntrinsicsOptions& o, const Args& a,
                                 std::vector<DataWarning>* warnings) {
-  const HalvesCrossCheck c = CrossCheckHalves(p, o, a.grid_cols, a.grid_rows, a.distance_mm);
+  HalvesCrossCheck c;
+  try {
+    c = CrossCheckHalves(p, o, a.grid_cols, a.grid_rows, a.distance_mm);
+  } catch (const IntrinsicsError& e) {  // a half too small or degenerate
+    Warn(DataWarning{"cross_check_unavailable", std::string("cross-check: ") + e.what()}, warnings);
+    return {{"verdict", "none"}, {"error", e.what()}};
+  }
   const std::string verdict = c.compared_cells == 0 ? "no verdict" : c.agree ? "AGREE" : "DISAGREE";
   fmt::print("  cross-check (even vs odd views, implied transform fitted out): RMS {:.4f} px, max {:.4f} px; "
              "the halves' uncertainty predicts {:.4f} px RMS: {} (limit {:.0f}x)\n",
@@ -468,7 +474,15 @@ int Run(const Args& a, int argc, char** argv) {
   CalibrationDocument doc = MakeDocument(problem, s, target_id, inputs, argc, argv);
   doc.results = {{"solver", s.solver}, {"regularized", s.regularized}, {"views_used", s.used_views.size()},
                  {"outliers", s.num_outliers}, {"board_warp_mm", {s.board_warp.x(), s.board_warp.y()}}};
-  if (s.solver == "mrcal") {
+  if (s.solver == "mrcal" && s.state_covariance.size() == 0) {
+    Warn(DataWarning{"no_uncertainty",
+                     "J'J is singular: some lens parameter is not determined by the corners (e.g. "
+                     "spline knots that no corner reaches, with the regularisation off); the "
+                     "calibration is written without a covariance and without an uncertainty "
+                     "map - add views that reach every part of the imager, or keep mrcal's "
+                     "regularisation"},
+         &warnings);
+  } else if (s.solver == "mrcal") {
     doc.results["uncertainty"] = ReportUncertainty(s, a, &warnings);
     if (a.cross_check) doc.results["cross_check_halves"] = ReportCrossCheck(problem, options, a, &warnings);
   }

@@ -78,7 +78,9 @@ struct IntrinsicsSolution {
   // Covariance of the state the uncertainty needs, in mrcal units: the full
   // intrinsics vector (locked parameters have zero rows) followed by the
   // 6 frame parameters (rotation vector, translation mm) of every used
-  // view. Empty if not computed (OpenCV solver).
+  // view. Empty if not computed (OpenCV solver) or if it does not exist:
+  // J'J singular, some parameter combination not determined by the
+  // corners (e.g. spline knots no corner reaches, regularisation off).
   Eigen::MatrixXd state_covariance;
   Eigen::MatrixXd IntrinsicsCovariance() const;
   std::vector<double> IntrinsicsSigma() const;

@@ -242,39 +242,39 @@ Normal NormalEquations(const MrcalState& st, mrcal_problem_selections_t s) {
 // symmetric and positive semi-definite by construction. Multiplying out
 // A^-1 B A^-1 with an LDLT inverse does not give that when A is
 // ill-conditioned, as it is for models with weakly observed parameters
-// (CAHVOR's axis, LATLON, a spline's edge knots: condition numbers beyond
-// 1e12): the product came out asymmetric by 2e-4 of its largest entry, or
-// with eigenvalues of -1e-3, and the calibration document refused it.
-// Here, with A = V L V' and V'BV = W G W' (both symmetric eigen-
-// decompositions, G's rounding-level negative values set to 0),
-// var = sigma^2 M M' with M = V L^-1 W G^1/2.
-Eigen::MatrixXd SandwichCovariance(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
-                                   double sigma) {
+// (CAHVOR's axis, LATLON, OPENCV8 or a spline without regularisation:
+// condition numbers beyond 1e12): the product came out asymmetric by 2e-4
+// of its largest entry, or with eigenvalues of -1e-3, and the calibration
+// document refused it. Here, with A = V L V' and V'BV = W G W' (both
+// symmetric eigendecompositions, G's rounding-level negative values set to
+// 0), var = sigma^2 M M' with M = V L^-1 W G^1/2. nullopt if A is not
+// positive definite to working precision (an eigenvalue <= 0: some
+// parameter combination, e.g. a spline knot no corner reaches with the
+// regularisation off, has no finite variance) or the result overflows.
+std::optional<Eigen::MatrixXd> SandwichCovariance(const Eigen::MatrixXd& A,
+                                                  const Eigen::MatrixXd& B, double sigma) {
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ea(A);
-  if (ea.info() != Eigen::Success) throw IntrinsicsError("J'J eigendecomposition failed");
-  const Eigen::VectorXd& l = ea.eigenvalues();
-  // Below this A is singular to working precision: some parameter
-  // combination is unobservable and has no finite variance.
-  if (l.minCoeff() <= 1e-15 * l.cwiseAbs().maxCoeff()) {
-    throw IntrinsicsError("singular J'J: the solve is degenerate (a lens parameter or a view "
-                          "pose is not determined by the corners)");
-  }
+  if (ea.info() != Eigen::Success || ea.eigenvalues().minCoeff() <= 0) return std::nullopt;
   const Eigen::MatrixXd& V = ea.eigenvectors();
   const Eigen::MatrixXd C = V.transpose() * B * V;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ec(0.5 * (C + C.transpose()));
   const Eigen::VectorXd g = ec.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-  const Eigen::MatrixXd M = V * l.cwiseInverse().asDiagonal() * ec.eigenvectors() * g.asDiagonal();
+  const Eigen::MatrixXd M =
+      V * ea.eigenvalues().cwiseInverse().asDiagonal() * ec.eigenvectors() * g.asDiagonal();
   const Eigen::MatrixXd var = sigma * sigma * M * M.transpose();
-  return 0.5 * (var + var.transpose());
+  if (!var.allFinite()) return std::nullopt;
+  return Eigen::MatrixXd(0.5 * (var + var.transpose()));
 }
 
 // Covariance in the layout IntrinsicsSolution documents: full intrinsics,
 // then 6 per frame, physical units.
-Eigen::MatrixXd StateCovariance(const MrcalState& st, mrcal_problem_selections_t s,
-                                double sigma) {
+std::optional<Eigen::MatrixXd> StateCovariance(const MrcalState& st, mrcal_problem_selections_t s,
+                                               double sigma) {
   const Normal n = NormalEquations(st, s);
   const int nstate = int(n.all.rows());
-  Eigen::MatrixXd var = SandwichCovariance(n.all, n.observations, sigma);
+  const std::optional<Eigen::MatrixXd> sandwich = SandwichCovariance(n.all, n.observations, sigma);
+  if (!sandwich) return std::nullopt;
+  Eigen::MatrixXd var = *sandwich;
   // Packed (unitless) -> physical: unpacking is a per-variable scale.
   std::vector<double> scale(std::size_t(nstate), 1.0);
   mrcal_unpack_solver_state_vector(scale.data(), 1, 0, int(st.frames.size()), 0, 0, s,
@@ -382,7 +382,7 @@ IntrinsicsSolution SolveIntrinsicsMrcal(const IntrinsicsProblem& problem,
   mrcal_problem_selections_t fixed = last;
   fixed.do_apply_outlier_rejection = false;
   sol.sigma_px = ObservationSigma(st, x, NumStates(st, fixed));
-  sol.state_covariance = StateCovariance(st, fixed, sol.sigma_px);
+  if (auto c = StateCovariance(st, fixed, sol.sigma_px)) sol.state_covariance = std::move(*c);
   return sol;
 }
 

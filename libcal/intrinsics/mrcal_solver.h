@@ -17,7 +17,9 @@
 // uncertainty (uncertainty.h) are computed from mrcal_optimizer_callback's
 // Jacobian: Var(b) = sigma^2 (J'J)^-1 (Jo'Jo) (J'J)^-1, J the full Jacobian
 // (observations and regularisation), Jo its observation rows - mrcal's
-// formula, in the unpacked (physical) state.
+// formula, in the unpacked (physical) state, formed symmetric and PSD by
+// construction; left empty if J'J is singular (a parameter the corners do
+// not determine).
 //
 // This file and libcal/camera/lens_model.cc are the only callers of mrcal.
 #pragma once

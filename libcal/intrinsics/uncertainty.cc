@@ -31,7 +31,8 @@ Eigen::Matrix2d ProjectionCovariance(const IntrinsicsSolution& solution, const E
   const int nintr = int(model.intrinsics().size());
   const int nframes = int(solution.T_camera_target.size());
   if (solution.state_covariance.rows() != nintr + 6 * nframes) {
-    throw IntrinsicsError("this solution has no state covariance (solve with mrcal)");
+    throw IntrinsicsError("this solution has no state covariance (OpenCV solver, or J'J singular: "
+                          "some lens parameter is not determined by the corners)");
   }
   const bool at_infinity = options.distance_mm <= 0;
   const double w = at_infinity ? 0.0 : 1.0;  // translations matter at finite range only

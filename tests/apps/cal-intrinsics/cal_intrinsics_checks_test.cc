@@ -2,13 +2,12 @@
 // solve (output paths, exports a model cannot have, names a JSON document
 // cannot hold, bad corners files), weak data said in the terminal and in
 // results.warnings, and lens models whose calibration used to be lost.
-// Cheap: corners.vnl inputs (the real set's corners, detected once).
+// Cheap: corners.vnl inputs (the real set's corners, shipped in data/).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <random>
 #include <sstream>
 
@@ -41,17 +40,11 @@ std::string Slurp(const fs::path& p) {
 
 bool Has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
-// The real set's 13 views as corners.vnl, detected once for all tests.
+// The real set's 13 views (shared/data/real/opencv-stereo-right) as
+// corners.vnl, detected by cal-intrinsics --write-corners and shipped, so
+// that no test pays for detection (ctest runs each test in its own process).
 const fs::path& RealCorners() {
-  static fs::path path;
-  static std::once_flag once;
-  std::call_once(once, [] {
-    const fs::path d = Fresh("real-corners");
-    const auto r = RunApp(kBoard + "--images " + kReal + " -o " + (d / "cam.json").string() +
-                              " --write-corners " + (d / "corners.vnl").string(), d);
-    ASSERT_EQ(r.status, 0) << r.output;
-    path = d / "corners.vnl";
-  });
+  static const fs::path path = fs::path(CALBENCH_SOURCE_DIR) / "tests/apps/cal-intrinsics/data/opencv-stereo-right.vnl";
   return path;
 }
 
@@ -180,6 +173,28 @@ TEST(CalIntrinsicsChecks, CahvorAndLatlonCalibrationsAreWrittenWithTheirCovarian
     EXPECT_LT(sfx, 0.02 * doc.cameras[0].intrinsics[0]);
     EXPECT_TRUE(Has(Slurp(d / "cam.cameramodel"), model));
   }
+}
+
+// A spline without regularisation: its edge knots see no corner, J'J is
+// singular and the old covariance (asymmetric by 20 %) made the document
+// refuse the whole calibration. It is written, without a covariance, and
+// says why.
+TEST(CalIntrinsicsChecks, SplinedCalibrationWithSingularJtJIsWrittenWithoutCovariance) {
+  const fs::path d = Fresh("splined-singular");
+  const std::string model = "LENSMODEL_SPLINED_STEREOGRAPHIC_order=2_Nx=12_Ny=9_fov_x_deg=80";
+  const auto r = RunApp(CornersArgs(RealCorners()) + "--lensmodel " + model +
+                            " --skip-regularization --cross-check -o " + (d / "cam.json").string(), d);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const CalibrationDocument doc = ReadDocument(d / "cam.json");
+  EXPECT_EQ(doc.cameras.at(0).lensmodel, model);
+  EXPECT_EQ(doc.cameras.at(0).intrinsics.size(), 4u + 2 * 12 * 9);
+  EXPECT_FALSE(doc.cameras.at(0).intrinsics_covariance);
+  EXPECT_LT(doc.cameras.at(0).rms_px, 0.2);  // the real set's corners fit to ~0.09 px
+  EXPECT_TRUE(Has(r.output, "WARNING [no_uncertainty]: J'J is singular")) << r.output;
+  const auto& w = doc.results.at("warnings");
+  bool found = false;
+  for (const auto& x : w) found = found || x.at("code") == "no_uncertainty";
+  EXPECT_TRUE(found) << w.dump();
 }
 
 // --- weak data ------------------------------------------------------------------
