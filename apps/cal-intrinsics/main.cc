@@ -411,9 +411,8 @@ void CheckBeforeWork(const Args& a, int argc, char** argv) {
   }
   if (a.solver != "mrcal" && a.solver != "opencv") throw UsageError("--solver is mrcal or opencv");
   if (!LensModel::IsValidName(a.lensmodel)) throw UsageError("unknown --lensmodel " + a.lensmodel);
-  if (a.solver == "mrcal") {
-    if (const auto why = WhyMrcalCannotSolve(a.lensmodel)) throw UsageError("--lensmodel " + *why);
-  }
+  const auto why = a.solver == "mrcal" ? WhyMrcalCannotSolve(a.lensmodel) : WhyOpenCvCannotSolve(a.lensmodel);
+  if (why) throw UsageError("--lensmodel " + *why);
   for (const auto& [option, path] : {std::pair{"--opencv-yaml", a.opencv_yaml}, {"--ros-yaml", a.ros_yaml}}) {
     if (!path.empty() && !HasOpenCvEquivalent(a.lensmodel)) {
       throw UsageError(std::string(option) + ": " + a.lensmodel + " has no OpenCV/ROS equivalent (" +

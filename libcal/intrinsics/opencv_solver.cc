@@ -8,17 +8,24 @@
 namespace calbench {
 namespace {
 
+// 0 for a model OpenCV's calibrateCamera does not have.
 int NumDistortion(const std::string& lensmodel) {
   if (lensmodel == "LENSMODEL_OPENCV4") return 4;
   if (lensmodel == "LENSMODEL_OPENCV5") return 5;
   if (lensmodel == "LENSMODEL_OPENCV8") return 8;
-  throw IntrinsicsError("--solver opencv supports LENSMODEL_OPENCV4, 5 and 8, not " + lensmodel);
+  return 0;
 }
 
 }  // namespace
 
+std::optional<std::string> WhyOpenCvCannotSolve(const std::string& lensmodel) {
+  if (NumDistortion(lensmodel) > 0) return std::nullopt;
+  return "--solver opencv supports LENSMODEL_OPENCV4, 5 and 8, not " + lensmodel;
+}
+
 IntrinsicsSolution SolveIntrinsicsOpenCv(const IntrinsicsProblem& problem,
                                          const IntrinsicsOptions& options) {
+  if (const auto why = WhyOpenCvCannotSolve(options.lensmodel)) throw IntrinsicsError(*why);
   const int ndist = NumDistortion(options.lensmodel);
   const std::vector<int> views = UsableViews(problem, options);
   std::vector<std::vector<Eigen::Vector3d>> obj;

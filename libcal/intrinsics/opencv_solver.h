@@ -4,6 +4,9 @@
 // functions refuse its solutions).
 #pragma once
 
+#include <optional>
+#include <string>
+
 #include "libcal/intrinsics/intrinsics_problem.h"
 
 namespace calbench {
@@ -12,6 +15,10 @@ namespace calbench {
 // 8-coefficient models, same parameter order as mrcal's). Only the corners
 // with weight > 0 are used; weights are otherwise ignored (OpenCV has no
 // per-point weights). Throws IntrinsicsError.
+// Why SolveIntrinsicsOpenCv cannot solve for a lens model, or nullopt if
+// it can: callers check it before any work.
+std::optional<std::string> WhyOpenCvCannotSolve(const std::string& lensmodel);
+
 IntrinsicsSolution SolveIntrinsicsOpenCv(const IntrinsicsProblem& problem,
                                          const IntrinsicsOptions& options);
 

@@ -143,13 +143,19 @@ TEST(CalIntrinsicsChecks, NonUtf8OutputPathOrImageNameIsRefusedFirst) {
   EXPECT_FALSE(fs::exists(d / "cam.json"));
 }
 
-TEST(CalIntrinsicsChecks, CahvoreIsRefusedBeforeSolving) {
+TEST(CalIntrinsicsChecks, ModelTheSolverCannotSolveIsRefusedBeforeWork) {
   const fs::path d = Fresh("cahvore");
   const auto r = RunApp(CornersArgs(RealCorners()) + "--lensmodel LENSMODEL_CAHVORE_linearity=0.00 -o " +
                             (d / "cam.json").string(), d);
   EXPECT_EQ(r.status, 2) << r.output;  // was: mrcal's assertion, SIGABRT
   EXPECT_TRUE(Has(r.output, "cannot be solved for")) << r.output;
   ExpectNoWork(r);
+  const auto cv = RunApp(CornersArgs(RealCorners()) + "--solver opencv --lensmodel LENSMODEL_CAHVOR -o " +
+                             (d / "cam.json").string(), d);
+  EXPECT_EQ(cv.status, 2) << cv.output;  // was: 1, after reading the corners
+  EXPECT_TRUE(Has(cv.output, "--solver opencv supports LENSMODEL_OPENCV4, 5 and 8, not LENSMODEL_CAHVOR"))
+      << cv.output;
+  ExpectNoWork(cv);
 }
 
 // --- models whose calibration the document writer refused ---------------------
