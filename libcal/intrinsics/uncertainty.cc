@@ -31,7 +31,8 @@ Eigen::Matrix2d ProjectionCovariance(const IntrinsicsSolution& solution, const E
   const int nintr = int(model.intrinsics().size());
   const int nframes = int(solution.T_camera_target.size());
   if (solution.state_covariance.rows() != nintr + 6 * nframes) {
-    throw IntrinsicsError("this solution has no state covariance (solve with mrcal)");
+    throw IntrinsicsError("this solution has no state covariance (OpenCV solver, or J'J singular: "
+                          "some lens parameter is not determined by the corners)");
   }
   const bool at_infinity = options.distance_mm <= 0;
   const double w = at_infinity ? 0.0 : 1.0;  // translations matter at finite range only
@@ -82,8 +83,10 @@ UncertaintyMap ComputeUncertaintyMap(const IntrinsicsSolution& solution, int col
   m.pixels = ImagerGrid(imager, cols, rows);
   m.threshold_px = threshold_px > 0 ? threshold_px : solution.sigma_px;
   for (const auto& q : m.pixels) {
-    const double s = WorstDirectionSigma(ProjectionCovariance(solution, q, options));
+    const Eigen::Matrix2d c = ProjectionCovariance(solution, q, options);
+    const double s = WorstDirectionSigma(c);
     m.sigma_px.push_back(s);
+    m.rms_px.push_back(std::sqrt(std::max(0.0, c.trace())));
     m.valid.push_back(s < m.threshold_px ? 1 : 0);
   }
   const Eigen::Vector2d centre((imager.width - 1) / 2.0, (imager.height - 1) / 2.0);

@@ -8,3 +8,7 @@ calbench_test(cal_intrinsics_image_input_test
   DEPS cal_intrinsics rigs_camera CLI11::CLI11 fmt::fmt)
 target_include_directories(cal_intrinsics_image_input_test PRIVATE ${PROJECT_SOURCE_DIR}/apps/cal-intrinsics)
 add_dependencies(cal_intrinsics_image_input_test cal-intrinsics)
+calbench_test(cal_intrinsics_checks_test SOURCES cal_intrinsics_checks_test.cc DEPS cal_intrinsics cal_io)
+add_dependencies(cal_intrinsics_checks_test cal-intrinsics)
+calbench_test(cal_intrinsics_outputs_test
+  SOURCES outputs_test.cc ${PROJECT_SOURCE_DIR}/apps/cal-intrinsics/outputs.cc DEPS cal_io fmt::fmt)
