@@ -16,10 +16,12 @@
 
 namespace calbench {
 
-// kQuick: OpenCV's classic detector refined by cornerSubPix (~0.1 s per
-// board). kThorough: falls back to the exhaustive FindChessboardCorners when
-// the quick one fails, which finds harder boards but costs 1-2 s per
-// megapixel image, and far more when there is no board to find.
+// kQuick: OpenCV's classic detector behind its fast check (~0.1 s per
+// board). kThorough: falls back to FindChessboardCorners
+// (findChessboardCornersSB) when the quick one fails, which finds harder
+// boards but costs ~0.3-1.5 s per megapixel image; both are bounded on any
+// image (opencv_api.h). Either way the corners are refined to each
+// saddle's point of symmetry.
 enum class DetectionEffort { kQuick, kThorough };
 
 // Detects the mirror board, masks it out, then detects the transducer
@@ -30,7 +32,7 @@ RawMirrorView DetectMirrorView(const ImageU8& image, const ChessboardGrid& mirro
                                DetectionEffort effort = DetectionEffort::kQuick);
 
 // One board's corners in detector order: OpenCV's quick classic detector
-// (with kThorough, the exhaustive FindChessboardCorners when that fails),
+// (with kThorough, FindChessboardCorners (findChessboardCornersSB) when that fails),
 // refined to each saddle's point of symmetry (RefineChessboardSaddles).
 std::optional<std::vector<Eigen::Vector2d>> FindBoardCorners(const ImageU8& image, int cols,
                                                              int rows, DetectionEffort effort);
