@@ -114,6 +114,16 @@ Json ProvenanceToJson(const Provenance& p) {
           {"command_line", p.command_line}};
 }
 
+// The free-form parts of a document are copied (recursively) into its JSON:
+// hold them to the reader's limits first, so that no in-memory value the
+// reader would refuse can overflow the stack on the way.
+void CheckFreeFormLimits(const CalibrationDocument& doc, const std::string& source) {
+  CheckJsonLimits(doc.results, source, "/results");
+  for (std::size_t i = 0; i < doc.residuals.size(); ++i) {
+    CheckJsonLimits(doc.residuals[i].extra, source, "/residuals/" + std::to_string(i));
+  }
+}
+
 template <typename T, typename F>
 Json ArrayToJson(const std::vector<T>& items, F&& convert) {
   Json out = Json::array();
@@ -156,6 +166,9 @@ void CheckCovariance(const JsonNode& node, const Eigen::MatrixXd& c) {
   }
   const Eigen::MatrixXd sym = 0.5 * (c + c.transpose());
   const Eigen::VectorXd eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(sym).eigenvalues();
+  // Entries near the double range overflow in the solver; NaN eigenvalues
+  // would pass the test below.
+  if (!eig.allFinite()) node.Fail("expected a covariance, got entries too large to be one (" + Format(scale) + ")");
   if (eig.minCoeff() < -kPsdTolerance * std::max(eig.cwiseAbs().maxCoeff(), 1e-300)) {
     node.Fail("expected a positive semi-definite covariance, smallest eigenvalue is " +
               Format(eig.minCoeff()));
@@ -380,6 +393,7 @@ const CameraRecord* CalibrationDocument::FindCamera(std::string_view name) const
 }
 
 Json ToJson(const CalibrationDocument& doc) {
+  CheckFreeFormLimits(doc, "<memory>");
   return {{"schema_version", doc.schema_version},
           {"kind", ToString(doc.kind)},
           {"units", {{"length", "mm"}, {"angle", "rad"}}},
@@ -432,6 +446,7 @@ std::string SerializeDocument(const CalibrationDocument& doc) { return FormatJso
 
 WriteResult WriteDocument(const std::filesystem::path& path, const CalibrationDocument& doc,
                           const WriteOptions& options) {
+  CheckFreeFormLimits(doc, path.string());
   const Json json = ToJson(doc);
   FromJson(json, path.string());  // never write a file the reader would reject
   return WriteFileAtomically(path, FormatJson(json, kKeyOrder), options);

@@ -163,15 +163,20 @@ inline constexpr double kRotationTolerance = 1e-6;
 
 // The JSON form of doc. Does not validate; WriteDocument does. Throws
 // std::invalid_argument if ResidualSummary::extra is not an object or uses a
-// reserved member name (the JSON would otherwise be ambiguous).
+// reserved member name (the JSON would otherwise be ambiguous), and
+// DocumentError if results or an extra breaks the reader's limits
+// (CheckJsonLimits: nesting, string length), before copying them.
 nlohmann::json ToJson(const CalibrationDocument& doc);
 
 // Converts and fully validates JSON: the schema_version is checked first (a
-// newer file gets a clear "newer than supported" error), then the published
-// schema, then the checks a schema cannot express: rotations orthonormal
-// with det +1 (kRotationTolerance), last matrix row 0 0 0 1, covariances
-// symmetric PSD, referenced frames listed, names unique, transform names
-// matching their frames, intrinsics count matching the lens model. Throws
+// newer file gets a clear "newer than supported" error), then the reader's
+// limits (CheckJsonLimits: nesting depth, string length; at most 256 bytes
+// for a name the schema matches against a pattern) before anything
+// recursive runs, then the published schema, then the checks a schema
+// cannot express: rotations orthonormal with det +1 (kRotationTolerance),
+// last matrix row 0 0 0 1, covariances symmetric PSD, referenced frames
+// listed, names unique, transform names matching their frames, intrinsics
+// count matching the lens model. Throws
 // DocumentError naming source, the JSON Pointer and the expectation.
 CalibrationDocument FromJson(const nlohmann::json& json, const std::string& source = "<memory>");
 

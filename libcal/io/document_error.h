@@ -10,10 +10,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstddef>
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace calbench {
 
@@ -39,16 +43,52 @@ class DocumentError : public std::runtime_error {
 std::string EscapePointerToken(std::string_view token);
 
 // A short rendering of a value for error messages ("x" quoted, long arrays
-// and objects elided), so a message stays one readable line.
+// and objects elided), so a message stays one readable line. Looks at no
+// more of the value than it shows, so it is cheap and safe on any value.
 std::string DescribeValue(const nlohmann::json& value);
 
-// Reads and parses a JSON file. Throws DocumentError naming the file for an
-// unreadable file and for malformed JSON (truncated, corrupt, trailing
-// garbage), with the byte offset nlohmann reports.
+// The limits every JSON file calbench reads is held to. No calbench file
+// comes near them (the deepest nests 6 levels, the longest string is ~500
+// bytes, a splined lens's covariance is ~35 MB); they keep a corrupt or
+// hostile file from exhausting the stack of the code that walks values
+// recursively (copies, dump, schema validation, std::regex for "pattern")
+// or the memory.
+inline constexpr int kMaxJsonDepth = 64;                      // nested arrays/objects
+inline constexpr std::size_t kMaxJsonStringBytes = 4096;      // any string or member name
+inline constexpr std::uintmax_t kMaxJsonFileBytes = 128u << 20;  // 128 MiB
+
+// Reads and parses a JSON file: the one way calbench reads JSON files.
+// Throws DocumentError naming the file for an unreadable file, a file over
+// kMaxJsonFileBytes and for malformed JSON (truncated, corrupt, trailing
+// garbage, a number beyond a double such as 1e309, a duplicate member),
+// with the line and column, the JSON Pointer reached so far and what to do.
+// Nesting beyond kMaxJsonDepth and strings beyond kMaxJsonStringBytes are
+// refused while parsing, before any value is built.
 nlohmann::json ReadJsonFile(const std::string& path);
 
-// Parses JSON text; source names it in errors (a path, or "<memory>").
+// Parses JSON text like ReadJsonFile; source names it in errors (a path, or
+// "<memory>").
 nlohmann::json ParseJsonText(std::string_view text, const std::string& source);
+
+// The JSON Pointer of a path of member names / array indices (unescaped).
+std::string ToJsonPointer(const std::vector<std::string>& path);
+
+// Calls visit(path, v) for value and every value inside it, parents first,
+// without recursion (safe on any depth); path holds the member names and
+// array indices (unescaped) that lead from value to v. The children of v
+// are visited only if visit returns true.
+using JsonVisitor =
+    std::function<bool(const std::vector<std::string>& path, const nlohmann::json& v)>;
+void ForEachJsonValue(const nlohmann::json& value, const JsonVisitor& visit);
+
+// Throws DocumentError (source, the JSON Pointer) at the first place where
+// value, walked without recursion, breaks kMaxJsonDepth or
+// kMaxJsonStringBytes. Parsed values meet them already; this is for values
+// built in memory before they reach recursive code (copies, schema
+// validation). pointer is where value will sit in its file ("" for the
+// root): it prefixes the error's pointer and counts towards the depth.
+void CheckJsonLimits(const nlohmann::json& value, const std::string& source,
+                     const std::string& pointer = "");
 
 // A read-only view of one JSON value that knows where it is (file and JSON
 // Pointer), so every accessor can throw a precise DocumentError. It does not
@@ -85,6 +125,13 @@ class JsonNode {
   double NonNegativeNumber() const;
   long long Integer() const;      // a JSON integer (1.0 is not accepted)
   int PositiveInt() const;        // 1 .. INT_MAX
+  // A number in [lo, hi]; what names the quantity with its unit, e.g.
+  // "a square size in mm": "expected a square size in mm, 0.1 .. 1000, got
+  // number 9.2e+18". For physical quantities, so that a typo or a unit slip
+  // is refused where it is written rather than found later in a solver.
+  double NumberIn(double lo, double hi, const std::string& what) const;
+  // An integer in [lo, hi], likewise.
+  int IntIn(int lo, int hi, const std::string& what) const;
 
   // Throws DocumentError at this node: "<file>: <pointer>: <detail>".
   [[noreturn]] void Fail(const std::string& detail) const;

@@ -51,16 +51,45 @@ void RequireKind(const JsonNode& root, std::string_view expected) {
   if (Kind(root) != expected) root.At("kind").FailExpected("\"" + std::string(expected) + "\"");
 }
 
-std::optional<double> OptionalNonNegative(const JsonNode& root, std::string_view key) {
-  if (auto node = root.Find(key)) return node->NonNegativeNumber();
+// Plausible ranges of every physical number in a fixture (see fixtures.h).
+// Wide enough for any real target or mirror, narrow enough that a typo, a
+// unit slip (m for mm) or a corrupt value is refused here, by file and JSON
+// Pointer, instead of failing later and obscurely in a solver.
+struct Range {
+  double lo, hi;
+  const char* what;
+};
+constexpr Range kSquareSize = {0.1, 1000, "a square size in mm"};
+constexpr Range kTagSize = {0.1, 1000, "a tag size in mm"};
+constexpr Range kTagSpacing = {0, 10, "a tag spacing (gap / tag size)"};
+constexpr Range kMargin = {0, 1000, "a margin in mm"};
+constexpr Range kTargetThickness = {0, 100, "a target thickness in mm"};
+constexpr Range kGlassThickness = {0.1, 20, "a mirror glass thickness in mm"};
+// Optical glasses are 1.4 .. 2.0; outside that it is a typo or a unit slip.
+constexpr Range kRefractiveIndex = {1.3, 2.5, "a refractive index of glass"};
+constexpr Range kBoardThickness = {0, 20, "a board + adhesive thickness in mm"};
+constexpr int kMaxInnerCorners = 200;  // per side of a chessboard
+constexpr int kMaxTags = 100;          // per side of an aprilgrid
+
+double Read(const JsonNode& node, const Range& range) { return node.NumberIn(range.lo, range.hi, range.what); }
+
+std::optional<double> ReadOptional(const JsonNode& root, std::string_view key, const Range& range) {
+  if (auto node = root.Find(key)) return Read(*node, range);
   return std::nullopt;
 }
 
-// A {"cols": c, "rows": r} pair of positive integers.
-std::array<int, 2> ReadColsRows(const JsonNode& node) {
+// The AprilTag families of libapriltag and how many codes each has, so
+// that a grid's tag ids can be checked against its family.
+constexpr std::array<std::pair<std::string_view, int>, 8> kTagFamilies = {{
+    {"tag16h5", 30}, {"tag25h9", 35}, {"tag36h11", 587}, {"tagCircle21h7", 38},
+    {"tagCircle49h12", 65535}, {"tagCustom48h12", 42211}, {"tagStandard41h12", 2115},
+    {"tagStandard52h13", 48714}}};
+
+// A {"cols": c, "rows": r} pair of integers in [lo, hi].
+std::array<int, 2> ReadColsRows(const JsonNode& node, int lo, int hi, const std::string& what) {
   node.RequireObject();
   if (node.value().size() != 2) node.FailExpected("exactly {\"cols\": <int>, \"rows\": <int>}");
-  return {node.At("cols").PositiveInt(), node.At("rows").PositiveInt()};
+  return {node.At("cols").IntIn(lo, hi, what), node.At("rows").IntIn(lo, hi, what)};
 }
 
 Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
@@ -72,21 +101,21 @@ Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
   Chessboard b;
   b.id = root.At("id").String();
   b.description = root.At("description").String();
-  const auto [cols, rows] = ReadColsRows(root.At("inner_corners"));
   // A detector needs at least a 2 x 2 grid of inner corners.
-  if (cols < 2) root.At("inner_corners").At("cols").FailExpected("at least 2 inner corners");
-  if (rows < 2) root.At("inner_corners").At("rows").FailExpected("at least 2 inner corners");
+  const auto [cols, rows] =
+      ReadColsRows(root.At("inner_corners"), 2, kMaxInnerCorners, "a count of inner corners");
   b.inner_cols = cols;
   b.inner_rows = rows;
   // "squares" is redundant on purpose: the file then states both counts and
   // nobody has to remember which one "10x7" meant. They must agree.
   const JsonNode squares = root.At("squares");
-  const auto [square_cols, square_rows] = ReadColsRows(squares);
+  const auto [square_cols, square_rows] =
+      ReadColsRows(squares, 3, kMaxInnerCorners + 1, "a count of squares");
   if (square_cols != cols + 1) squares.At("cols").FailExpected(std::to_string(cols + 1) + " (inner corners + 1)");
   if (square_rows != rows + 1) squares.At("rows").FailExpected(std::to_string(rows + 1) + " (inner corners + 1)");
-  b.square_size = root.At("square_size").PositiveNumber();
-  b.margin = OptionalNonNegative(root, "margin");
-  b.thickness = OptionalNonNegative(root, "thickness");
+  b.square_size = Read(root.At("square_size"), kSquareSize);
+  b.margin = ReadOptional(root, "margin", kMargin);
+  b.thickness = ReadOptional(root, "thickness", kTargetThickness);
   b.symmetric = root.At("symmetric").Bool();
   const int order = ChessboardSymmetryOrder(square_cols, square_rows);
   if (b.symmetric != (order > 1)) {
@@ -105,16 +134,30 @@ AprilGrid AprilGridFrom(const JsonNode& root, const fs::path& file) {
   AprilGrid g;
   g.id = root.At("id").String();
   g.description = root.At("description").String();
-  g.tag_cols = root.At("tag_cols").PositiveInt();
-  g.tag_rows = root.At("tag_rows").PositiveInt();
-  g.tag_size = root.At("tag_size").PositiveNumber();
-  g.tag_spacing = root.At("tag_spacing").NonNegativeNumber();
-  g.family = root.At("family").NonEmptyString();
-  const long long first = root.At("first_tag_id").Integer();
-  if (first < 0 || first > (1 << 20)) root.At("first_tag_id").FailExpected("a tag id >= 0");
-  g.first_tag_id = int(first);
-  g.margin = OptionalNonNegative(root, "margin");
-  g.thickness = OptionalNonNegative(root, "thickness");
+  g.tag_cols = root.At("tag_cols").IntIn(1, kMaxTags, "a count of tags");
+  g.tag_rows = root.At("tag_rows").IntIn(1, kMaxTags, "a count of tags");
+  g.tag_size = Read(root.At("tag_size"), kTagSize);
+  g.tag_spacing = Read(root.At("tag_spacing"), kTagSpacing);
+  const JsonNode family = root.At("family");
+  g.family = family.NonEmptyString();
+  const auto known = std::find_if(kTagFamilies.begin(), kTagFamilies.end(),
+                                  [&](const auto& f) { return f.first == g.family; });
+  if (known == kTagFamilies.end()) {
+    std::string names;
+    for (const auto& [name, size] : kTagFamilies) names += (names.empty() ? "" : ", ") + std::string(name);
+    family.FailExpected("an AprilTag family (" + names + ")");
+  }
+  // Every tag id of the grid must be a code of the family.
+  const int max_first = known->second - g.num_tags();
+  if (max_first < 0) {
+    root.At("tag_cols").Fail("a grid of " + std::to_string(g.num_tags()) + " tags needs more codes than " +
+                             g.family + " has (" + std::to_string(known->second) + ")");
+  }
+  g.first_tag_id = root.At("first_tag_id").IntIn(0, max_first, "a tag id such that all " +
+                                                                   std::to_string(g.num_tags()) +
+                                                                   " ids are " + g.family + " codes");
+  g.margin = ReadOptional(root, "margin", kMargin);
+  g.thickness = ReadOptional(root, "thickness", kTargetThickness);
   return g;
 }
 
@@ -130,13 +173,8 @@ MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
   m.description = root.At("description").String();
   if (kind == "back-silvered") {
     m.kind = MirrorKind::kBackSilvered;
-    m.glass_thickness = root.At("glass_thickness").PositiveNumber();
-    const JsonNode n = root.At("refractive_index");
-    m.refractive_index = n.Number();
-    // Optical glasses are 1.4 .. 2.0; outside that it is a typo or a unit slip.
-    if (!(*m.refractive_index >= 1.3 && *m.refractive_index <= 2.5)) {
-      n.FailExpected("a refractive index of glass (1.3 .. 2.5)");
-    }
+    m.glass_thickness = Read(root.At("glass_thickness"), kGlassThickness);
+    m.refractive_index = Read(root.At("refractive_index"), kRefractiveIndex);
   } else {
     m.kind = MirrorKind::kFirstSurface;
     for (const char* key : {"glass_thickness", "refractive_index"}) {
@@ -146,7 +184,7 @@ MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
       }
     }
   }
-  m.board_thickness = root.At("board_thickness").NonNegativeNumber();
+  m.board_thickness = Read(root.At("board_thickness"), kBoardThickness);
   m.board_id = root.At("board_id").NonEmptyString();
   return m;
 }
@@ -171,18 +209,20 @@ AprilGrid LoadAprilGrid(const fs::path& file) {
   return AprilGridFrom(JsonNode(json, file.string()), file);
 }
 
-MirrorFixture LoadMirror(const fs::path& file) {
-  const Json json = ReadJsonFile(file.string());
-  return MirrorFrom(JsonNode(json, file.string()), file);
-}
+MirrorFixture LoadMirror(const fs::path& file) { return ParseMirror(ReadJsonFile(file.string()), file); }
 
-Target LoadTarget(const fs::path& file) {
-  const Json json = ReadJsonFile(file.string());
+Target LoadTarget(const fs::path& file) { return ParseTarget(ReadJsonFile(file.string()), file); }
+
+Target ParseTarget(const Json& json, const fs::path& file) {
   const JsonNode root(json, file.string());
   const std::string kind = Kind(root);
   if (kind == "chessboard") return ChessboardFrom(root, file);
   if (kind == "aprilgrid") return AprilGridFrom(root, file);
   root.At("kind").FailExpected("a target kind, \"chessboard\" or \"aprilgrid\"");
+}
+
+MirrorFixture ParseMirror(const Json& json, const fs::path& file) {
+  return MirrorFrom(JsonNode(json, file.string()), file);
 }
 
 fs::path ResolveFixture(const fs::path& fixtures_root, std::string_view id) {

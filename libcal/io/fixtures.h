@@ -24,6 +24,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <optional>
@@ -98,12 +99,29 @@ struct TargetPoint {
 
 // Loaders. Each throws DocumentError (file, JSON Pointer, expectation) for an
 // unreadable, malformed or inconsistent file, including a "kind" of the
-// wrong type (LoadChessboard on an aprilgrid).
+// wrong type (LoadChessboard on an aprilgrid), and for a number outside its
+// plausible range (a typo, a unit slip or a corrupt file; the ranges are
+// wide enough for any real target or mirror):
+//   inner_corners cols, rows    2 .. 200      squares  inner corners + 1
+//   square_size, tag_size       0.1 .. 1000 mm
+//   margin                      0 .. 1000 mm   target thickness  0 .. 100 mm
+//   tag_cols, tag_rows          1 .. 100       tag_spacing  0 .. 10 (gap / tag_size)
+//   family, first_tag_id        a libapriltag family; every tag id one of its codes
+//   glass_thickness             0.1 .. 20 mm   refractive_index  1.3 .. 2.5
+//   board_thickness             0 .. 20 mm
+// Files are read with ReadJsonFile (document_error.h): its depth, string
+// and size limits hold.
 Chessboard LoadChessboard(const std::filesystem::path& file);
 AprilGrid LoadAprilGrid(const std::filesystem::path& file);
 MirrorFixture LoadMirror(const std::filesystem::path& file);
 // Any target ("kind" chessboard or aprilgrid).
 Target LoadTarget(const std::filesystem::path& file);
+
+// LoadTarget / LoadMirror of JSON already read (ParseJsonText) from file,
+// whose stem the "id" must equal. For callers that hold the text (tests,
+// the fuzz targets in tests/fuzz).
+Target ParseTarget(const nlohmann::json& json, const std::filesystem::path& file);
+MirrorFixture ParseMirror(const nlohmann::json& json, const std::filesystem::path& file);
 
 // The file of fixture id under fixtures_root (the installed
 // share/calbench/fixtures or the source tree's fixtures/): looks in

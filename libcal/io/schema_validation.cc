@@ -6,6 +6,7 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 
+#include <algorithm>
 #include <vector>
 
 #include "libcal/io/document_error.h"
@@ -24,12 +25,6 @@ std::vector<std::string> ContextTokens(const std::vector<std::string>& context) 
     }
   }
   return tokens;
-}
-
-std::string ToPointer(const std::vector<std::string>& tokens) {
-  std::string pointer;
-  for (const std::string& t : tokens) pointer += "/" + EscapePointerToken(t);
-  return pointer;
 }
 
 // Follows local "$ref": "#/definitions/..." links (the only kind we publish).
@@ -88,6 +83,7 @@ std::string Expectation(const Json& schema) {
   AppendConstraint(schema, "enum", "one of ", &parts);
   AppendConstraint(schema, "type", "type ", &parts);
   AppendConstraint(schema, "pattern", "matching ", &parts);
+  AppendConstraint(schema, "maxLength", "maxLength ", &parts);
   AppendConstraint(schema, "minimum", ">= ", &parts);
   AppendConstraint(schema, "maximum", "<= ", &parts);
   AppendConstraint(schema, "minItems", "minItems ", &parts);
@@ -115,7 +111,7 @@ std::string Detail(const valijson::ValidationResults::Error& error,
     const std::string expected = Expectation(*sub);
     if (!expected.empty()) detail += "; expected " + expected;
   }
-  const Json::json_pointer pointer(ToPointer(tokens));
+  const Json::json_pointer pointer(ToJsonPointer(tokens));
   if (!document.contains(pointer)) return detail;
   const Json& value = document.at(pointer);
   // An object's dump is noise; the missing or unexpected member is named
@@ -128,9 +124,40 @@ std::string Detail(const valijson::ValidationResults::Error& error,
   return detail;
 }
 
+// std::regex, which valijson uses for "pattern", recurses once per
+// character: ~50,000 characters overflow an 8 MiB stack, ~5,000 under
+// AddressSanitizer. So a string governed by a pattern is held to the
+// schema's maxLength for it, and never more than kMaxPatternInputBytes,
+// before valijson runs.
+constexpr std::size_t kMaxPatternInputBytes = 256;
+
+void CheckPatternInputLengths(const Json& document, const Json& schema, const std::string& source) {
+  ForEachJsonValue(document, [&](const std::vector<std::string>& path, const Json& v) {
+    if (!v.is_string()) return true;
+    const Json* sub = SchemaAt(schema, path);
+    if (!sub || !sub->is_object() || !sub->contains("pattern")) return true;
+    std::size_t limit = kMaxPatternInputBytes;
+    if (auto max = sub->find("maxLength"); max != sub->end() && max->is_number_unsigned()) {
+      limit = std::min(limit, max->get<std::size_t>());
+    }
+    const std::size_t size = v.get_ref<const std::string&>().size();
+    if (size > limit) {
+      throw DocumentError(source, ToJsonPointer(path),
+                          "a string of " + std::to_string(size) + " bytes; expected at most " +
+                              std::to_string(limit) + " (" + Expectation(*sub) + ")");
+    }
+    return true;
+  });
+}
+
 }  // namespace
 
 void ValidateAgainstSchema(const Json& document, const Json& schema, const std::string& source) {
+  // valijson recurses per nesting level and per pattern-checked character
+  // (see CheckPatternInputLengths); a document built in memory has not been
+  // through the parser's limits, so all are checked here, before it runs.
+  CheckJsonLimits(document, source);
+  CheckPatternInputLengths(document, schema, source);
   valijson::Schema compiled;
   valijson::SchemaParser parser(valijson::SchemaParser::kDraft7);
   const valijson::adapters::NlohmannJsonAdapter schema_adapter(schema);
@@ -148,7 +175,7 @@ void ValidateAgainstSchema(const Json& document, const Json& schema, const std::
     if (!best || error.context.size() > best->context.size()) best = &error;
   }
   const std::vector<std::string> tokens = ContextTokens(best->context);
-  throw DocumentError(source, ToPointer(tokens), Detail(*best, tokens, document, schema));
+  throw DocumentError(source, ToJsonPointer(tokens), Detail(*best, tokens, document, schema));
 }
 
 void ValidateCalibrationDocumentSchema(const Json& document, const std::string& source) {

@@ -16,7 +16,9 @@ std::string_view CalibrationDocumentSchemaText();
 // DocumentError for the most specific violation found: file = source, the
 // JSON Pointer of the offending value, and a detail that says what the
 // schema expects there (its const/enum/type/range and description) and what
-// was found. Throws std::runtime_error if schema itself is not a valid schema.
+// was found. document is first held to CheckJsonLimits (document_error.h),
+// so that no value reaches valijson's recursion or std::regex that could
+// overflow the stack. Throws std::runtime_error if schema itself is not a valid schema.
 void ValidateAgainstSchema(const nlohmann::json& document, const nlohmann::json& schema,
                            const std::string& source);
 

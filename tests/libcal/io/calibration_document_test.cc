@@ -484,5 +484,106 @@ TEST(CalibrationDocument, WriteDocumentRefusesExistingAndBacksUpWithForce) {
   EXPECT_EQ(ReadDocument(dir / "cal.json").provenance.operator_name, "someone.else");
 }
 
+// ---- Hostile files (issue 9, section 5) -------------------------------------
+
+// ParseDocument's DocumentError for text, which must name source.
+DocumentError ParseErrorFor(const std::string& text, const std::string& source = "hostile.json") {
+  try {
+    ParseDocument(text, source);
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.file(), source);
+    return e;
+  }
+  ADD_FAILURE() << "hostile document was accepted";
+  return DocumentError("", "", "");
+}
+
+// The sample document's text with the JSON value at pointer replaced by raw
+// text (which need not be valid JSON).
+std::string SampleTextWith(const std::string& pointer, const std::string& raw) {
+  Json json = ToJson(SampleDocument());
+  json[Json::json_pointer(pointer)] = "@@RAW@@";
+  std::string text = json.dump(1);
+  return text.replace(text.find("\"@@RAW@@\""), 9, raw);
+}
+
+// Nested ~100,000 deep under /results, the recursive copy of the results
+// (and before it the recursive schema validation) overflowed the stack.
+TEST(CalibrationDocument, DeepNestingUnderResultsIsRefusedWhileParsing) {
+  const DocumentError e =
+      ParseErrorFor(SampleTextWith("/results/deep", std::string(100000, '[') + std::string(100000, ']')));
+  EXPECT_THAT(e.pointer(), ::testing::StartsWith("/results/deep/0/0/0"));
+  EXPECT_EQ(std::count(e.pointer().begin(), e.pointer().end(), '/'), 64);
+  EXPECT_THAT(e.detail(), HasSubstr("nested deeper than 64 arrays/objects"));
+}
+
+// std::regex (the schema's "pattern") recursed once per character of a
+// 50,000-character frame name.
+TEST(CalibrationDocument, LongFrameNameIsRefusedBeforeThePatternRuns) {
+  const DocumentError e = ParseErrorFor(SampleTextWith("/frames/0/name", "\"" + std::string(50000, 'a') + "\""));
+  EXPECT_EQ(e.pointer(), "/frames/0/name");
+  EXPECT_THAT(e.detail(), HasSubstr("a string of 50000 bytes, longer than the 4096 allowed"));
+  // Below the parser's limit, a name is still held to the schema's 256 bytes.
+  const DocumentError name = ParseErrorFor(SampleTextWith("/frames/0/name", "\"" + std::string(3000, 'a') + "\""));
+  EXPECT_EQ(name.pointer(), "/frames/0/name");
+  EXPECT_THAT(name.detail(), HasSubstr("a string of 3000 bytes; expected at most 256"));
+  const DocumentError lens = ParseErrorFor(
+      SampleTextWith("/cameras/0/lensmodel", "\"LENSMODEL_" + std::string(4000, 'A') + "\""));
+  EXPECT_EQ(lens.pointer(), "/cameras/0/lensmodel");
+  const DocumentError time = ParseErrorFor(
+      SampleTextWith("/provenance/utc_time", "\"2026-12-13T02:47:10." + std::string(4000, '0') + "Z\""));
+  EXPECT_THAT(time.detail(), HasSubstr("expected at most 64"));
+}
+
+// The same limits hold for a document built in memory: WriteDocument
+// refuses it, naming the path, and writes nothing.
+TEST(CalibrationDocument, WriteDocumentRefusesValuesBeyondTheLimitsWithoutCrashing) {
+  TempDir dir;
+  CalibrationDocument doc = SampleDocument();
+  doc.frames[0].name = std::string(50000, 'a');
+  try {
+    WriteDocument(dir / "cal.json", doc);
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.file(), (dir / "cal.json").string());
+    EXPECT_EQ(e.pointer(), "/frames/0/name");
+  }
+  doc = SampleDocument();
+  Json deep = 1;
+  for (int i = 0; i < 100000; ++i) {  // moved, not copied: no recursion here
+    Json wrapper = Json::array();
+    wrapper.push_back(std::move(deep));
+    deep = std::move(wrapper);
+  }
+  doc.results["deep"] = std::move(deep);
+  try {
+    WriteDocument(dir / "cal.json", doc);
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.file(), (dir / "cal.json").string());
+    EXPECT_THAT(e.pointer(), ::testing::StartsWith("/results/deep/0/0"));
+    EXPECT_THAT(e.detail(), HasSubstr("nested deeper than 64"));
+  }
+  EXPECT_THROW(SerializeDocument(doc), DocumentError);
+  EXPECT_TRUE(dir.List().empty());
+}
+
+TEST(CalibrationDocument, NumberBeyondADoubleNamesFileLineAndPointer) {
+  const DocumentError e = ParseErrorFor(SampleTextWith("/cameras/0/rms_px", "1e309"), "cam.json");
+  EXPECT_EQ(e.pointer(), "/cameras/0/rms_px");
+  EXPECT_THAT(e.what(), ::testing::MatchesRegex(
+                            "cam\\.json: /cameras/0/rms_px: line [0-9]+, column [0-9]+: the number 1e309 is "
+                            "beyond the range of a double.*"));
+}
+
+TEST(CalibrationDocument, CovarianceTooLargeToCheckIsRefused) {
+  const DocumentError e = ErrorFor([](Json& j) {
+    for (auto& row : j["transforms"][0]["covariance"]["matrix"]) {
+      for (auto& x : row) x = 1.7e308;
+    }
+  });
+  EXPECT_EQ(e.pointer(), "/transforms/0/covariance/matrix");
+}
+
 }  // namespace
 }  // namespace calbench

@@ -100,12 +100,129 @@ TEST(DocumentError, ReadJsonFileNamesFileOnEveryFailure) {
   const DocumentError cut = Catch([&] { ReadJsonFile((dir / "cut.json").string()); });
   EXPECT_EQ(cut.file(), (dir / "cut.json").string());
   EXPECT_THAT(cut.detail(), HasSubstr("ends prematurely after 11 bytes"));
+  EXPECT_THAT(cut.detail(), HasSubstr("restore it"));  // what to do
   WriteFile(dir / "junk.json", R"({"a": 1} trailing)");
   EXPECT_THAT(Catch([&] { ReadJsonFile((dir / "junk.json").string()); }).detail(),
-              HasSubstr("error at byte 12 of 17"));
+              HasSubstr("line 1, column 12 (error at byte 12 of 17)"));
   EXPECT_THAT(Catch([&] { ReadJsonFile(dir.path().string()); }).detail(), HasSubstr("directory"));
   WriteFile(dir / "good.json", R"({"a": 1})");
   EXPECT_EQ(ReadJsonFile((dir / "good.json").string())["a"], 1);
+}
+
+// ---- Hostile files (issue 9, section 5) -------------------------------------
+
+Json DeepArray(int depth) {
+  Json v = 1;
+  for (int i = 0; i < depth; ++i) {  // moved, not copied: no recursion
+    Json wrapper = Json::array();
+    wrapper.push_back(std::move(v));
+    v = std::move(wrapper);
+  }
+  return v;
+}
+
+// DescribeValue dumped the whole value recursively, so the error message for
+// a ~100,000-deep value overflowed the stack.
+TEST(DocumentError, DescribeValueIsShortAndSafeOnAnyDepth) {
+  const Json deep = DeepArray(100000);
+  const std::string text = DescribeValue(deep);
+  EXPECT_EQ(text, "array [[[[...]]]]");
+  EXPECT_EQ(DescribeValue(Json::parse(R"({"a": [1, 2]})")), "object {\"a\":[1,2]}");
+  const JsonNode node(deep, "deep.json");
+  EXPECT_EQ(Catch([&] { node.Number(); }).detail(), "expected a number, got array [[[[...]]]]");
+}
+
+TEST(DocumentError, ParserRefusesDeepNestingNamingTheSourceAndPointer) {
+  const std::string text = "{\"a\": [" + std::string(100000, '[') + std::string(100000, ']') + "]}";
+  const DocumentError e = Catch([&] { ParseJsonText(text, "deep.json"); });
+  EXPECT_EQ(e.file(), "deep.json");
+  std::string pointer = "/a";
+  for (int i = 0; i < 63; ++i) pointer += "/0";
+  EXPECT_EQ(e.pointer(), pointer);
+  EXPECT_THAT(e.detail(), HasSubstr("nested deeper than 64 arrays/objects"));
+  // 64 levels are fine.
+  const std::string ok = std::string(64, '[') + std::string(64, ']');
+  EXPECT_NO_THROW(ParseJsonText(ok, "ok.json"));
+  EXPECT_THROW(ParseJsonText("[" + ok + "]", "65.json"), DocumentError);
+}
+
+TEST(DocumentError, ParserRefusesLongStringsAndDuplicateMembers) {
+  const DocumentError value = Catch([&] {
+    ParseJsonText("{\"frames\": [\"a\", \"" + std::string(50000, 'x') + "\"]}", "long.json");
+  });
+  EXPECT_EQ(value.pointer(), "/frames/1");
+  EXPECT_EQ(value.detail().find("a string of 50000 bytes, longer than the 4096 allowed"), 0u);
+  const DocumentError key = Catch([&] { ParseJsonText("{\"" + std::string(5000, 'k') + "\": 1}", "key.json"); });
+  EXPECT_THAT(key.detail(), HasSubstr("a member name of 5000 bytes"));
+  const DocumentError twice = Catch([&] { ParseJsonText(R"({"a": {"b": 1, "b": 2}})", "dup.json"); });
+  EXPECT_EQ(twice.pointer(), "/a/b");
+  EXPECT_THAT(twice.detail(), HasSubstr("duplicate member \"b\""));
+  EXPECT_EQ(ParseJsonText(std::string("\"") + std::string(4096, 'x') + "\"", "max.json").size(), 1u);
+}
+
+// 1e309 gave "[json.exception.out_of_range.406] number overflow parsing
+// '1e309'" without the file.
+TEST(DocumentError, NumberBeyondADoubleNamesSourceLinePointerAndWhatToDo) {
+  const DocumentError e = Catch([&] { ParseJsonText("{\n  \"glass\": [1,\n 1e309]}", "mirror.json"); });
+  EXPECT_EQ(e.file(), "mirror.json");
+  EXPECT_EQ(e.pointer(), "/glass/1");
+  EXPECT_EQ(e.detail(), "line 3, column 2: the number 1e309 is beyond the range of a double (+-1.8e308): fix the value");
+  EXPECT_THAT(Catch([&] { ParseJsonText("-1e400", "x.json"); }).detail(), HasSubstr("-1e400"));
+}
+
+TEST(DocumentError, SyntaxErrorsGiveLineAndColumnWithoutNlohmannsPrefix) {
+  const DocumentError e = Catch([&] { ParseJsonText("{\n  \"a\": 1,\n  \"b\": tru\n}", "f.json"); });
+  EXPECT_EQ(e.pointer(), "/b");
+  EXPECT_THAT(e.detail(), HasSubstr("not valid JSON at line 3, column"));
+  EXPECT_THAT(e.detail(), HasSubstr("invalid literal"));
+  EXPECT_THAT(e.detail(), ::testing::Not(HasSubstr("json.exception")));
+  // Bytes that are not UTF-8 in a string.
+  EXPECT_THAT(Catch([&] { ParseJsonText("[\"\xff\"]", "f.json"); }).detail(), HasSubstr("UTF-8"));
+}
+
+TEST(DocumentError, ReadJsonFileRefusesEndlessOrHugeFiles) {
+  const DocumentError e = Catch([&] { ReadJsonFile("/dev/zero"); });
+  EXPECT_EQ(e.file(), "/dev/zero");
+  EXPECT_THAT(e.detail(), HasSubstr("larger than the 128 MiB"));
+}
+
+TEST(DocumentError, CheckJsonLimitsWalksInMemoryValuesWithoutRecursion) {
+  const DocumentError deep = Catch([&] { CheckJsonLimits(DeepArray(100000), "mem", "/results"); });
+  EXPECT_EQ(deep.file(), "mem");
+  EXPECT_EQ(std::count(deep.pointer().begin(), deep.pointer().end(), '/'), 64);
+  EXPECT_THAT(deep.pointer(), ::testing::StartsWith("/results/0/0"));
+  EXPECT_NO_THROW(CheckJsonLimits(DeepArray(64), "mem"));  // as the parser: 64 containers
+  EXPECT_THROW(CheckJsonLimits(DeepArray(65), "mem"), DocumentError);
+  EXPECT_THROW(CheckJsonLimits(DeepArray(63), "mem", "/results/x"), DocumentError);
+  const Json long_string = {{"x", {1, std::string(5000, 'a')}}};
+  EXPECT_EQ(Catch([&] { CheckJsonLimits(long_string, "mem"); }).pointer(), "/x/1");
+  const Json long_key = {{std::string(5000, 'k'), 1}};
+  EXPECT_THAT(Catch([&] { CheckJsonLimits(long_key, "mem"); }).detail(), HasSubstr("member name"));
+}
+
+TEST(DocumentError, ForEachJsonValueGivesPathsParentsFirst) {
+  const Json j = Json::parse(R"({"a": [10, {"b/c": null}], "d": 2})");
+  std::vector<std::string> seen;
+  ForEachJsonValue(j, [&](const std::vector<std::string>& path, const Json& v) {
+    seen.push_back(ToJsonPointer(path) + "=" + v.type_name());
+    return !(v.is_object() && path.size() == 2);  // do not enter /a/1
+  });
+  EXPECT_EQ(seen, (std::vector<std::string>{"=object", "/a=array", "/a/0=number", "/a/1=object", "/d=number"}));
+}
+
+TEST(DocumentError, NumberInAndIntInStateTheRange) {
+  const Json j = Json::parse(R"({"t": 9.2e18, "s": "2", "n": 300, "f": 1.5})");
+  const JsonNode root(j, "m.json");
+  EXPECT_EQ(Catch([&] { root.At("t").NumberIn(0.1, 20, "a thickness in mm"); }).detail(),
+            "expected a thickness in mm, 0.1 .. 20.0, got number 9.2e+18");
+  EXPECT_EQ(Catch([&] { root.At("s").NumberIn(0.1, 20, "a thickness in mm"); }).detail(),
+            "expected a number (a thickness in mm, 0.1 .. 20.0), got string \"2\"");
+  EXPECT_EQ(Catch([&] { root.At("n").IntIn(2, 200, "a count"); }).detail(),
+            "expected a count, 2 .. 200, got integer 300");
+  EXPECT_EQ(Catch([&] { root.At("f").IntIn(2, 200, "a count"); }).detail(),
+            "expected an integer (a count, 2 .. 200), got number 1.5");
+  EXPECT_EQ(root.At("f").NumberIn(1, 2, "x"), 1.5);
+  EXPECT_EQ(root.At("n").IntIn(2, 300, "x"), 300);
 }
 
 }  // namespace

@@ -207,7 +207,7 @@ TEST_F(BrokenFixture, WrongTypeNamesFileAndPath) {
 TEST_F(BrokenFixture, NestedWrongValue) {
   const DocumentError e = LoadEdited("chessboard-10x7-30mm", [](Json& j) { j["inner_corners"]["rows"] = 0; });
   EXPECT_EQ(e.pointer(), "/inner_corners/rows");
-  EXPECT_THAT(e.detail(), HasSubstr("positive integer"));
+  EXPECT_THAT(e.detail(), HasSubstr("expected a count of inner corners, 2 .. 200, got integer 0"));
 }
 
 TEST_F(BrokenFixture, MissingMember) {
@@ -279,6 +279,145 @@ TEST_F(BrokenFixture, CorruptFileNamesTheFile) {
     EXPECT_THAT(e.what(), HasSubstr(file.string()));
     EXPECT_THAT(e.detail(), HasSubstr("not valid JSON"));
   }
+}
+
+// ---- Hostile files (issue 9, section 5) ----------------------------------------
+
+// Every physical number has a plausible range; a value outside it (a typo,
+// a unit slip, a corrupt file) is refused where it is written. 9.2e18 mm of
+// glass once reached Ceres and crashed the covariance step.
+TEST_F(BrokenFixture, PhysicalNumbersOutOfRangeAreRefusedByName) {
+  struct Case {
+    std::string id, pointer;
+    std::function<void(Json&)> edit;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {"mirror-back-silvered-2mm", "/glass_thickness", [](Json& j) { j["glass_thickness"] = 9.2e18; },
+       "expected a mirror glass thickness in mm, 0.1 .. 20.0, got number 9.2e+18"},
+      {"mirror-back-silvered-2mm", "/board_thickness", [](Json& j) { j["board_thickness"] = 9.2e18; },
+       "board + adhesive thickness in mm"},
+      {"mirror-first-surface", "/board_thickness", [](Json& j) { j["board_thickness"] = -0.5; },
+       "0.0 .. 20.0"},
+      {"mirror-back-silvered-2mm", "/refractive_index", [](Json& j) { j["refractive_index"] = 152; },
+       "refractive index of glass, 1.3 .. 2.5"},
+      {"chessboard-10x7-30mm", "/square_size", [](Json& j) { j["square_size"] = 30000; },
+       "square size in mm, 0.1 .. 1000.0"},
+      {"chessboard-10x7-30mm", "/thickness", [](Json& j) { j["thickness"] = 1e300; }, "target thickness"},
+      {"chessboard-10x7-30mm", "/margin", [](Json& j) { j["margin"] = 5e6; }, "margin in mm"},
+      {"chessboard-10x7-30mm", "/inner_corners/cols",
+       [](Json& j) {
+         j["inner_corners"]["cols"] = 100000;
+         j["squares"]["cols"] = 100001;
+       },
+       "count of inner corners, 2 .. 200"},
+      {"aprilgrid-6x6-tag36h11", "/tag_size", [](Json& j) { j["tag_size"] = 1e-9; }, "tag size in mm"},
+      {"aprilgrid-6x6-tag36h11", "/tag_spacing", [](Json& j) { j["tag_spacing"] = 300; }, "tag spacing"},
+      {"aprilgrid-6x6-tag36h11", "/tag_rows", [](Json& j) { j["tag_rows"] = 2000000000; }, "count of tags"},
+      // tag36h11 has 587 codes: a 6x6 grid can start at id 551 at most.
+      {"aprilgrid-6x6-tag36h11", "/first_tag_id", [](Json& j) { j["first_tag_id"] = 552; },
+       "0 .. 551"},
+      {"aprilgrid-6x6-tag36h11", "/family", [](Json& j) { j["family"] = "tag99h99"; }, "AprilTag family"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.id + c.pointer);
+    const DocumentError e = LoadEdited(c.id, c.edit);
+    EXPECT_EQ(e.pointer(), c.pointer);
+    EXPECT_THAT(e.detail(), HasSubstr(c.expected));
+  }
+}
+
+class HostileFixtureText : public ::testing::Test {
+ protected:
+  // Writes text as fixtures/<folder>/<id>.json and returns the
+  // DocumentError loading it must raise, checking that it names the file.
+  DocumentError Load(const std::string& folder, const std::string& id, const std::string& text) {
+    fs::create_directories(dir_.path() / folder);
+    const fs::path file = dir_.path() / folder / (id + ".json");
+    WriteFile(file, text);
+    try {
+      if (folder == "mirrors") {
+        LoadMirror(file);
+      } else {
+        LoadTarget(file);
+      }
+    } catch (const DocumentError& e) {
+      EXPECT_EQ(e.file(), file.string());
+      EXPECT_THAT(e.what(), ::testing::StartsWith(file.string() + ": "));
+      return e;
+    }
+    ADD_FAILURE() << "hostile fixture loaded";
+    return DocumentError("", "", "");
+  }
+  // The shipped fixture's text with the value of its line `"member": value,`
+  // replaced by replacement.
+  static std::string Replaced(const std::string& id, const std::string& member, const std::string& replacement) {
+    std::string text = ReadFile(ResolveFixture(kFixtures, id));
+    const std::size_t key = text.find("\"" + member + "\":");
+    EXPECT_NE(key, std::string::npos) << member;
+    const std::size_t start = key + member.size() + 3;
+    std::size_t end = text.find('\n', start);
+    if (text[end - 1] == ',') --end;
+    return text.replace(start, end - start, " " + replacement);
+  }
+  TempDir dir_;
+};
+
+// ~100,000 levels of nesting crashed the error message (DescribeValue
+// dumped the whole value recursively).
+TEST_F(HostileFixtureText, DeepNestingIsRefusedWhileParsing) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const DocumentError e = Load("targets", "chessboard-10x7-30mm", Replaced("chessboard-10x7-30mm", "square_size", deep));
+  EXPECT_THAT(e.detail(), HasSubstr("nested deeper than 64 arrays/objects"));
+  std::string pointer = "/square_size";
+  for (int i = 0; i < 63; ++i) pointer += "/0";
+  EXPECT_EQ(e.pointer(), pointer);
+  // Objects too, and unterminated ones.
+  std::string objects;
+  for (int i = 0; i < 100000; ++i) objects += "{\"a\":";
+  EXPECT_THAT(Load("mirrors", "mirror-first-surface", Replaced("mirror-first-surface", "notes", objects)).detail(),
+              HasSubstr("nested deeper than 64"));
+}
+
+TEST_F(HostileFixtureText, NumberBeyondADoubleNamesFileLineAndColumn) {
+  const std::string text = Replaced("mirror-back-silvered-2mm", "glass_thickness", "1e309");
+  const std::size_t at = text.find("1e309");
+  const std::size_t line = 1 + std::size_t(std::count(text.begin(), text.begin() + long(at), '\n'));
+  const std::size_t column = at - text.rfind('\n', at);
+  const DocumentError e = Load("mirrors", "mirror-back-silvered-2mm", text);
+  EXPECT_EQ(e.pointer(), "/glass_thickness");
+  EXPECT_THAT(e.detail(), HasSubstr("line " + std::to_string(line) + ", column " + std::to_string(column) +
+                                    ": the number 1e309 is beyond the range of a double"));
+  EXPECT_THAT(e.detail(), ::testing::Not(HasSubstr("json.exception")));
+}
+
+TEST_F(HostileFixtureText, WrongTypeSaysExpectedANumber) {
+  const DocumentError e = Load("mirrors", "mirror-back-silvered-2mm",
+                               Replaced("mirror-back-silvered-2mm", "glass_thickness", "\"2\""));
+  EXPECT_EQ(e.pointer(), "/glass_thickness");
+  EXPECT_THAT(e.detail(), HasSubstr("expected a number (a mirror glass thickness in mm, 0.1 .. 20.0), got string"));
+}
+
+TEST_F(HostileFixtureText, LongStringsAndDuplicateMembersAreRefused) {
+  const DocumentError long_name = Load("targets", "chessboard-9x6-25mm",
+      Replaced("chessboard-9x6-25mm", "description", "\"" + std::string(50000, 'x') + "\""));
+  EXPECT_EQ(long_name.pointer(), "/description");
+  EXPECT_THAT(long_name.detail(), HasSubstr("a string of 50000 bytes, longer than the 4096 allowed"));
+  // JSON leaves duplicates open; nlohmann keeps the last. Which one is meant?
+  const DocumentError duplicate = Load("targets", "chessboard-9x6-25mm",
+      Replaced("chessboard-9x6-25mm", "square_size", "25, \"square_size\": 250"));
+  EXPECT_EQ(duplicate.pointer(), "/square_size");
+  EXPECT_THAT(duplicate.detail(), HasSubstr("duplicate member \"square_size\""));
+}
+
+TEST(Fixtures, ParseTargetAndMirrorMatchTheLoaders) {
+  const fs::path board = ResolveFixture(kFixtures, "chessboard-10x7-30mm");
+  const Chessboard parsed = std::get<Chessboard>(ParseTarget(ReadJsonFile(board.string()), board));
+  EXPECT_EQ(parsed.square_size, LoadChessboard(board).square_size);
+  const fs::path mirror = ResolveFixture(kFixtures, "mirror-back-silvered-2mm");
+  EXPECT_EQ(ParseMirror(ReadJsonFile(mirror.string()), mirror).glass_thickness, LoadMirror(mirror).glass_thickness);
+  // The id is still checked against the file name given.
+  EXPECT_THROW(ParseMirror(ReadJsonFile(mirror.string()), "other.json"), DocumentError);
 }
 
 TEST(Fixtures, LoaderOfTheWrongKindSaysSo) {
