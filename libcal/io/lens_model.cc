@@ -2,6 +2,7 @@
 
 #include <array>
 #include <charconv>
+#include <limits>
 #include <utility>
 
 namespace calbench {
@@ -55,7 +56,10 @@ std::optional<int> SplinedCount(std::string_view config) {
   if (!ny || !ConsumeSeparator(&config)) return std::nullopt;
   const std::optional<int> fov = ConsumeField(&config, "fov_x_deg");
   if (!fov || !config.empty()) return std::nullopt;
-  return 4 + 2 * *nx * *ny;
+  // 2 * 65535 * 65535 overflows an int: no real spline is that fine.
+  const long long count = 4 + 2LL * *nx * *ny;
+  if (count > std::numeric_limits<int>::max()) return std::nullopt;
+  return int(count);
 }
 
 }  // namespace

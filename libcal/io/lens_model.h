@@ -25,7 +25,8 @@ namespace calbench {
 //                                                X, Y, F positive integers)
 //
 // Returns nullopt for any other string, including the configured models
-// calbench does not support yet (CAHVORE) and malformed spline configs.
+// calbench does not support yet (CAHVORE), malformed spline configs and
+// splines whose count would not fit an int.
 std::optional<int> LensModelIntrinsicsCount(std::string_view lensmodel);
 
 // A one-line list of the accepted names, for error messages.

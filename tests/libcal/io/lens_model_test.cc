@@ -39,6 +39,8 @@ TEST(LensModel, RejectsUnknownAndMalformedNames) {
            "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=30_Ny=20_fov_x_deg=170_",   // trailing
            "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=30_Ny=20_fov_x_deg=17.5",   // not integer
            "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=70000_Ny=20_fov_x_deg=170", // > uint16
+           // 4 + 2 * 65535 * 65535 overflowed an int (undefined behaviour).
+           "LENSMODEL_SPLINED_STEREOGRAPHIC_order=3_Nx=65535_Ny=65535_fov_x_deg=170",
        }) {
     EXPECT_EQ(LensModelIntrinsicsCount(name), std::nullopt) << '"' << name << '"';
   }
