@@ -116,12 +116,16 @@ class BoundedJsonBuilder final : public nlohmann::json_sax<nlohmann::json> {
   bool end_object() override { return Close(); }
   bool end_array() override { return Close(); }
   bool key(string_t& key) override {
-    key_ = EscapePointerToken(key);
-    CheckLength(key, "a member name");
-    if (open_.back().value->contains(key)) {
+    if (key.size() > kMaxJsonStringBytes) {  // named by its object: the pointer would be as long
+      Fail(ContainerPointer(), "a member name of " + std::to_string(key.size()) + " bytes, longer than the " +
+                                   std::to_string(kMaxJsonStringBytes) + " allowed" + kNotCalbench);
+    }
+    Container& object = open_.back();
+    object.key = EscapePointerToken(key);
+    if (object.value->contains(key)) {
       Fail(Pointer(), "duplicate member \"" + key + "\" (which one is meant?)");
     }
-    raw_key_ = std::move(key);
+    object.raw_key = std::move(key);
     return true;
   }
 
@@ -145,20 +149,23 @@ class BoundedJsonBuilder final : public nlohmann::json_sax<nlohmann::json> {
  private:
   struct Container {
     nlohmann::json* value;
-    std::string token;  // in the parent ("" for the root)
+    std::string token;    // its pointer token in the parent ("" for the root)
+    std::string key;      // objects: the last member name read, escaped
+    std::string raw_key;  // and as written
   };
 
-  // The pointer of the value being parsed now (the next array element, or
-  // the member whose key was read last).
-  std::string Pointer() const {
+  // The pointer of the innermost open array or object.
+  std::string ContainerPointer() const {
     std::string pointer;
     for (std::size_t i = 1; i < open_.size(); ++i) pointer += "/" + open_[i].token;
-    if (!open_.empty()) pointer += "/" + NextToken();
     return pointer;
   }
+  // The pointer of the value being parsed now (the next array element, or
+  // the member whose key was read last).
+  std::string Pointer() const { return open_.empty() ? "" : ContainerPointer() + "/" + NextToken(); }
   std::string NextToken() const {
-    const nlohmann::json& parent = *open_.back().value;
-    return parent.is_array() ? std::to_string(parent.size()) : key_;
+    const Container& parent = open_.back();
+    return parent.value->is_array() ? std::to_string(parent.value->size()) : parent.key;
   }
 
   [[noreturn]] void Fail(const std::string& pointer, const std::string& detail) const {
@@ -182,7 +189,7 @@ class BoundedJsonBuilder final : public nlohmann::json_sax<nlohmann::json> {
       parent.push_back(std::move(value));
       return &parent.back();
     }
-    nlohmann::json& slot = parent[raw_key_];
+    nlohmann::json& slot = parent[open_.back().raw_key];
     slot = std::move(value);
     return &slot;
   }
@@ -197,7 +204,7 @@ class BoundedJsonBuilder final : public nlohmann::json_sax<nlohmann::json> {
     }
     std::string token = open_.empty() ? "" : NextToken();
     nlohmann::json* value = Insert(std::move(container));
-    open_.push_back({value, std::move(token)});
+    open_.push_back({value, std::move(token), "", ""});
     return true;
   }
   bool Close() {
@@ -209,8 +216,6 @@ class BoundedJsonBuilder final : public nlohmann::json_sax<nlohmann::json> {
   const std::string& source_;
   nlohmann::json result_;
   std::vector<Container> open_;
-  std::string key_;      // the last member name, escaped for a pointer
-  std::string raw_key_;  // and as written
 };
 
 }  // namespace
@@ -303,8 +308,10 @@ void CheckJsonLimits(const nlohmann::json& value, const std::string& source,
     throw DocumentError(source, pointer + ToJsonPointer(path), detail);
   };
   ForEachJsonValue(value, [&](const std::vector<std::string>& path, const nlohmann::json& v) {
-    if (!path.empty() && path.back().size() > kMaxJsonStringBytes) {
-      fail(path, "a member name longer than the " + std::to_string(kMaxJsonStringBytes) + " bytes allowed");
+    if (!path.empty() && path.back().size() > kMaxJsonStringBytes) {  // named by its object
+      fail({path.begin(), path.end() - 1}, "a member name of " + std::to_string(path.back().size()) +
+                                               " bytes, longer than the " + std::to_string(kMaxJsonStringBytes) +
+                                               " allowed");
     }
     if (v.is_string() && v.get_ref<const std::string&>().size() > kMaxJsonStringBytes) {
       fail(path, "a string of " + std::to_string(v.get_ref<const std::string&>().size()) +

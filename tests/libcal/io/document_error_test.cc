@@ -154,6 +154,10 @@ TEST(DocumentError, ParserRefusesLongStringsAndDuplicateMembers) {
   EXPECT_EQ(value.detail().find("a string of 50000 bytes, longer than the 4096 allowed"), 0u);
   const DocumentError key = Catch([&] { ParseJsonText("{\"" + std::string(5000, 'k') + "\": 1}", "key.json"); });
   EXPECT_THAT(key.detail(), HasSubstr("a member name of 5000 bytes"));
+  EXPECT_EQ(key.pointer(), "");
+  // The pointer is that of the value being read, also after a nested object.
+  EXPECT_EQ(Catch([&] { ParseJsonText(R"({"a": {"b": [1]}, "c": 1e999})", "f.json"); }).pointer(), "/c");
+  EXPECT_EQ(Catch([&] { ParseJsonText(R"({"a": {"b": 1} "c": 2})", "f.json"); }).pointer(), "/a");
   const DocumentError twice = Catch([&] { ParseJsonText(R"({"a": {"b": 1, "b": 2}})", "dup.json"); });
   EXPECT_EQ(twice.pointer(), "/a/b");
   EXPECT_THAT(twice.detail(), HasSubstr("duplicate member \"b\""));
@@ -197,7 +201,8 @@ TEST(DocumentError, CheckJsonLimitsWalksInMemoryValuesWithoutRecursion) {
   const Json long_string = {{"x", {1, std::string(5000, 'a')}}};
   EXPECT_EQ(Catch([&] { CheckJsonLimits(long_string, "mem"); }).pointer(), "/x/1");
   const Json long_key = {{std::string(5000, 'k'), 1}};
-  EXPECT_THAT(Catch([&] { CheckJsonLimits(long_key, "mem"); }).detail(), HasSubstr("member name"));
+  EXPECT_THAT(Catch([&] { CheckJsonLimits(long_key, "mem"); }).detail(), HasSubstr("a member name of 5000 bytes"));
+  EXPECT_EQ(Catch([&] { CheckJsonLimits(long_key, "mem"); }).pointer(), "");
 }
 
 TEST(DocumentError, ForEachJsonValueGivesPathsParentsFirst) {
