@@ -168,7 +168,8 @@ TEST(CalibrationDocument, WritesDocumentedLayout) {
   EXPECT_EQ(json["units"], (Json{{"length", "mm"}, {"angle", "rad"}}));
   EXPECT_EQ(json["kind"], "camera-to-transducer");
   // Row-major: matrix[row][col], translation in the last column.
-  const RigidTransform& T = SampleDocument().transforms[0].transform;
+  const CalibrationDocument sample = SampleDocument();  // T must not refer into a temporary
+  const RigidTransform& T = sample.transforms[0].transform;
   EXPECT_EQ(json["transforms"][0]["matrix"][0][3].get<double>(), T.translation().x());
   EXPECT_EQ(json["transforms"][0]["matrix"][1][0].get<double>(), T.rotation()(1, 0));
   EXPECT_EQ(json["transforms"][0]["matrix"][3], (Json{0.0, 0.0, 0.0, 1.0}));
