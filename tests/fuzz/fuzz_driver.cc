@@ -16,7 +16,8 @@
 //
 // A crash (signal, sanitizer report), a hang (one input running longer than
 // --timeout) or an abort from the target writes the input to
-// DIR/crash-<target>-<run> and fails; run the binary on that file alone to
+// DIR/crash-<target>-<run> (under the sanitizers the file is there while the
+// input runs) and fails; run the binary on that file alone to
 // reproduce. Exits 0 when every input passed.
 #include <fcntl.h>
 #include <signal.h>
@@ -77,12 +78,17 @@ void WriteAll(int fd, const char* data, std::size_t size) {
 
 void WriteMessage(const char* text) { WriteAll(2, text, std::strlen(text)); }
 
-void SaveCurrentInput() {
-  if (!g_current || !g_crash_path[0]) return;
+bool SaveCurrentInputQuietly() {
+  if (!g_current || !g_crash_path[0]) return false;
   const int fd = ::open(g_crash_path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return;
+  if (fd < 0) return false;
   WriteAll(fd, g_current->data(), g_current->size());
   ::close(fd);
+  return true;
+}
+
+void SaveCurrentInput() {
+  if (!SaveCurrentInputQuietly()) return;
   WriteMessage("fuzz_driver: ");
   WriteMessage(g_what);
   WriteMessage(": the input is saved as ");
@@ -321,8 +327,17 @@ Options ParseOptions(int argc, char** argv) {
 void RunOne(const std::string& input, const std::string& crash_path) {
   std::snprintf(g_crash_path, sizeof g_crash_path, "%s", crash_path.c_str());
   g_current = &input;
+#ifdef CALBENCH_FUZZ_USE_SANITIZER_DEATH_CALLBACK
+  // UBSan's halt_on_error exits without the death callback: keep the input
+  // on disk while it runs (removed, not truncated, for ext4's sake).
+  ::unlink(g_crash_path);
+  SaveCurrentInputQuietly();
+#endif
   LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(input.data()), input.size());
   g_current = nullptr;
+#ifdef CALBENCH_FUZZ_USE_SANITIZER_DEATH_CALLBACK
+  ::unlink(g_crash_path);
+#endif
 }
 
 }  // namespace
