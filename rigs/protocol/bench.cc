@@ -1,8 +1,8 @@
 #include "rigs/protocol/bench.h"
 
-#include <fstream>
 #include <set>
 
+#include "libcal/io/document_error.h"
 #include "libcal/io/sha256.h"
 #include "rigs/gpiod/gpiod_stage.h"
 
@@ -244,10 +244,18 @@ void AddDevice(Bench& b, const std::string& name, const Node& d) {
   d.at("type").fail("unknown device type \"" + type + "\"");
 }
 
+// A device's string member where only its value matters for ordering or
+// the clock choice: "" when absent or not a string (AddDevice names a
+// member of the wrong type; nlohmann's value() would throw unnamed).
+std::string LooseString(const nlohmann::json& device, const char* key) {
+  if (!device.is_object() || !device.contains(key) || !device[key].is_string()) return "";
+  return device[key].get<std::string>();
+}
+
 std::shared_ptr<Clock> MakeClock(const Node& root) {
   bool all_sim = true;
   for (const auto& [name, d] : root.at("devices").raw().items())
-    all_sim &= d.is_object() && d.value("backend", "") == "sim";
+    all_sim &= LooseString(d, "backend") == "sim";
   const std::string kind = root.string("clock", all_sim ? "sim" : "steady");
   if (kind == "sim") {
     if (!all_sim) root.at("clock").fail("a simulated clock cannot drive hardware devices");
@@ -263,7 +271,7 @@ void AddDevices(Bench& b, const Node& root) {
   if (!devices.raw().is_object()) devices.fail("expected an object of devices");
   for (int pass = 0; pass < 2; ++pass) {
     for (const auto& [name, d] : devices.raw().items()) {
-      const bool reference = d.is_object() && d.value("type", "") == "interferometer";
+      const bool reference = LooseString(d, "type") == "interferometer";
       if (reference == (pass == 1)) AddDevice(b, name, devices.at(name));
     }
   }
@@ -321,10 +329,14 @@ std::filesystem::path ResolveBenchFile(const std::string& arg,
 Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) {
   if (std::filesystem::is_directory(file))
     throw BenchError(file.string() + ": is a directory, not a bench file");
-  std::ifstream in(file);
-  if (!in) throw BenchError(file.string() + ": cannot open bench file");
-  json j = json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) throw BenchError(file.string() + ": not valid JSON");
+  // The bounded reader: hostile nesting, huge strings and numbers beyond a
+  // double are refused with the line, column and JSON Pointer.
+  json j;
+  try {
+    j = ReadJsonFile(file.string());
+  } catch (const DocumentError& e) {
+    throw BenchError(e.what());
+  }
   Bench b = LoadBenchJson(j, file.string(), o);
   b.sha256 = Sha256File(file);
   return b;

@@ -171,13 +171,23 @@ RunLogContents ReadRunLog(const std::filesystem::path& path) {
     const size_t nl = text.find('\n', pos);
     const bool last = nl == std::string::npos || nl + 1 == text.size();
     const std::string line = text.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
-    json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
-    if (nl == std::string::npos || j.is_discarded() || !j.is_object()) {
+    // The bounded parser (a hostile line cannot exhaust the stack); a line
+    // it refuses is torn if it is the last one, and corruption otherwise.
+    json j;
+    std::string parse_error;
+    try {
+      j = ParseJsonText(line, RunLogPlace(path, line_no));
+    } catch (const DocumentError& e) {
+      parse_error = e.what();
+    }
+    const bool parsed = parse_error.empty();
+    if (nl == std::string::npos || !parsed || !j.is_object()) {
       if (last) {
         c.torn_tail = true;
         break;
       }
-      throw RunLogError(RunLogPlace(path, line_no) + ": not a JSON object (corrupt log)");
+      throw RunLogError(RunLogPlace(path, line_no) + ": not a JSON object (corrupt log)" +
+                        (parsed ? "" : ": " + parse_error));
     }
     if (const std::string problem = RecordProblem(j); !problem.empty())
       throw RunLogError(RunLogPlace(path, line_no) + ": " + problem + " (corrupt log)");

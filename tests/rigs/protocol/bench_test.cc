@@ -88,6 +88,28 @@ TEST(Bench, NegativeTimesAndNoiseAreRefusedNamingFileAndJsonPath) {
   EXPECT_EQ(with("phantom_stage", "/settle_time_s", 0), "(no error)");
 }
 
+// A device "type" of the wrong JSON type is named (it was nlohmann's
+// type_error.302 with no file), and a hostile file nested 100,000 deep is
+// refused by the bounded reader instead of crashing.
+TEST(Bench, HostileBenchFilesAreNamedNotCrashes) {
+  EXPECT_THAT(LoadError(nlohmann::json::parse(
+                  R"({"bench": "t", "devices": {"x": {"type": 5, "backend": "sim"}}})")),
+              HasSubstr("test.json: /devices/x/type"));
+  EXPECT_THAT(LoadError(nlohmann::json::parse(
+                  R"({"bench": "t", "devices": {"x": {"type": "linear_axis", "backend": 5}}})")),
+              HasSubstr("test.json: /devices/x/backend"));
+  TempDir dir;
+  const auto path = dir / "deep.json";
+  std::ofstream(path) << std::string(100000, '[') << std::string(100000, ']');
+  try {
+    LoadBench(path);
+    ADD_FAILURE() << "deep bench file accepted";
+  } catch (const BenchError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("deep.json"));
+    EXPECT_THAT(e.what(), HasSubstr("nest"));
+  }
+}
+
 TEST(Bench, DirectoryAsBenchFileIsNamedAsSuch) {
   TempDir dir;
   try {

@@ -90,6 +90,18 @@ TEST(RunLog, CorruptionBeforeTheEndIsAnErrorNamingFileAndLine) {
   EXPECT_THAT(ReadError(path), HasSubstr("run.jsonl: line 2: not a JSON object"));
 }
 
+// A hostile line (nested 100,000 deep) is refused by the bounded parser
+// before anything recursive sees it, and named by file and line.
+TEST(RunLog, DeeplyNestedLineIsCorruptionNotACrash) {
+  TempDir dir;
+  const auto path = dir / "run.jsonl";
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  std::ofstream(path) << Start().dump() << "\n" << deep << "\n" << Stop().dump() << "\n";
+  const std::string e = ReadError(path);
+  EXPECT_THAT(e, HasSubstr("run.jsonl: line 2: not a JSON object (corrupt log)"));
+  EXPECT_THAT(e, HasSubstr("nest"));
+}
+
 // A record that parses but lacks what its type needs is named by file and
 // line with what is wrong (a nlohmann "key 'step' not found" said neither).
 TEST(RunLog, RecordWithMissingOrWrongFieldIsNamedByFileLineAndField) {
