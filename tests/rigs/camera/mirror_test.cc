@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "libcal/camera/opencv_api.h"
+#include "libcal/camera/detection.h"
 #include "libcal/geometry/plane.h"
 #include "rigs/camera/simulated_camera.h"
 #include "tests/rigs/camera/test_util.h"
@@ -100,12 +100,17 @@ TEST(Mirror, VirtualPointReproducesTheSlabRayPath) {
   EXPECT_NEAR((v - c).normalized().cross(d).norm(), 0, 1e-9);
 }
 
+// The renderer is checked against the project's detector (OpenCV locates,
+// RefineChessboardSaddles refines), the most accurate corners there are:
+// OpenCV's own sub-pixel corners are off by 0.05-0.2 px on these small
+// boards, which would hide a renderer error of that size.
 TEST(Mirror, DetectedCornersMatchTheBackSilveredTruth) {
   SimulatedCamera cam("twin", NeedlePaperCamera());
   cam.SetScene(MirrorScene(Mirror::BackSilvered));
   const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), 3);
-  const auto found = FindChessboardCorners(image, 4, 4);
-  ASSERT_TRUE(found);
+  const auto detection = DetectChessboard(image, {4, 4, 1.0});
+  ASSERT_TRUE(detection);
+  const auto found = &detection->pixels;
   const auto truth = test::Pixels(cam.TrueCorners(0).via_mirror[0]);
   const double rms = test::NearestRms(*found, truth);
   std::printf("mirror: detected vs back-silvered truth %.4f px RMS\n", rms);
@@ -122,8 +127,9 @@ TEST(Mirror, FaintFrontSurfaceGhostKeepsTheBoardDetectable) {
   SimulatedCamera cam("twin", NeedlePaperCamera());
   cam.SetScene(scene);
   const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), 4);
-  const auto found = FindChessboardCorners(image, 4, 4);
-  ASSERT_TRUE(found);
+  const auto detection = DetectChessboard(image, {4, 4, 1.0});
+  ASSERT_TRUE(detection);
+  const auto found = &detection->pixels;
   // The ghost, ~3 px off and 4 % bright, pulls the corners by ~0.1 px: a
   // real bias of uncoated back-silvered mirrors, bounded here.
   const double rms = test::NearestRms(*found, test::Pixels(cam.TrueCorners(0).via_mirror[0]));
@@ -160,8 +166,9 @@ TEST(Mirror, BoardGluedOnTheMirrorIsDetectedDirectly) {
   const TrueCornerViews truth = cam.TrueCorners(0);
   for (const CornerView& v : truth.direct) EXPECT_TRUE(v.visible);
   const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), 5);
-  const auto found = FindChessboardCorners(image, 5, 7);
-  ASSERT_TRUE(found);
+  const auto detection = DetectChessboard(image, {5, 7, 1.0});
+  ASSERT_TRUE(detection);
+  const auto found = &detection->pixels;
   const double rms = test::OrderedRms(*found, test::Pixels(truth.direct));
   std::printf("board on the mirror: %.4f px RMS\n", rms);
   EXPECT_LT(rms, 0.05);
