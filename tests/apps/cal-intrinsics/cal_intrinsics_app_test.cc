@@ -19,19 +19,9 @@ const std::string kReal = CALBENCH_REAL_DATA_DIR "/opencv-stereo-right";
 using Result = apptest::AppResult;
 using apptest::RunApp;
 
-fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_app" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path Fresh(const std::string& name) { return apptest::FreshDir("cal_intrinsics_app", name); }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using apptest::Slurp;
 
 TEST(CalIntrinsicsApp, ImagesWithBadInputsAndExports) {
   const fs::path d = Fresh("images");

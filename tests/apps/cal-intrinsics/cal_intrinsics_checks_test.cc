@@ -24,19 +24,9 @@ using apptest::RunApp;
 const std::string kReal = CALBENCH_REAL_DATA_DIR "/opencv-stereo-right";
 const std::string kBoard = "--target chessboard-9x6-25mm ";
 
-fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_checks" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path Fresh(const std::string& name) { return apptest::FreshDir("cal_intrinsics_checks", name); }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using apptest::Slurp;
 
 bool Has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 

@@ -23,12 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "image_input_test" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path Fresh(const std::string& name) { return apptest::FreshDir("image_input_test", name); }
 
 // A 64 x 64 PNG whose IHDR claims 20000 x 20000 (CRC left as it was).
 void WriteBomb(const fs::path& p) {

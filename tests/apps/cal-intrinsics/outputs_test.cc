@@ -8,24 +8,16 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/apps/cal-intrinsics/run_app.h"
+
 namespace calbench {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path Fresh(const std::string& name) {
-  const fs::path d = fs::path(CALBENCH_BINARY_DIR) / "cal_intrinsics_outputs" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path Fresh(const std::string& name) { return apptest::FreshDir("cal_intrinsics_outputs", name); }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using apptest::Slurp;
 
 std::size_t Entries(const fs::path& d) {
   return std::size_t(std::distance(fs::directory_iterator(d), fs::directory_iterator()));

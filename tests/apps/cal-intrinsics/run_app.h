@@ -20,15 +20,28 @@ struct AppResult {
   std::string output;  // stdout + stderr
 };
 
+// An empty folder under the build tree for one test: suite/name.
+inline std::filesystem::path FreshDir(const std::string& suite, const std::string& name) {
+  const std::filesystem::path d = std::filesystem::path(CALBENCH_BINARY_DIR) / suite / name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+// A file's whole content ("" if it cannot be read).
+inline std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 // Runs cal-intrinsics with args; its output goes through dir/log.txt.
 inline AppResult RunApp(const std::string& args, const std::filesystem::path& dir) {
   const std::filesystem::path log = dir / "log.txt";
   const std::string cmd = kCalIntrinsicsApp + " " + args + " > " + log.string() + " 2>&1";
   const int raw = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream s;
-  s << in.rdbuf();
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, s.str()};
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, Slurp(log)};
 }
 
 }  // namespace calbench::apptest

@@ -104,6 +104,10 @@ IntrinsicsProblem Detect(const Rendered& r, const CalibrationTarget& target, std
 // every error of the session random, including the corners' systematic
 // errors (renderer aliasing, ~0.01 px): with the same poses in every seed
 // they would repeat identically and only the sensor noise would spread.
+// Detected as cal-intrinsics --images detects (SB first, then the classic
+// locator): the refined corners depend slightly on the locator's start
+// (through the refinement's local maps), and this test is about what the
+// tool reports.
 IntrinsicsProblem SimulatedSession(const CalibrationTarget& target, std::uint64_t seed) {
   const ChessboardPattern board{10, 7, 30, 30};
   SimulatedCamera cam("sim", NeedlePaperCamera());
@@ -117,14 +121,14 @@ IntrinsicsProblem SimulatedSession(const CalibrationTarget& target, std::uint64_
     scene.AddTarget(board, poses[v]);
     cam.SetScene(scene);
     const ImageU8 image = cam.ApplySensor(cam.RenderIrradiance(), seed * 1000 + v);
-    const auto d = DetectChessboard(image, std::get<ChessboardSpec>(target.spec), {.quick_locator = true});
+    const auto d = DetectChessboard(image, std::get<ChessboardSpec>(target.spec));
     if (d) p.views.push_back({"view" + std::to_string(v), *d});
   }
   return p;
 }
 
 // Sessions for seeds first, first + 1, ..., rendered and detected on two
-// threads (the renderer dominates: ~0.4 s per view).
+// threads (rendering ~0.4 s and detection ~0.3 s per view).
 std::vector<IntrinsicsProblem> SimulatedSessions(const CalibrationTarget& target, std::uint64_t first, int count) {
   std::vector<IntrinsicsProblem> out(std::size_t(count), IntrinsicsProblem{target, {}, {}});
   const auto work = [&](int start) {
