@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "libcal/io/document_error.h"
+
 #include <cstdint>
 #include <cstdio>
 #include <exception>
@@ -70,6 +72,25 @@ inline std::string FixtureFileName(const nlohmann::json& json) {
     }
   }
   return "fuzz-fixture.json";
+}
+
+// For libcal/io's fixture loaders: parses the input (named after its own
+// "id", see FixtureFileName) and hands the JSON and that name to
+// load_and_check, which loads it and calls Finding on an accepted fixture
+// that is not usable. The only error allowed is a DocumentError naming the
+// input.
+template <typename LoadAndCheck>
+void FuzzFixture(const std::uint8_t* data, std::size_t size, LoadAndCheck&& load_and_check) {
+  std::string file = "fuzz-fixture.json";
+  ExpectOnly<DocumentError>(
+      [&] {
+        const nlohmann::json json = ParseJsonText(AsText(data, size), file);
+        file = FixtureFileName(json);
+        load_and_check(json, file);
+      },
+      [&](const DocumentError& e) {
+        if (e.file() != file) Finding("error names " + e.file() + ", not the input: " + e.what());
+      });
 }
 
 // For parsers that take a path: writes data to <a per-process temp
