@@ -70,10 +70,7 @@ ImageResult DetectOne(const ImageU8& image, const CalibrationTarget& target, dou
     return r;
   }
   // AprilGrids: libapriltag is linear in the image; the same size limits apply.
-  const std::string refusal = image.width < kMinSearchSide || image.height < kMinSearchSide
-                                  ? fmt::format("{} x {} px is too small to search", image.width, image.height)
-                                  : ImageSizeRefusal(image.width, image.height);
-  if (!refusal.empty()) {
+  if (const std::string refusal = ImageSearchRefusal(image); !refusal.empty()) {
     r.skip_reason = refusal;
     return r;
   }

@@ -111,20 +111,24 @@ std::optional<std::vector<cv::Point2f>> ClassicSearch(const cv::Mat& m, cv::Size
 
 }  // namespace
 
-std::string ChessboardSearchRefusal(const ImageU8& image, int cols, int rows) {
-  if (cols <= 2 || rows <= 2) {
-    return "a " + std::to_string(cols) + " x " + std::to_string(rows) +
-           " chessboard cannot be searched (OpenCV needs more than 2 inner corners each way)";
-  }
+std::string ImageSearchRefusal(const ImageU8& image) {
   if (image.pixels.size() != std::size_t(std::max(0, image.width)) * std::size_t(std::max(0, image.height))) {
     return "image buffer does not match its size";
   }
   if (image.width < kMinSearchSide || image.height < kMinSearchSide) {
     return std::to_string(image.width) + " x " + std::to_string(image.height) +
-           " px is too small to search for a chessboard (at least " + std::to_string(kMinSearchSide) +
+           " px is too small to search for a target (at least " + std::to_string(kMinSearchSide) +
            " px each way)";
   }
   return ImageSizeRefusal(image.width, image.height);
+}
+
+std::string ChessboardSearchRefusal(const ImageU8& image, int cols, int rows) {
+  if (cols <= 2 || rows <= 2) {
+    return "a " + std::to_string(cols) + " x " + std::to_string(rows) +
+           " chessboard cannot be searched (OpenCV needs more than 2 inner corners each way)";
+  }
+  return ImageSearchRefusal(image);
 }
 
 ChessboardSearch SearchChessboard(const ImageU8& image, int cols, int rows,

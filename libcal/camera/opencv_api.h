@@ -80,6 +80,10 @@ struct ChessboardSearch {
   double seconds = 0;
 };
 
+// Why an image cannot be searched for any target (a buffer that does not
+// match its size, a side under kMinSearchSide, ImageSizeRefusal), or empty.
+std::string ImageSearchRefusal(const ImageU8& image);
+
 // Why an image cannot be searched for a cols x rows board, or empty.
 std::string ChessboardSearchRefusal(const ImageU8& image, int cols, int rows);
 
