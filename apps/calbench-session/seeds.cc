@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "libcal/io/atomic_file.h"
 #include "libcal/io/document_error.h"
@@ -12,34 +13,30 @@ namespace {
 
 constexpr std::uint64_t kSeedStride = 1000;
 
-void Reseed(nlohmann::json* value, const std::string& pointer, std::uint64_t session_seed,
-            nlohmann::json* seeds) {
-  if (value->is_array()) {
-    for (std::size_t i = 0; i < value->size(); ++i) {
-      Reseed(&(*value)[i], pointer + "/" + std::to_string(i), session_seed, seeds);
-    }
-    return;
-  }
-  if (!value->is_object()) return;
-  for (auto& [key, member] : value->items()) {
-    const std::string where = pointer + "/" + EscapePointerToken(key);
-    if (key != "seed") {
-      Reseed(&member, where, session_seed, seeds);
-      continue;
-    }
-    if (!member.is_number_unsigned()) {
-      throw std::runtime_error("bench " + where + ": a seed must be an integer >= 0, got " +
-                               DescribeValue(member));
-    }
-    member = member.get<std::uint64_t>() + kSeedStride * (session_seed - 1);
-    (*seeds)[where] = member;
-  }
+// The JSON Pointers of every member named "seed", found by the project's
+// non-recursive walker.
+std::vector<std::string> SeedPointers(const nlohmann::json& bench) {
+  std::vector<std::string> pointers;
+  ForEachJsonValue(bench, [&](const std::vector<std::string>& path, const nlohmann::json&) {
+    if (path.empty() || path.back() != "seed") return true;
+    pointers.push_back(ToJsonPointer(path));
+    return false;
+  });
+  return pointers;
 }
 
 }  // namespace
 
 nlohmann::json ReseedBench(nlohmann::json bench, std::uint64_t session_seed, nlohmann::json* seeds) {
-  Reseed(&bench, "", session_seed, seeds);
+  for (const std::string& pointer : SeedPointers(bench)) {
+    nlohmann::json& member = bench[nlohmann::json::json_pointer(pointer)];
+    if (!member.is_number_unsigned()) {
+      throw std::runtime_error("bench " + pointer + ": a seed must be an integer >= 0, got " +
+                               DescribeValue(member));
+    }
+    member = member.get<std::uint64_t>() + kSeedStride * (session_seed - 1);
+    (*seeds)[pointer] = member;
+  }
   return bench;
 }
 
