@@ -10,7 +10,7 @@ calbench_module(cal_geometry
 #   calbench_module(cal_io SOURCES io/... DEPS cal_geometry nlohmann_json::nlohmann_json)
 # Order matters only for readability: CMake resolves target links lazily.
 set(_cal_modules "")
-foreach(sub io camera intrinsics mirror ultrasound marker accuracy)
+foreach(sub io camera intrinsics mirror ultrasound marker accuracy needle chain)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
     list(APPEND _cal_modules cal_${sub})
