@@ -1,7 +1,7 @@
 # rigs: device interfaces, their simulated twins, real drivers and the
 # protocol runner.
 set(_rigs_modules "")
-foreach(sub camera motion gpiod tracking ultrasound display protocol)
+foreach(sub camera motion gpiod tracking ultrasound marker display protocol)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
     list(APPEND _rigs_modules rigs_${sub})
