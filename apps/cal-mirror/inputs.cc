@@ -9,6 +9,7 @@
 
 #include "libcal/io/camera_model_reader.h"
 #include "libcal/io/document_error.h"
+#include "libcal/io/json_geometry.h"
 #include "libcal/io/fixtures.h"
 
 namespace calbench {
@@ -32,24 +33,6 @@ void CheckKind(const JsonNode& root, const std::string& kind) {
   if (k.String() != kind) k.FailExpected("\"" + kind + "\"");
   const JsonNode units = root.At("units");
   if (units.value() != nlohmann::json{{"length", "mm"}}) units.FailExpected("{\"length\": \"mm\"}");
-}
-
-// A row-major 4x4 rigid transform; the rotation must be orthonormal to 1e-6
-// (files carry ~9 digits) and is re-orthonormalised.
-RigidTransform Transform(const JsonNode& m) {
-  Eigen::Matrix4d M;
-  m.ArraySize(4);
-  for (std::size_t r = 0; r < 4; ++r) {
-    m.At(r).ArraySize(4);
-    for (std::size_t c = 0; c < 4; ++c) M(long(r), long(c)) = m.At(r).At(c).Number();
-  }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
-      std::abs(R.determinant() - 1) > 1e-6 ||
-      (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 0) {
-    m.Fail("not a rigid transform (orthonormal rotation, last row 0 0 0 1)");
-  }
-  return {ProjectToSO3(R), M.topRightCorner<3, 1>()};
 }
 
 std::vector<double> Numbers(const JsonNode& array, std::size_t size) {
@@ -119,10 +102,10 @@ TransducerFixture LoadTransducerFixture(const std::filesystem::path& file) {
   t.id = root.At("id").NonEmptyString();
   if (const auto axes = root.Find("axes")) t.axes = ReadFrameAxes(*axes);
   t.board_id = root.At("board_id").NonEmptyString();
-  t.T_transducer_board = Transform(root.At("T_transducer_board"));
+  t.T_transducer_board = ReadRigidTransform(root.At("T_transducer_board"));
   if (const auto p = root.Find("camera_mount_prior")) {
     CheckMembers(*p, {"T_transducer_camera", "tolerance_deg"});
-    t.T_transducer_camera_prior = Transform(p->At("T_transducer_camera"));
+    t.T_transducer_camera_prior = ReadRigidTransform(p->At("T_transducer_camera"));
     const JsonNode tolerance = p->At("tolerance_deg");
     t.prior_tolerance_rad = Radians(tolerance.Number());
     if (!(t.prior_tolerance_rad > 0 && t.prior_tolerance_rad < Radians(45))) {
@@ -145,7 +128,7 @@ MirrorBenchFile LoadMirrorBench(const std::filesystem::path& file) {
   b.camera = root.At("camera").NonEmptyString();
   b.mirror_id = root.At("mirror").NonEmptyString();
   b.transducer_id = root.At("transducer").NonEmptyString();
-  b.T_transducer_camera = Transform(root.At("T_transducer_camera"));
+  b.T_transducer_camera = ReadRigidTransform(root.At("T_transducer_camera"));
   const JsonNode layout = root.At("mirror_layout");
   CheckMembers(layout, {"width", "height", "mirror_board_origin", "reflective_region"});
   b.mirror_width_mm = NumberIn(layout.At("width"), 1, 2000, "a mirror width of 1 .. 2000 mm");

@@ -84,4 +84,7 @@ StageResult RunAxisStage(const Context& ctx);
 // nullopt, and then the stage uses the bench's true camera and says so.
 std::optional<std::filesystem::path> ChainedCamera(const Context& ctx);
 
+// v with `digits` decimals, for a stage's summary lines.
+std::string Fixed(double v, int digits);
+
 }  // namespace calbench::session

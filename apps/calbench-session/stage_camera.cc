@@ -34,12 +34,6 @@ nlohmann::json PoseJson(const RigidTransform& T) {
   return rows;
 }
 
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 // The valid-intrinsics region asked of cal-intrinsics: where 3 sigma of the
 // projection stays under 0.1 px.
 constexpr double kValidRegionSigmaPx = 0.1 / 3;

@@ -18,12 +18,6 @@ namespace {
 
 constexpr char kBench[] = "mirror-sim";
 
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 double Norm3(const nlohmann::json& v) {
   return std::hypot(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
 }

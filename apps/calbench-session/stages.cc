@@ -24,6 +24,12 @@ std::string Goal::GoalText() const {
   return buf;
 }
 
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
 bool StageResult::ok() const {
   return failures.empty() && !goals.empty() &&
          std::all_of(goals.begin(), goals.end(), [](const Goal& g) { return g.ok(); });

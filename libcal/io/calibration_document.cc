@@ -10,6 +10,7 @@
 
 #include "libcal/io/document_error.h"
 #include "libcal/io/json_format.h"
+#include "libcal/io/json_geometry.h"
 #include "libcal/io/lens_model.h"
 #include "libcal/io/schema_validation.h"
 
@@ -52,16 +53,6 @@ std::string Format(double x) {
 }
 
 // ---- Writing ---------------------------------------------------------------
-
-Json MatrixToJson(const Eigen::MatrixXd& m) {
-  Json rows = Json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    Json row = Json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
 
 Json FrameToJson(const FrameRecord& f) {
   Json j{{"name", f.name}, {"description", f.description}};
@@ -139,17 +130,6 @@ Json ArrayToJson(const std::vector<T>& items, F&& convert) {
 
 // ---- Reading ---------------------------------------------------------------
 
-Eigen::MatrixXd ReadMatrix(const JsonNode& node, std::size_t rows, std::size_t cols) {
-  node.ArraySize(rows);
-  Eigen::MatrixXd m(rows, cols);
-  for (std::size_t r = 0; r < rows; ++r) {
-    const JsonNode row = node.At(r);
-    row.ArraySize(cols);
-    for (std::size_t c = 0; c < cols; ++c) m(Eigen::Index(r), Eigen::Index(c)) = row.At(c).Number();
-  }
-  return m;
-}
-
 std::vector<std::string> ReadStrings(const JsonNode& node) {
   std::vector<std::string> out;
   for (std::size_t i = 0, n = node.ArraySize(); i < n; ++i) out.push_back(node.At(i).String());
@@ -179,25 +159,6 @@ void CheckCovariance(const JsonNode& node, const Eigen::MatrixXd& c) {
     node.Fail("expected a positive semi-definite covariance, smallest eigenvalue is " +
               Format(eig.minCoeff()));
   }
-}
-
-RigidTransform ReadRigidMatrix(const JsonNode& node) {
-  const Eigen::Matrix4d m = ReadMatrix(node, 4, 4);
-  for (int c = 0; c < 4; ++c) {
-    if (m(3, c) != (c == 3 ? 1.0 : 0.0)) {
-      node.At(3).At(std::size_t(c)).FailExpected(
-          std::string("exactly ") + (c == 3 ? "1" : "0") + " (the last row is 0 0 0 1)");
-    }
-  }
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  const double orthogonality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  const double det = R.determinant();
-  if (orthogonality > kRotationTolerance || std::abs(det - 1) > kRotationTolerance) {
-    node.Fail("expected a rotation block with R^T R = I and det R = +1 (tolerance " +
-              Format(kRotationTolerance) + "), got max |R^T R - I| = " + Format(orthogonality) +
-              ", det R = " + Format(det));
-  }
-  return RigidTransform(R, m.topRightCorner<3, 1>());
 }
 
 class FrameSet {
@@ -263,7 +224,7 @@ NamedTransform ReadTransform(const JsonNode& node, const FrameSet& frames, NameS
   t.to = frames.Require(node.At("to"));
   t.from = frames.Require(node.At("from"));
   CheckTransformName(node.At("name"), t.name, t.to, t.from);
-  t.transform = ReadRigidMatrix(node.At("matrix"));
+  t.transform = ReadRigidTransform(node.At("matrix"));
   if (auto cov = node.Find("covariance")) t.covariance = ReadTransformCovariance(*cov);
   return t;
 }

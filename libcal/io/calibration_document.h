@@ -170,9 +170,6 @@ struct CalibrationDocument {
   const CameraRecord* FindCamera(std::string_view name) const;
 };
 
-// Tolerance on |R^T R - I| (max abs entry) and |det R - 1|.
-inline constexpr double kRotationTolerance = 1e-6;
-
 // Reads {"origin", "x", "y", "z"} (each a non-empty string, nothing else),
 // e.g. a fixture's description of its frame; DocumentError otherwise.
 FrameAxes ReadFrameAxes(const JsonNode& node);
@@ -189,7 +186,7 @@ nlohmann::json ToJson(const CalibrationDocument& doc);
 // limits (CheckJsonLimits: nesting depth, string length; at most 256 bytes
 // for a name the schema matches against a pattern) before anything
 // recursive runs, then the published schema, then the checks a schema
-// cannot express: rotations orthonormal with det +1 (kRotationTolerance),
+// cannot express: rotations orthonormal with det +1 (kRotationTolerance, libcal/io/json_geometry.h),
 // last matrix row 0 0 0 1, covariances symmetric PSD, referenced frames
 // listed, names unique, transform names matching their frames, intrinsics
 // count matching the lens model. Throws

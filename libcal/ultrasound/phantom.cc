@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "libcal/io/document_error.h"
+#include "libcal/io/json_geometry.h"
 
 namespace calbench {
 namespace {
@@ -49,22 +50,15 @@ Eigen::Vector3d ReadPoint(const JsonNode& node) {
   return p;
 }
 
-// A row-major 4x4 rigid transform, its rotation orthonormal to 1e-6.
-RigidTransform ReadRigidTransform(const JsonNode& node) {
-  Eigen::Matrix4d M;
-  node.ArraySize(4);
-  for (std::size_t r = 0; r < 4; ++r) {
-    node.At(r).ArraySize(4);
-    for (std::size_t c = 0; c < 4; ++c) M(long(r), long(c)) = node.At(r).At(c).Number();
+// A rigid transform (json_geometry.h) whose translation is within the
+// phantom's coordinate range.
+RigidTransform ReadPhantomTransform(const JsonNode& node) {
+  const RigidTransform T = ReadRigidTransform(node);
+  if (T.translation().cwiseAbs().maxCoeff() > kMaxCoordinateMm) {
+    node.FailExpected("a rigid transform with its translation within +-" + std::to_string(int(kMaxCoordinateMm)) +
+                      " mm");
   }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
-      std::abs(R.determinant() - 1) > 1e-6 || M.row(3) != Eigen::RowVector4d(0, 0, 0, 1) ||
-      M.topRightCorner<3, 1>().cwiseAbs().maxCoeff() > kMaxCoordinateMm) {
-    node.FailExpected("a rigid transform (orthonormal rotation, det +1, translation within +-" +
-                      std::to_string(int(kMaxCoordinateMm)) + " mm, last row 0 0 0 1)");
-  }
-  return {ProjectToSO3(R), M.topRightCorner<3, 1>()};
+  return T;
 }
 
 PhantomTarget ReadTarget(const JsonNode& node) {
@@ -77,7 +71,7 @@ PhantomTarget ReadTarget(const JsonNode& node) {
   if (known == kTargetKinds.end()) kind.FailExpected("\"chessboard\", \"aprilgrid\" or \"tracker-frame\"");
   target.kind = *known;
   target.id = node.At("target_id").NonEmptyString();
-  target.T_phantom_target = ReadRigidTransform(node.At("T_phantom_target"));
+  target.T_phantom_target = ReadPhantomTransform(node.At("T_phantom_target"));
   return target;
 }
 
@@ -186,7 +180,7 @@ Phantom ParsePhantom(const Json& json, const fs::path& file) {
   phantom.description = root.At("description").NonEmptyString();
   if (auto notes = root.Find("notes")) notes->String();
   phantom.target = ReadTarget(root.At("tracked_target"));
-  if (auto pose = root.Find("T_phantom_array_nominal")) phantom.T_phantom_array_nominal = ReadRigidTransform(*pose);
+  if (auto pose = root.Find("T_phantom_array_nominal")) phantom.T_phantom_array_nominal = ReadPhantomTransform(*pose);
   const JsonNode faces = root.At("faces");
   const std::size_t count = faces.ArraySize();
   if (count < std::size_t(kMinPhantomFaces) || count > std::size_t(kMaxPhantomFaces)) {
