@@ -1,9 +1,9 @@
 #include "apps/cal-wedge/report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-#include "libcal/camera/opencv_api.h"
 #include "libcal/report/figures.h"
 
 namespace calbench::wedge {
@@ -41,25 +41,30 @@ report::SceneSpec Scene(const Phantom& phantom, const Frame& frame, const Calibr
   return scene;
 }
 
-}  // namespace
-
-ImageU8 DrawFaceLines(const ImageU8& image, const FaceSegmentation& segmentation) {
-  ImageU8 out = image;
+report::HeatMapSpec FaceLinesFigure(const Frame& frame, const FaceSegmentation& segmentation) {
+  report::HeatMapSpec spec;
+  spec.title = frame.name + ": B-mode image and the fitted face lines";
+  spec.x = {"u (px)", std::nullopt, std::nullopt, false};
+  spec.y = {"v (px, depth)", std::nullopt, std::nullopt, true};
+  const ImageU8& image = frame.image;
+  spec.grid = {image.width, image.height, -0.5, image.width - 0.5, -0.5, image.height - 0.5, {}};
+  spec.grid.values.assign(image.pixels.begin(), image.pixels.end());
+  spec.value_label = "echo (grey level)";
+  spec.value_min = 0;
+  spec.value_max = 255;
+  spec.grey = true;
   for (const SegmentedFace& f : segmentation.faces) {
     if (f.points.empty()) continue;
     double u_min = f.points.front().x(), u_max = u_min;
     for (const Eigen::Vector2d& p : f.points) u_min = std::min(u_min, p.x()), u_max = std::max(u_max, p.x());
-    for (int u = int(std::ceil(u_min)); u <= int(u_max); u += 2) {
-      const int v = int(std::lround(f.line(u)));
-      if (v >= 0 && v < out.height && u >= 0 && u < out.width) out.at(u, v) = 255;
-    }
-    for (const Eigen::Vector2d& p : f.points) {
-      const int u = int(std::lround(p.x())), v = int(std::lround(p.y())) + 3;  // below the echo
-      if (v >= 0 && v < out.height && u >= 0 && u < out.width) out.at(u, v) = 0;
-    }
+    spec.overlays.push_back({f.name + " (" + std::to_string(f.points.size()) + " echoes)",
+                             {{u_min, f.line(u_min)}, {u_max, f.line(u_max)}}, false, std::nullopt, 2.5f});
   }
-  return out;
+  spec.size = {std::min(1400, image.width + 300), std::min(1100, image.height + 160)};
+  return spec;
 }
+
+}  // namespace
 
 report::ReportWritten WriteWedgeReport(const std::filesystem::path& dir, const Phantom& phantom, const Run& run,
                                        const std::vector<FrameSegmentation>& segmentations,
@@ -89,9 +94,9 @@ report::ReportWritten WriteWedgeReport(const std::filesystem::path& dir, const P
   }
   if (shown) {
     page.AddSection("B-mode image with the fitted face lines");
-    const ImageU8 drawn = DrawFaceLines(shown->image, shown_seg->segmentation);
-    page.AddFigure("bmode_faces.png", shown->name + ": fitted face lines (dashed white), inlier echoes (black marks below them)",
-                   [drawn](const std::filesystem::path& png) { WriteImage(png.string(), drawn); });
+    const report::HeatMapSpec faces = FaceLinesFigure(*shown, shown_seg->segmentation);
+    page.AddFigure("bmode_faces.png", shown->name + ": the fitted face lines over the B-mode image, one colour per face",
+                   [faces](const std::filesystem::path& png) { report::WriteHeatMapPng(png, faces); });
     page.AddSection("Scene");
     const report::SceneSpec scene = Scene(phantom, *shown, calibration);
     page.AddFigure("scene.png", "probe, calibrated image plane and phantom faces (transducer frame, mm)",

@@ -268,6 +268,18 @@ vtkSmartPointer<vtkColorTransferFunction> Viridis(double lo, double hi) {
   return f;
 }
 
+// Grey levels from black at lo to white at hi: an image (B-mode, a camera
+// frame) drawn as itself, so coloured overlays stand out on it.
+vtkSmartPointer<vtkColorTransferFunction> GreyScale(double lo, double hi) {
+  auto f = vtkSmartPointer<vtkColorTransferFunction>::New();
+  if (!(hi > lo)) hi = lo + 1;
+  f->AddRGBPoint(lo, 0, 0, 0);
+  f->AddRGBPoint(hi, 1, 1, 1);
+  f->SetNanColor(1, 0, 1);
+  f->ClampingOn();
+  return f;
+}
+
 Range GridRange(const Grid& g) {
   Range r;
   for (double v : g.values) r.Add(v);
@@ -297,10 +309,14 @@ vtkSmartPointer<vtkImageData> CellImage(const Grid& g) {
 
 // A heat-map chart of the grid with a colour bar titled value_label.
 vtkSmartPointer<vtkChartHistogram2D> HeatMapChart(const Grid& g, const std::string& value_label, double lo,
-                                                  double hi) {
+                                                  double hi, bool grey) {
   auto chart = vtkSmartPointer<vtkChartHistogram2D>::New();
   chart->SetInputData(CellImage(g));
-  chart->SetTransferFunction(Viridis(lo, hi));
+  if (grey) {
+    chart->SetTransferFunction(GreyScale(lo, hi));
+  } else {
+    chart->SetTransferFunction(Viridis(lo, hi));
+  }
   if (auto* bar = vtkColorLegend::SafeDownCast(chart->GetLegend())) {
     bar->SetTitle(value_label);
     StyleText(bar->GetLabelProperties(), 13);
@@ -661,7 +677,7 @@ void WriteHeatMapPng(const fs::path& png, const HeatMapSpec& spec) {
   const Range r = GridRange(spec.grid);
   const double lo = spec.value_min.value_or(r.Empty() ? 0 : r.lo);
   const double hi = spec.value_max.value_or(r.Empty() ? 1 : r.hi);
-  auto chart = HeatMapChart(spec.grid, spec.value_label, lo, hi);
+  auto chart = HeatMapChart(spec.grid, spec.value_label, lo, hi, spec.grey);
   StyleMapChart(chart, spec.title, spec.x, spec.y, spec.grid);
   std::size_t colour = 1;
   for (const Polyline& p : spec.overlays) AddPolyline(chart, p, PaletteColor(colour++));
@@ -679,7 +695,7 @@ void WriteContourPng(const fs::path& png, const ContourSpec& spec) {
   const Range shown{std::max(r.lo, data.Empty() ? r.lo : data.lo), std::min(r.hi, data.Empty() ? r.hi : data.hi)};
   const std::vector<double> levels = spec.levels.empty() ? AutoLevels(shown, 6) : spec.levels;
   vtkSmartPointer<vtkChartXY> chart;
-  if (spec.fill) chart = HeatMapChart(g, spec.value_label, r.lo, r.hi);
+  if (spec.fill) chart = HeatMapChart(g, spec.value_label, r.lo, r.hi, false);
   else chart = vtkSmartPointer<vtkChartXY>::New();
   StyleMapChart(chart, spec.title, spec.x, spec.y, g);
   // Contours of the values at the cell centres (point data).

@@ -153,6 +153,9 @@ struct HeatMapSpec {
   Grid grid;
   std::string value_label;                    // colour bar title, with units
   std::optional<double> value_min, value_max;  // unset: the data's range
+  // Grey levels instead of viridis: for an image (B-mode, camera frame)
+  // with coloured overlays on it.
+  bool grey = false;
   std::vector<Polyline> overlays;
   FigureSize size;
 };

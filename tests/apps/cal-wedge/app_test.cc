@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <string>
 
 #include "libcal/camera/opencv_api.h"
@@ -20,6 +21,7 @@
 #include "libcal/io/document_error.h"
 #include "libcal/ultrasound/wedge_solver.h"
 #include "rigs/protocol/wedge_protocol.h"
+#include "tests/libcal/report/report_checks.h"
 
 namespace calbench {
 namespace {
@@ -142,9 +144,9 @@ TEST_F(CalWedgeApp, RecoversTheTruthWithinItsCovariance) {
   EXPECT_THAT(*good_output_, AllOf(HasSubstr("frame-003: 5/5 faces"), HasSubstr("lateral-rise:"),
                                    HasSubstr("differential solve"), HasSubstr("joint refinement")));
   EXPECT_THAT(*good_output_, ::testing::Not(HasSubstr("warning")));
-  EXPECT_TRUE(fs::exists(*dir_ / "report/index.html"));
-  EXPECT_TRUE(fs::exists(*dir_ / "report/bmode_faces.png"));
-  EXPECT_TRUE(fs::exists(*dir_ / "report/scene.png"));
+  // Every figure drawn; the face lines are coloured over the grey image.
+  const std::set<std::string> figures = reporttest::ExpectReportComplete(*dir_ / "report");
+  EXPECT_THAT(figures, ::testing::IsSupersetOf({"bmode_faces.png", "scene.png"}));
 }
 
 // Water at about 20 deg C instead of the scanner's 1540 m/s: the residuals
