@@ -110,15 +110,6 @@ Json ResidualToJson(const ResidualSummary& r) {
   return j;
 }
 
-Json ProvenanceToJson(const Provenance& p) {
-  Json inputs = Json::array();
-  for (const InputFile& in : p.inputs) inputs.push_back({{"path", in.path}, {"sha256", in.sha256}});
-  return {{"tool", p.tool},         {"tool_version", p.tool_version},
-          {"git_hash", p.git_hash}, {"utc_time", p.utc_time},
-          {"operator", p.operator_name}, {"host", p.host},
-          {"inputs", std::move(inputs)}, {"fixture_ids", p.fixture_ids},
-          {"command_line", p.command_line}};
-}
 
 // The free-form parts of a document are copied (recursively) into its JSON:
 // hold them to the reader's limits first, so that no in-memory value the
@@ -323,22 +314,6 @@ ResidualSummary ReadResidual(const JsonNode& node, NameSet* names) {
   return r;
 }
 
-Provenance ReadProvenance(const JsonNode& node) {
-  Provenance p;
-  p.tool = node.At("tool").String();
-  p.tool_version = node.At("tool_version").String();
-  p.git_hash = node.At("git_hash").String();
-  p.utc_time = node.At("utc_time").String();
-  p.operator_name = node.At("operator").String();
-  p.host = node.At("host").String();
-  const JsonNode inputs = node.At("inputs");
-  for (std::size_t i = 0, n = inputs.ArraySize(); i < n; ++i) {
-    p.inputs.push_back({inputs.At(i).At("path").String(), inputs.At(i).At("sha256").String()});
-  }
-  p.fixture_ids = ReadStrings(node.At("fixture_ids"));
-  p.command_line = ReadStrings(node.At("command_line"));
-  return p;
-}
 
 // Before the schema so that a file from a newer calbench is reported as
 // such, not as a list of unknown members.
@@ -362,6 +337,33 @@ std::vector<T> ReadArray(const JsonNode& node, F&& read) {
 }
 
 }  // namespace
+
+Json ProvenanceToJson(const Provenance& p) {
+  Json inputs = Json::array();
+  for (const InputFile& in : p.inputs) inputs.push_back({{"path", in.path}, {"sha256", in.sha256}});
+  return {{"tool", p.tool},         {"tool_version", p.tool_version},
+          {"git_hash", p.git_hash}, {"utc_time", p.utc_time},
+          {"operator", p.operator_name}, {"host", p.host},
+          {"inputs", std::move(inputs)}, {"fixture_ids", p.fixture_ids},
+          {"command_line", p.command_line}};
+}
+
+Provenance ReadProvenance(const JsonNode& node) {
+  Provenance p;
+  p.tool = node.At("tool").String();
+  p.tool_version = node.At("tool_version").String();
+  p.git_hash = node.At("git_hash").String();
+  p.utc_time = node.At("utc_time").String();
+  p.operator_name = node.At("operator").String();
+  p.host = node.At("host").String();
+  const JsonNode inputs = node.At("inputs");
+  for (std::size_t i = 0, n = inputs.ArraySize(); i < n; ++i) {
+    p.inputs.push_back({inputs.At(i).At("path").String(), inputs.At(i).At("sha256").String()});
+  }
+  p.fixture_ids = ReadStrings(node.At("fixture_ids"));
+  p.command_line = ReadStrings(node.At("command_line"));
+  return p;
+}
 
 std::string_view ToString(DocumentKind kind) {
   for (const auto& [k, name] : kKindNames) {

@@ -177,6 +177,11 @@ inline constexpr double kRotationTolerance = 1e-6;
 // e.g. a fixture's description of its frame; DocumentError otherwise.
 FrameAxes ReadFrameAxes(const JsonNode& node);
 
+// A document's "provenance" member and back (also used by other files that
+// record where their data came from, e.g. a marker ridge recording).
+nlohmann::json ProvenanceToJson(const Provenance& provenance);
+Provenance ReadProvenance(const JsonNode& node);
+
 // The JSON form of doc. Does not validate; WriteDocument does. Throws
 // std::invalid_argument if ResidualSummary::extra is not an object or uses a
 // reserved member name (the JSON would otherwise be ambiguous), and
