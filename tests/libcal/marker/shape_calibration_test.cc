@@ -8,6 +8,7 @@
 
 #include "libcal/marker/design_analysis.h"
 #include "libcal/marker/pose_solve.h"
+#include "rigs/marker/marker_twin.h"
 #include "tests/libcal/marker/marker_fixtures.h"
 
 namespace calbench {
@@ -17,77 +18,12 @@ constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180;
 constexpr double kRidgeNoise = 0.1;  // delta l, mm (issue 12)
 
-// A simulated marker: the design plus a smooth manufacturing error per ridge
-// (harmonics 1-3, peak 0.3 mm) and a smooth acoustic shift over (x, z, phi)
-// (peak 0.2 mm across the image volume). Neither has a part common to all ridges
-// and constant over theta: that is a shift of the whole marker along the
-// shaft, which the marker-to-instrument transform holds, not the shape.
-class SimulatedMarker {
- public:
-  explicit SimulatedMarker(const MarkerShape& design, unsigned seed = 7) : n_(design.ridges()) {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> normal;
-    // Half of it common to all ridges (a sleeve tilted or off-centre on the
-    // shaft moves every ridge along it as the marker turns), half each
-    // ridge's own.
-    RidgeCurve common{{0}, {}, {}};
-    for (int k = 1; k <= 3; ++k) {
-      common.cos.push_back(normal(rng) / k);
-      common.sin.push_back(normal(rng) / k);
-    }
-    manufacturing_.resize(static_cast<std::size_t>(n_));
-    for (RidgeCurve& c : manufacturing_) {
-      c.poly = {normal(rng)};
-      for (int k = 1; k <= 3; ++k) {
-        c.cos.push_back(normal(rng) / k + common.cos[static_cast<std::size_t>(k - 1)]);
-        c.sin.push_back(normal(rng) / k + common.sin[static_cast<std::size_t>(k - 1)]);
-      }
-    }
-    Normalise(manufacturing_, 0.3);
-    shift_.resize(static_cast<std::size_t>(n_));
-    for (RidgeCurve& c : shift_) c = RidgeCurve{{normal(rng)}, {normal(rng)}, {normal(rng)}};
-    Normalise(shift_, 0.2);
-  }
-
-  // The true f at a location (without the shaft offset).
-  Eigen::VectorXd Error(double theta, const MarkerLocation& w) const {
-    Eigen::VectorXd e(n_);
-    for (int i = 0; i < n_; ++i) {
-      e(i) = manufacturing_[static_cast<std::size_t>(i)].Value(theta) +
-             Field(w) * shift_[static_cast<std::size_t>(i)].Value(theta);
-    }
-    return e;
-  }
-
-  // A smooth field over the image volume x in [-25, 25], z in [20, 80] mm
-  // and the pitches phi in [20, 70] deg, within [-1, 1] there (the 15
-  // locations span the inner x in [-15, 15], z in [35, 65], phi in
-  // [30, 60] deg).
-  static double Field(const MarkerLocation& w) {
-    const double xi = w.x / 25, zeta = (w.z - 50) / 30, eta = (w.phi - 45 * kDeg) / (25 * kDeg);
-    return 0.45 * xi + 0.3 * zeta + 0.25 * eta * std::cos(0.5 * xi);
-  }
-
- private:
-  // Removes the common constant and scales the peak over theta to `peak`.
-  void Normalise(std::vector<RidgeCurve>& curves, double peak) const {
-    double mean = 0;
-    for (const RidgeCurve& c : curves) mean += c.poly[0] / n_;
-    double max = 0;
-    for (RidgeCurve& c : curves) {
-      c.poly[0] -= mean;
-      for (int k = 0; k < 720; ++k) max = std::max(max, std::abs(c.Value(2 * kPi * k / 720)));
-    }
-    for (RidgeCurve& c : curves) {
-      for (auto* v : {&c.poly, &c.cos, &c.sin}) {
-        for (double& a : *v) a *= peak / max;
-      }
-    }
-  }
-
-  int n_;
-  std::vector<RidgeCurve> manufacturing_, shift_;
-};
+// The simulated marker: the twin of the simulated bench (rigs/marker), the
+// design plus a smooth manufacturing error per ridge (harmonics 1-3, peak
+// 0.3 mm) and a smooth acoustic shift over (x, z, phi) (peak 0.2 mm across
+// the image volume); the 15 locations span the inner x in [-15, 15],
+// z in [35, 65], phi in [30, 60] deg of that volume.
+using SimulatedMarker = rigs::MarkerTwin;
 
 // The paper's 15 locations: pitch 30, 45, 60 deg at five (x, z) points.
 std::vector<MarkerLocation> PaperLocations() {
@@ -102,7 +38,7 @@ std::vector<MarkerLocation> PaperLocations() {
 // The marker turned in place `turns` times at a location: 360 frames per
 // turn (12 s a turn at 30 volumes/s), an unknown shaft offset, ridge noise
 // delta l.
-LocationRecording Record(const MarkerShape& design, const SimulatedMarker& marker, const MarkerLocation& where,
+LocationRecording Record(const SimulatedMarker& marker, const MarkerLocation& where,
                          std::mt19937& rng, double turns = 3, int per_turn = 360) {
   std::normal_distribution<double> noise(0, kRidgeNoise);
   std::uniform_real_distribution<double> offset(-5, 5);
@@ -111,18 +47,18 @@ LocationRecording Record(const MarkerShape& design, const SimulatedMarker& marke
   const int frames = static_cast<int>(std::lround(turns * per_turn));
   for (int k = 0; k < frames; ++k) {
     const double theta = WrapAngle(2 * kPi * (k + 0.37) / per_turn);
-    Eigen::VectorXd l = design.Value(theta) + marker.Error(theta, where) + Eigen::VectorXd::Constant(design.ridges(), t0);
+    Eigen::VectorXd l = marker.TrueRidges(where, theta, t0);
     for (Eigen::Index i = 0; i < l.size(); ++i) l(i) += noise(rng);
     r.samples.push_back({theta, 0, l});
   }
   return r;
 }
 
-std::vector<LocationRecording> RecordAll(const MarkerShape& design, const SimulatedMarker& marker,
+std::vector<LocationRecording> RecordAll(const SimulatedMarker& marker,
                                          const std::vector<MarkerLocation>& where, unsigned seed = 11) {
   std::mt19937 rng(seed);
   std::vector<LocationRecording> out;
-  for (const MarkerLocation& w : where) out.push_back(Record(design, marker, w, rng));
+  for (const MarkerLocation& w : where) out.push_back(Record(marker, w, rng));
   return out;
 }
 
@@ -144,7 +80,7 @@ double ShapeCorrectionRms(const ShapeCalibration& cal, const SimulatedMarker& ma
     const LocationCorrection c = cal.CorrectionAt(w);
     for (int k = 0; k < 90; ++k) {
       const double theta = 2 * kPi * k / 90;
-      const Eigen::VectorXd e = marker.Error(theta, w);
+      const Eigen::VectorXd e = marker.ShapeError(w, theta);
       for (int i = 0; i < e.size(); ++i) sum += std::pow(c.ridges[static_cast<std::size_t>(i)].Value(theta) - e(i), 2);
       count += static_cast<double>(e.size());
     }
@@ -174,7 +110,7 @@ class ShapeCalibrationTest : public ::testing::Test {
   static void SetUpTestSuite() {
     design_ = new MarkerShape(testing::LoadMarker("stoll2012-example2"));
     marker_ = new SimulatedMarker(*design_);
-    calibration_ = new ShapeCalibration(ShapeCalibration::Fit(*design_, RecordAll(*design_, *marker_, PaperLocations())));
+    calibration_ = new ShapeCalibration(ShapeCalibration::Fit(*design_, RecordAll(*marker_, PaperLocations())));
   }
   static void TearDownTestSuite() {
     delete calibration_;
@@ -207,7 +143,7 @@ HeldOutResult SolveHeldOut(const MarkerShape& design, const SimulatedMarker& mar
     const PoseSolver corrected(cal.CorrectedShape(w));
     for (int k = 0; k < 25; ++k) {
       const double th = theta(rng), tt = t(rng);
-      Eigen::VectorXd l = design.Value(th) + marker.Error(th, w) + Eigen::VectorXd::Constant(design.ridges(), tt);
+      Eigen::VectorXd l = marker.TrueRidges(w, th, tt);
       for (Eigen::Index i = 0; i < l.size(); ++i) l(i) += noise_sigma * noise(rng);
       const PoseSolution p = nominal.Solve(l);
       out.nominal.Add(p, th, tt);
@@ -325,7 +261,7 @@ TEST(ShapeCalibrationDiscontinuous, MethodOneCorrectsAPiecewiseDesignWithJumps) 
   // still goes (5 held-out locations, noiseless, to keep it cheap).
   const MarkerShape design = testing::LoadMarker("stoll2012-example3");
   const SimulatedMarker marker(design);
-  const ShapeCalibration cal = ShapeCalibration::Fit(design, RecordAll(design, marker, PaperLocations()));
+  const ShapeCalibration cal = ShapeCalibration::Fit(design, RecordAll(marker, PaperLocations()));
   std::vector<MarkerLocation> where = HeldOut();
   where.resize(5);
   const HeldOutResult r = SolveHeldOut(design, marker, cal, 0, where);
@@ -395,7 +331,7 @@ class ShapeCalibrationBadInput : public ::testing::Test {
   void SetUp() override {
     const std::vector<MarkerLocation> all = PaperLocations();
     where_ = {all[0], all[1], all[2], all[13]};
-    recordings_ = RecordAll(design_, marker_, where_);
+    recordings_ = RecordAll(marker_, where_);
   }
   // Fit must throw naming `location` and containing `text`.
   void ExpectError(int location, const std::string& text) {
@@ -420,13 +356,13 @@ TEST_F(ShapeCalibrationBadInput, GoodSetFits) { EXPECT_EQ(ShapeCalibration::Fit(
 
 TEST_F(ShapeCalibrationBadInput, LessThanOneTurn) {
   std::mt19937 rng(5);
-  recordings_[2] = Record(design_, marker_, where_[2], rng, 0.8);
+  recordings_[2] = Record(marker_, where_[2], rng, 0.8);
   ExpectError(2, "the encoder covers 0.8 turn(s)");
 }
 
 TEST_F(ShapeCalibrationBadInput, OneToTwoTurnsIsAcceptedWithSampleFolds) {
   std::mt19937 rng(5);
-  recordings_[2] = Record(design_, marker_, where_[2], rng, 1.5);
+  recordings_[2] = Record(marker_, where_[2], rng, 1.5);
   EXPECT_NO_THROW(ShapeCalibration::Fit(design_, recordings_));
 }
 
