@@ -7,3 +7,8 @@ calbench_module(rigs_protocol
 calbench_module(rigs_protocol_wedge
   SOURCES wedge_protocol.cc
   DEPS rigs_protocol rigs_tracking rigs_ultrasound cal_camera cal_ultrasound)
+
+# The marker shape-calibration bench (robot + roll axis + marker twin).
+calbench_module(rigs_protocol_marker
+  SOURCES marker_protocol.cc
+  DEPS rigs_protocol rigs_marker cal_marker cal_io)
