@@ -9,3 +9,4 @@ target_compile_definitions(rigs_protocol_app_test PRIVATE
     CALBENCH_AXIS_TEST_APP="$<TARGET_FILE:cal-axis-test>")
 
 calbench_test(rigs_protocol_wedge_protocol_test SOURCES wedge_protocol_test.cc DEPS rigs_protocol_wedge cal_io)
+calbench_test(rigs_protocol_marker_protocol_test SOURCES marker_protocol_test.cc DEPS rigs_protocol_marker cal_io)
