@@ -306,6 +306,12 @@ ShapeCalibration::ShapeCalibration(MarkerShape nominal, std::vector<LocationCorr
                                 " calibration location(s) do not span (x, z, phi): eq. (38) needs at least 4 "
                                 "not in one plane (the paper uses 15: pitch 30, 45, 60 deg at five points)");
   }
+  // The affine trend's least-squares weights (see CorrectionAt).
+  centroid_ = points.rowwise().mean();
+  Eigen::MatrixXd design(count, 4);
+  for (int m = 0; m < count; ++m) design.row(m) << 1, (points.col(m) - centroid_).transpose();
+  trend_ = (design.transpose() * design).ldlt().solve(design.transpose());
+  hat_ = design * trend_;
 }
 
 ShapeCalibration ShapeCalibration::Fit(const MarkerShape& nominal, const std::vector<LocationRecording>& recordings,
@@ -325,25 +331,49 @@ double ShapeCalibration::Distance(const MarkerLocation& a, const MarkerLocation&
   return mm_per_radian_ * std::abs(a.phi - b.phi) + std::hypot(a.x - b.x, a.z - b.z);
 }
 
+// Eq. (38) alone is a weighted mean of the c_m: between the locations it
+// flattens any trend of the correction over (x, z, phi) towards the nearest
+// ones, and the acoustic shift of the ridges changes smoothly across the
+// image volume. On the simulated bench that interpolation error was what
+// was left after correction (held-out theta error ~0.013 rad for every
+// marker drawn, the same with and without noise; with no acoustic shift,
+// 1/20 .. 1/80 of the nominal error), so a marker whose manufacturing error
+// barely moves theta (most of it common to all ridges) reached only 1/3 of
+// the nominal error, not 1/5. So the correction is split into an affine
+// trend over (x, z, w phi), fitted by least squares to the c_m, and the
+// remainder, which eq. (38) interpolates:
+//
+//   c(p) = T(p) + sum_m (c_m - T(p_m)) / d_m / sum_m 1 / d_m.
+//
+// A correction affine over the locations is reproduced exactly, d_m = 0
+// still returns c_m, and everything is linear in the c_m, so c(p) is
+// sum_k lambda_k c_k with lambda_k = beta_k(p) + omega_k - sum_m omega_m H_mk
+// (beta: the trend's weights at p, omega: eq. (38)'s, H the hat matrix).
 LocationCorrection ShapeCalibration::CorrectionAt(const MarkerLocation& where) const {
-  std::vector<double> weight;
+  const std::size_t count = corrections_.size();
+  Eigen::VectorXd omega(static_cast<Eigen::Index>(count));
   double total = 0;
-  for (const LocationCorrection& c : corrections_) {
+  for (std::size_t m = 0; m < count; ++m) {
+    const LocationCorrection& c = corrections_[m];
     const double d = Distance(where, c.where);
     if (d == 0) {
       LocationCorrection exact = c;
       exact.where = where;
       return exact;
     }
-    weight.push_back(1 / d);
-    total += weight.back();
+    omega(static_cast<Eigen::Index>(m)) = 1 / d;
+    total += 1 / d;
   }
+  omega /= total;
+  const Eigen::Vector4d p(1, where.x - centroid_(0), where.z - centroid_(1), mm_per_radian_ * where.phi - centroid_(2));
+  const Eigen::VectorXd lambda = trend_.transpose() * p + omega - hat_.transpose() * omega;
+  std::vector<double> weight(lambda.data(), lambda.data() + lambda.size());
   LocationCorrection out;
   out.where = where;
   out.ridges.resize(static_cast<std::size_t>(nominal_.ridges()));
   for (std::size_t m = 0; m < corrections_.size(); ++m) {
     const LocationCorrection& c = corrections_[m];
-    const double w = weight[m] / total;
+    const double w = weight[m];
     for (std::size_t i = 0; i < out.ridges.size(); ++i) AddScaled(out.ridges[i], c.ridges[i], w);
     AddScaled(out.theta_error, c.theta_error, w);
     AddScaled(out.t_error, c.t_error, w);

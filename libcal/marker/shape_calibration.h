@@ -29,7 +29,11 @@
 //
 // Between the locations a correction c (the coefficients) is interpolated by
 // eq. (38): c = sum c_m / d_m / sum 1 / d_m, d_m = w |phi - phi_m| +
-// ||(x, z) - (x, z)_m||, w in mm per radian; d_m = 0 gives c_m.
+// ||(x, z) - (x, z)_m||, w in mm per radian; d_m = 0 gives c_m. Eq. (38)
+// is applied to what an affine trend over (x, z, w phi), fitted to the c_m
+// by least squares, leaves: a weighted mean alone flattens the smooth
+// acoustic shift across the image volume, which was the error left after
+// correction on the simulated bench (ShapeCalibration::CorrectionAt).
 #pragma once
 
 #include <Eigen/Core>
@@ -76,9 +80,10 @@ struct ShapeCalibrationOptions {
   int min_ridge_samples = 40;
   // w of d_m (mm per radian). The default makes the two terms span the
   // same range over the paper's 15 locations (their (x, z) spread, ~20 mm,
-  // over their pitch spread, 30 deg = 0.52 rad) and is the minimum of the
-  // held-out error on the simulated marker (shape_calibration_test, README);
-  // that error is flat: within 4 % from 1 to 160 mm/rad.
+  // over their pitch spread, 30 deg = 0.52 rad). With eq. (38) alone it was
+  // the minimum of the held-out error on the simulated marker; with the
+  // affine trend the error is flat within 2 % from 1 to 160 mm/rad
+  // (shape_calibration_test, README).
   double mm_per_radian = 40;
 };
 
@@ -140,6 +145,12 @@ class ShapeCalibration {
   MarkerShape nominal_;
   std::vector<LocationCorrection> corrections_;
   double mm_per_radian_;
+  // The affine trend of CorrectionAt: the locations' centroid in
+  // (x, z, w phi), the least-squares weights (4 x M: intercept and
+  // gradients from the c_m) and the hat matrix (M x M: the trend at each
+  // location from the c_m).
+  Eigen::Vector3d centroid_;
+  Eigen::MatrixXd trend_, hat_;
 };
 
 // The nominal shape with a smooth correction added to ridge i on every
