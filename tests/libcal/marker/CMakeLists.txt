@@ -4,3 +4,4 @@ calbench_test(marker_pose_solve_test SOURCES pose_solve_test.cc DEPS cal_marker 
 calbench_test(marker_shape_calibration_test SOURCES shape_calibration_test.cc DEPS cal_marker rigs_marker)
 calbench_test(marker_shape_calibration_document_test SOURCES shape_calibration_document_test.cc DEPS cal_marker rigs_marker)
 calbench_test(marker_ridge_recording_test SOURCES ridge_recording_test.cc DEPS cal_marker)
+calbench_test(marker_shape_calibration_bench_test SOURCES shape_calibration_bench_test.cc DEPS cal_marker rigs_protocol_marker)
