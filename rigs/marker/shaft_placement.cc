@@ -1,6 +1,7 @@
 #include "rigs/marker/shaft_placement.h"
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace calbench::rigs {
@@ -24,6 +25,15 @@ MarkerLocation ShaftPlacement::LocationOf(const RigidTransform& T_base_wrist, do
   const Eigen::Vector3d crossing = o + s * u;
   if (t) *t = -s;
   return {crossing.x(), crossing.z(), std::atan2(u.z(), u.y())};
+}
+
+std::vector<MarkerLocation> PaperMarkerLocations() {
+  std::vector<MarkerLocation> out;
+  const double xz[5][2] = {{0, 50}, {-15, 35}, {15, 35}, {-15, 65}, {15, 65}};
+  for (double phi : {30.0, 45.0, 60.0}) {
+    for (const auto& p : xz) out.push_back({p[0], p[1], phi * std::numbers::pi / 180});
+  }
+  return out;
 }
 
 }  // namespace calbench::rigs

@@ -10,6 +10,8 @@
 // about that z (the marker's roll theta), which moves no point of the axis.
 #pragma once
 
+#include <vector>
+
 #include "libcal/geometry/rigid_transform.h"
 #include "libcal/marker/shape_calibration.h"
 
@@ -29,5 +31,9 @@ struct ShaftPlacement {
   // to the image plane y = 0.
   MarkerLocation LocationOf(const RigidTransform& T_base_wrist, double* t) const;
 };
+
+// The paper's 15 calibration locations: pitch 30, 45, 60 deg at the five
+// (x, z) points (0, 50), (-15, 35), (15, 35), (-15, 65), (15, 65) mm.
+std::vector<MarkerLocation> PaperMarkerLocations();
 
 }  // namespace calbench::rigs

@@ -67,15 +67,6 @@ MarkerParams MarkerParamsFromJson(const json& j) {
   return p;
 }
 
-std::vector<MarkerLocation> PaperMarkerLocations() {
-  std::vector<MarkerLocation> out;
-  const double xz[5][2] = {{0, 50}, {-15, 35}, {15, 35}, {-15, 65}, {15, 65}};
-  for (double phi : {30.0, 45.0, 60.0}) {
-    for (const auto& p : xz) out.push_back({p[0], p[1], phi * kDeg});
-  }
-  return out;
-}
-
 std::vector<MarkerLocation> HeldOutMarkerLocations(const MarkerParams& params) {
   std::mt19937_64 rng(params.validation_seed);
   std::uniform_real_distribution<double> x(-15, 15), z(35, 65), phi(30 * kDeg, 60 * kDeg);

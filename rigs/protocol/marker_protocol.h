@@ -69,8 +69,8 @@ nlohmann::json ToJson(const MarkerParams& p);
 // Throws std::invalid_argument naming the field.
 MarkerParams MarkerParamsFromJson(const nlohmann::json& j);
 
-// The paper's 15 calibration locations, and the held-out ones of params.
-std::vector<MarkerLocation> PaperMarkerLocations();
+// The held-out locations of params (the calibration locations are
+// PaperMarkerLocations(), rigs/marker/shaft_placement.h).
 std::vector<MarkerLocation> HeldOutMarkerLocations(const MarkerParams& params);
 
 // The marker section of a bench file, beside its "devices":

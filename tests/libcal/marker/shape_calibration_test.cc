@@ -11,6 +11,7 @@
 #include "libcal/marker/design_analysis.h"
 #include "libcal/marker/pose_solve.h"
 #include "rigs/marker/marker_twin.h"
+#include "rigs/marker/shaft_placement.h"
 #include "tests/libcal/marker/marker_fixtures.h"
 
 namespace calbench {
@@ -28,14 +29,7 @@ constexpr double kRidgeNoise = 0.1;  // delta l, mm (issue 12)
 using SimulatedMarker = rigs::MarkerTwin;
 
 // The paper's 15 locations: pitch 30, 45, 60 deg at five (x, z) points.
-std::vector<MarkerLocation> PaperLocations() {
-  std::vector<MarkerLocation> out;
-  const double xz[5][2] = {{0, 50}, {-15, 35}, {15, 35}, {-15, 65}, {15, 65}};
-  for (double phi : {30.0, 45.0, 60.0}) {
-    for (const auto& p : xz) out.push_back({p[0], p[1], phi * kDeg});
-  }
-  return out;
-}
+std::vector<MarkerLocation> PaperLocations() { return rigs::PaperMarkerLocations(); }
 
 // The marker turned in place `turns` times at a location: 360 frames per
 // turn (12 s a turn at 30 volumes/s), an unknown shaft offset, ridge noise
