@@ -9,9 +9,10 @@
 //   along it as the marker turns), half each ridge's own;
 // - a smooth location-dependent acoustic shift (the ridges' echo centre
 //   moves with the beam angle and depth): per ridge a first harmonic of
-//   theta scaled by a field over the image volume (x, z, phi), peak
-//   acoustic_peak_mm across x in [-25, 25], z in [20, 80] mm,
-//   phi in [20, 70] deg (AcousticField is within [-1, 1] there).
+//   theta scaled by a field over the image volume (x, z, phi): the curves
+//   peak at acoustic_peak_mm, the field is within [-1, 1] over x in
+//   [-25, 25], z in [20, 80] mm, phi in [20, 70] deg (0.97 at its largest
+//   corner), 0 at the volume's centre and nearly affine.
 // Neither has a part common to all ridges and constant over theta: that is
 // a shift of the whole marker along the shaft, which the marker-to-instrument
 // transform holds, not the shape.

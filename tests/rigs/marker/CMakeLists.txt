@@ -1,0 +1,1 @@
+calbench_test(rigs_marker_twin_test SOURCES marker_twin_test.cc DEPS rigs_marker)
