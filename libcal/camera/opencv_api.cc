@@ -365,4 +365,48 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const Ima
   return std::nullopt;
 }
 
+// ---- Appended for the chain module (cal_chain) ----
+
+RobotWorldHandEye CalibrateRobotWorldHandEyeOpenCv(std::span<const RigidTransform> A,
+                                                   std::span<const RigidTransform> B,
+                                                   RobotWorldHandEyeMethod method) {
+  if (A.size() != B.size() || A.size() < 3)
+    throw OpenCvError("calibrateRobotWorldHandEye needs at least 3 pose pairs, got " +
+                      std::to_string(std::min(A.size(), B.size())));
+  const auto to_cv = [](std::span<const RigidTransform> poses, std::vector<cv::Mat>& R,
+                        std::vector<cv::Mat>& t) {
+    for (const RigidTransform& T : poses) {
+      cv::Mat r(3, 3, CV_64F), v(3, 1, CV_64F);
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) r.at<double>(i, j) = T.rotation()(i, j);
+        v.at<double>(i) = T.translation()(i);
+      }
+      R.push_back(r);
+      t.push_back(v);
+    }
+  };
+  std::vector<cv::Mat> RA, tA, RB, tB;
+  to_cv(A, RA, tA);
+  to_cv(B, RB, tB);
+  cv::Mat RX, tX, RZ, tZ;
+  try {
+    cv::calibrateRobotWorldHandEye(RA, tA, RB, tB, RX, tX, RZ, tZ,
+                                   method == RobotWorldHandEyeMethod::kLi
+                                       ? cv::CALIB_ROBOT_WORLD_HAND_EYE_LI
+                                       : cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+  } catch (const cv::Exception& e) {
+    throw OpenCvError(std::string("calibrateRobotWorldHandEye failed: ") + e.what());
+  }
+  const auto from_cv = [](const cv::Mat& R, const cv::Mat& t) {
+    Eigen::Matrix3d r;
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) r(i, j) = R.at<double>(i, j);
+      v(i) = t.at<double>(i);
+    }
+    return RigidTransform(ProjectToSO3(r), v);
+  };
+  return {from_cv(RX, tX), from_cv(RZ, tZ)};
+}
+
 }  // namespace calbench

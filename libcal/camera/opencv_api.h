@@ -176,4 +176,20 @@ std::vector<float> GaussianSmoothedUnit(const ImageU8& image, double sigma);
 std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const ImageU8& image,
                                                                        int cols, int rows);
 
+// ---- Appended for the chain module (cal_chain) ----
+
+// OpenCV's calibrateRobotWorldHandEye: X and Z of A_i X = Z B_i for n >= 3
+// pose pairs, in calbench's T_a_b naming A_i = T_c_w(i), X = T_w_b,
+// Z = T_c_g, B_i = T_g_b(i) (OpenCV's R_world2cam, R_base2world,
+// R_gripper2cam, R_base2gripper). method: Shah (closed form, Kronecker
+// product) or Li (simultaneous dual-quaternion-free linear solve). Throws
+// OpenCvError if OpenCV fails (e.g. fewer than 3 pairs, degenerate motion).
+enum class RobotWorldHandEyeMethod { kShah, kLi };
+struct RobotWorldHandEye {
+  RigidTransform X, Z;
+};
+RobotWorldHandEye CalibrateRobotWorldHandEyeOpenCv(std::span<const RigidTransform> A,
+                                                   std::span<const RigidTransform> B,
+                                                   RobotWorldHandEyeMethod method);
+
 }  // namespace calbench
