@@ -1,2 +1,2 @@
 calbench_test(chain_robot_chain_test SOURCES robot_chain_test.cc DEPS cal_chain rigs_motion)
-#calbench_test(chain_needle_protocols_test SOURCES needle_protocols_test.cc DEPS cal_chain)
+calbench_test(chain_needle_protocols_test SOURCES needle_protocols_test.cc DEPS cal_chain)
