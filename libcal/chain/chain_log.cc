@@ -560,8 +560,14 @@ nlohmann::json ChainLogJson(const ChainLog& log) {
   nlohmann::json samples = nlohmann::json::array();
   for (const auto& row : t.rows) {
     nlohmann::json s = nlohmann::json::object();
-    for (size_t i = 0; i < row.size(); ++i)
-      if (row[i]) s[t.columns[i]] = *row[i];
+    for (size_t i = 0; i < row.size(); ++i) {
+      if (!row[i]) continue;
+      static const std::set<std::string> integers = {"sample", "jump", "visit", "hole_row", "hole_col"};
+      if (integers.count(t.columns[i]))
+        s[t.columns[i]] = static_cast<long long>(*row[i]);
+      else
+        s[t.columns[i]] = *row[i];
+    }
     samples.push_back(std::move(s));
   }
   j["samples"] = std::move(samples);

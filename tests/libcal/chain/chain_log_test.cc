@@ -156,5 +156,34 @@ TEST(ChainLog, DegenerateLogWithoutNominalMountIsNamedWithTheFile) {
   EXPECT_THAT(e.robot->joint_unavailable, HasSubstr("rotation diversity"));
 }
 
+TEST(ChainLog, GridLogCarriesThePlatePoseAndLayout) {
+  const std::string csv =
+      "# protocol: grid\n# units: length=mm angle=rad\n# frames: camera=cam0 plate=grid_plate\n"
+      "# T_camera_plate: 10 -5 200 0 0 1.5707963267948966\n# grid_rows: 2\n# grid_cols: 3\n"
+      "# grid_pitch: 10\n# grid_origin: 5 5 0\n# condition.operator_note: tip placed by hand\n"
+      "sample,time_s,hole_row,hole_col,tip_x,tip_y,tip_z\n"
+      "0,0,0,0,5,0,200\n1,1,0,2,5.3,20,200\n2,2,1,1,-5,10.4,200\n";
+  const ChainLog log = ParseChainLogCsv(csv, "grid.csv");
+  EXPECT_EQ(log.frame("plate"), "grid_plate");
+  EXPECT_EQ(log.layout.rows, 2);
+  EXPECT_EQ(log.layout.cols, 3);
+  // Hole (0, 2) at (25, 5, 0) in the plate, rotated 90 deg about z: (-5, 25, 0) + (10, -5, 200).
+  const ChainEvaluation e = EvaluateChainLog(log);
+  ASSERT_TRUE(e.grid);
+  EXPECT_LT((e.grid->holes[1] - Eigen::Vector3d(5, 20, 200)).norm(), 1e-9);
+  EXPECT_NEAR(e.grid->errors[0].norm(), 0, 1e-9);
+  EXPECT_NEAR(e.grid->errors[1].norm(), 0.3, 1e-9);
+  EXPECT_NEAR(e.grid->errors[2].norm(), 0.4, 1e-9);
+  EXPECT_NEAR(e.grid->error.rms, std::sqrt((0.09 + 0.16) / 3), 1e-9);
+  // The same log through JSON.
+  const ChainEvaluation j = EvaluateChainLog(ParseChainLogJson(ChainLogJson(log), "grid.json"));
+  EXPECT_EQ(j.grid->error.rms, EvaluateChainLog(ParseChainLogCsv(ChainLogCsv(log), "g.csv")).grid->error.rms);
+  EXPECT_EQ(ChainLogJson(log).at("samples").at(1).at("hole_col").dump(), "2");
+  // The grid needs its plate pose.
+  const std::string no_plate = "# protocol: grid\n# units: length=mm angle=rad\nsample,time_s,hole_row,hole_col,tip_x,tip_y,tip_z\n0,0,0,0,0,0,0\n";
+  EXPECT_THAT([&] { ParseChainLogCsv(no_plate, "np.csv"); },
+              ThrowsMessage<ChainLogError>(HasSubstr("np.csv: the grid protocol needs the marker plane's pose T_camera_plate")));
+}
+
 }  // namespace
 }  // namespace calbench::chain
