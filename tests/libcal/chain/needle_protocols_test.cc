@@ -9,6 +9,8 @@
 namespace calbench::chain {
 namespace {
 
+using ::testing::ThrowsMessage;
+
 // Needle poses rotated about a fixed tip: T_tracker_needle with the tip at
 // tip_in_needle, the pivot at pivot. Tilts up to `tilt` rad about x and y
 // of the tracker, spins freely about the shaft.
@@ -60,7 +62,16 @@ TEST(Pivot, ResidualRmsMeasuresTheTrackerNoise) {
 TEST(Pivot, TooFewPosesAndNoTiltAreNamed) {
   const Eigen::Vector3d tip(0, 0, 150), pivot(0, 0, 250);
   EXPECT_THAT([&] { EvaluatePivot(PivotPoses(tip, pivot, 4, 0.3, 0, 3)); },
-              ::testing::ThrowsMessage<ChainInputError>(::testing::HasSubstr("too few poses for the pivot: 4")));
+              ThrowsMessage<ChainInputError>(::testing::HasSubstr("too few poses for the pivot: 4")));
+  // Swung in one plane (about the tracker's x only): the tip's offset
+  // along that axis is free, and the axis is named.
+  std::vector<RigidTransform> swing;
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Matrix3d R = ExpSO3({0.3 * std::sin(i), 0, 0});
+    swing.emplace_back(R, pivot - R * tip);
+  }
+  EXPECT_THAT([&] { EvaluatePivot(swing); },
+              ThrowsMessage<ChainInputError>(::testing::ContainsRegex("only about the axis \\(-?1\\.000, -?0\\.000, -?0\\.000\\)")));
   // Spun about the shaft only: no tilt, the tip's depth along it is free.
   EXPECT_THAT([&] { EvaluatePivot(PivotPoses(tip, pivot, 20, 0.0, 0, 3)); },
               ::testing::ThrowsMessage<ChainInputError>(::testing::HasSubstr("rotation diversity")));
