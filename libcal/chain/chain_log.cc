@@ -214,6 +214,9 @@ ChainLog Assemble(const Header& h, const std::vector<Row>& rows, const std::stri
                             std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum((unsigned char)c) || c == '_'; });
     if (!identifier)
       Fail(source + ": frame name \"" + name + "\" (" + role + "): use letters, digits and _ , starting with a letter");
+    for (const auto& [other, other_name] : log.frames)
+      if (other_name == name)
+        Fail(source + ": frames " + other + " and " + role + " are both named \"" + name + "\": give each its own name");
     log.frames[role] = name;
   }
   log.conditions = h.conditions;

@@ -116,6 +116,10 @@ TEST(ChainLog, BadHeadersAndValuesAreNamed) {
               ThrowsMessage<ChainLogError>(HasSubstr("f.csv: line 4: 7 fields where the column names at f.csv: line 3 have 8")));
   EXPECT_THAT([&] { ParseChainLogCsv(PivotCsv("0,1,1,2,3,0,0,0\n1,0.5,1,2,3,0,0,0\n"), "t.csv"); },
               ThrowsMessage<ChainLogError>(HasSubstr("t.csv: line 5: time_s")));
+  EXPECT_THAT([&] { ParseChainLogCsv(PivotCsv("0,0,1,2,3,0,0,0\n", "# protocol: pivot\n# units: length=mm angle=rad\n# frames: tracker=cam needle=cam\n"), "d.csv"); },
+              ThrowsMessage<ChainLogError>(HasSubstr("d.csv: frames needle and tracker are both named \"cam\"")));
+  EXPECT_THAT([&] { ParseChainLogCsv(PivotCsv("0,0,1,2,3,0,0,0\n", "# protocol: pivot\n# units: length=mm angle=rad\n# frames: robot=base\n"), "w.csv"); },
+              ThrowsMessage<ChainLogError>(HasSubstr("w.csv: frame role \"robot\" is not one of the pivot protocol's: tracker, needle")));
   EXPECT_THAT([&] { ParseChainLogCsv("# protocol: robot-chain\n# units: length=mm angle=rad\nsample,time_s\n0,0\n", "r.csv"); },
               ThrowsMessage<ChainLogError>(HasSubstr("r.csv: line 4: no robot_tx value")));
 }

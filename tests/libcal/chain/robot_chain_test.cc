@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "libcal/camera/opencv_api.h"
 #include "libcal/chain/statistics.h"
 #include "tests/libcal/chain/chain_sim.h"
 
@@ -42,6 +43,23 @@ TEST(RobotChain, BothSolversRecoverTheTruthExactlyWithoutNoise) {
     EXPECT_LT(m.rotation_rad, 1e-8) << s->method;
     EXPECT_LT(TabulateChainErrors(ChainErrors(t.samples, *s)).max_position_error, 1e-6);
   }
+}
+
+TEST(RobotChain, OpenCvSeedMapsTheConventionsOfAxEqualsZb) {
+  // The wrapper's naming (A = T_R_W, X = T_W_M, Z = T_R_im, B = T_im_M):
+  // both of OpenCV's methods recover the truth from noiseless pairs.
+  const test::ChainTruth t = SimulateChain(Noiseless());
+  std::vector<RigidTransform> A, B;
+  for (const RobotChainSample& s : t.samples) A.push_back(s.T_robot_wrist), B.push_back(s.T_image_marker);
+  for (RobotWorldHandEyeMethod m : {RobotWorldHandEyeMethod::kShah, RobotWorldHandEyeMethod::kLi}) {
+    const RobotWorldHandEye r = CalibrateRobotWorldHandEyeOpenCv(A, B, m);
+    EXPECT_LT(CompareTransforms(r.X, t.T_wrist_marker).translation_mm, 1e-3);
+    EXPECT_LT(CompareTransforms(r.Z, t.T_robot_image).translation_mm, 1e-3);
+    EXPECT_LT(CompareTransforms(r.Z, t.T_robot_image).rotation_rad, 1e-6);
+  }
+  EXPECT_THROW(CalibrateRobotWorldHandEyeOpenCv(std::span(A).first(2), std::span(B).first(2),
+                                                RobotWorldHandEyeMethod::kShah),
+               OpenCvError);
 }
 
 TEST(RobotChain, TwoStepRefinesTheRollSoThetaHasZeroMean) {
