@@ -83,7 +83,7 @@ void RobotFigures(const ChainLog& log, const chain::RobotChainEvaluation& r, Cha
 
 void StageFigures(const ChainLog& log, const chain::StageStepsResult& r, ChainFigures& f) {
   report::VectorFieldSpec v;
-  v.title = "Segmented target points against estimated intersection points (as Fig. 11b)";
+  v.title = "Segmented points to estimated intersections (Fig. 11b)";
   v.x.label = "lateral x (mm)";
   v.y.label = "depth y (mm)";
   v.y.reversed = true;  // depth down, as the B-mode image
@@ -122,7 +122,7 @@ void GridFigures(const ChainLog& log, const chain::GridResult& r, ChainFigures& 
 
 void PivotFigures(const ChainLog& log, const chain::PivotResult& r, ChainFigures& f) {
   report::PlotSpec p;
-  p.title = "Pivot test: distance of each needle axis to the pivot, and the pivot calibration's residual";
+  p.title = "Pivot test: axis-to-pivot distance and pivot residual per pose";
   p.x.label = "sample";
   p.y.label = "distance (mm)";
   report::Series a{"axis to pivot (paper)", {}, {}, {}, report::Mark::kLineAndPoints, kColours[0], 2};
