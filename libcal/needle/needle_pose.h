@@ -79,9 +79,9 @@ struct NeedleMarkings {
 struct NeedlePoseOptions {
   // Largest angle (rad) between a ray and the plane of all rays: a point
   // farther than this from the image line of the others is not on the
-  // needle. 3e-3 rad is ~5 px at a 1650 px focal length, twice the paper's
-  // 2.2 px segmentation error.
-  double max_off_plane_rad = 3e-3;
+  // needle. 6e-3 rad is ~10 px at a 1650 px focal length: four times the
+  // paper's 2.5 px edge noise, so noisy edges pass and a stray edge does not.
+  double max_off_plane_rad = 6e-3;
   // Smallest angle (rad) spanned by the rays: below it the needle points at
   // the camera (kAlongRay). 1e-3 rad ~ 1.6 px between first and last edge.
   double min_ray_spread_rad = 1e-3;

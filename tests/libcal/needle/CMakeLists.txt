@@ -1,0 +1,5 @@
+foreach(t needle_pose sensitivity)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cc)
+    calbench_test(needle_${t}_test SOURCES ${t}_test.cc DEPS cal_needle)
+  endif()
+endforeach()
