@@ -2,9 +2,11 @@
 
 #include "libcal/camera/detection.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
+#include <random>
 #include <stdexcept>
 
 extern "C" {
@@ -120,6 +122,97 @@ int Scene::AddMirror(const Mirror& mirror) {
   return int(mirrors.size()) - 1;
 }
 
+std::vector<double> Needle::EdgePositionsMm() const {
+  std::vector<double> edges;
+  for (int k = 0; k < num_bands; ++k) {
+    const double start = first_band_mm + k * band_pitch_mm;
+    for (double e : {start, start + band_width_mm}) {
+      if (e > 0 && e < length_mm) edges.push_back(e);
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+bool Needle::IsBlackAt(double axial_mm) const {
+  const double u = axial_mm - first_band_mm;
+  if (u < 0 || band_pitch_mm <= 0) return false;
+  const double k = std::floor(u / band_pitch_mm);
+  return k < num_bands && u - k * band_pitch_mm < band_width_mm;
+}
+
+Needle NeedleThrough(const Eigen::Vector3d& point_camera, double angle_to_axis, double azimuth,
+                     double tip_to_point_mm) {
+  Needle n;
+  n.direction_camera = Eigen::Vector3d(std::sin(angle_to_axis) * std::cos(azimuth),
+                                       std::sin(angle_to_axis) * std::sin(azimuth),
+                                       std::cos(angle_to_axis));
+  n.tip_camera = point_camera - tip_to_point_mm * n.direction_camera;
+  return n;
+}
+
+bool ClutterShape::Contains(const Eigen::Vector2d& p) const {
+  const Eigen::Vector2d d = p - centre;
+  if (kind == Disc) return d.squaredNorm() <= half_size.x() * half_size.x();
+  const double c = std::cos(angle), s = std::sin(angle);
+  const double u = c * d.x() + s * d.y(), v = -s * d.x() + c * d.y();
+  return std::abs(u) <= half_size.x() && std::abs(v) <= half_size.y();
+}
+
+double ClutterPlane::AlbedoAt(double x, double y) const {
+  const Eigen::Vector2d p(x, y);
+  for (auto it = shapes.rbegin(); it != shapes.rend(); ++it) {
+    if (it->Contains(p)) return it->albedo;
+  }
+  double a = base_albedo;
+  for (std::size_t k = 0; k < texture_frequency.size(); ++k) {
+    a += texture_amplitude[k] * std::sin(texture_frequency[k].dot(p) + texture_phase[k]);
+  }
+  return std::clamp(a, 0.02, 0.98);
+}
+
+ClutterPlane RandomClutterPlane(const RigidTransform& T_camera_plane, const Rect2& rect,
+                                int num_shapes, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
+  ClutterPlane plane;
+  plane.T_camera_plane = T_camera_plane;
+  plane.rect = rect;
+  plane.base_albedo = uniform(0.3, 0.6);
+  const double size = std::max(rect.x_max - rect.x_min, rect.y_max - rect.y_min);
+  for (int k = 0; k < 4; ++k) {
+    const double period = uniform(0.05, 0.5) * size, dir = uniform(0, 2 * M_PI);
+    plane.texture_frequency.emplace_back(2 * M_PI / period * std::cos(dir),
+                                         2 * M_PI / period * std::sin(dir));
+    plane.texture_amplitude.push_back(uniform(0.03, 0.1));
+    plane.texture_phase.push_back(uniform(0, 2 * M_PI));
+  }
+  for (int i = 0; i < num_shapes; ++i) {
+    ClutterShape s;
+    s.kind = ClutterShape::Kind(i % 3);
+    s.centre = {uniform(rect.x_min, rect.x_max), uniform(rect.y_min, rect.y_max)};
+    s.angle = uniform(0, M_PI);
+    s.albedo = uniform(0.04, 0.95);
+    const double scale = uniform(0.03, 0.15) * size;
+    if (s.kind == ClutterShape::Disc) s.half_size = {scale, scale};
+    if (s.kind == ClutterShape::Box) s.half_size = {scale, uniform(0.3, 1.0) * scale};
+    if (s.kind == ClutterShape::Stroke) s.half_size = {2 * scale, uniform(0.005, 0.02) * size};
+    plane.shapes.push_back(s);
+  }
+  return plane;
+}
+
+int Scene::AddNeedle(const Needle& needle) {
+  needles.push_back(needle);
+  return int(needles.size()) - 1;
+}
+
+int Scene::AddClutter(const ClutterPlane& plane) {
+  clutter.push_back(plane);
+  return int(clutter.size()) - 1;
+}
+
 RigidTransform BoardOnMirror(const Mirror& mirror, const ChessboardPattern& board,
                              const Eigen::Vector2d& extent_origin, double board_thickness_mm) {
   // Board x along mirror x, board z into the glass: the camera sees the
@@ -133,6 +226,14 @@ RigidTransform BoardOnMirror(const Mirror& mirror, const ChessboardPattern& boar
 }
 
 void ValidateScene(const Scene& scene) {
+  for (std::size_t ni = 0; ni < scene.needles.size(); ++ni) {
+    const Needle& n = scene.needles[ni];
+    if (!(n.diameter_mm > 0) || !(n.length_mm > 0) ||
+        std::abs(n.direction_camera.norm() - 1) > 1e-6) {
+      throw std::invalid_argument("needle " + std::to_string(ni) +
+                                  ": needs a positive diameter and length and a unit direction");
+    }
+  }
   for (std::size_t mi = 0; mi < scene.mirrors.size(); ++mi) {
     const Mirror& m = scene.mirrors[mi];
     const Rect2 glass = m.GlassRect(), refl = m.ReflectiveRect();

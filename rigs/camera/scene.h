@@ -8,10 +8,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <optional>
 #include <variant>
 #include <vector>
 
+#include "libcal/geometry/fit.h"
 #include "libcal/geometry/rigid_transform.h"
 
 namespace calbench {
@@ -111,15 +113,98 @@ struct Mirror {
   Rect2 ReflectiveRect() const { return reflective_region.value_or(GlassRect()); }
 };
 
+// A straight metal needle (the needle paper's epidural needle): an open
+// cylinder from tip_camera along direction_camera (unit, tip towards the
+// hub), painted with black bands. Band k (k = 0 .. num_bands-1) covers
+// axial positions [first_band_mm + k * band_pitch_mm, ... + band_width_mm]
+// from the tip; with the defaults (10 mm black, 10 mm bare, alternating)
+// every band edge is 1 cm from the next, the paper's d_i = 1 cm. Shading:
+// Lambert plus a Phong highlight on the bare metal, lit from
+// light_direction_camera (towards the light), so the bare steel shows a
+// bright stripe beside the centreline as in the paper's photographs.
+struct Needle {
+  Eigen::Vector3d tip_camera = Eigen::Vector3d(0, 0, 40);
+  Eigen::Vector3d direction_camera = Eigen::Vector3d::UnitX();
+  double length_mm = 200;
+  double diameter_mm = 1.3;
+  double first_band_mm = 10;
+  double band_width_mm = 10;
+  double band_pitch_mm = 20;
+  int num_bands = 9;
+  double metal_albedo = 0.45;  // diffuse part of the bare steel
+  double band_albedo = 0.05;   // black paint
+  double ambient = 0.35;       // fraction of light reaching every surface
+  double specular = 0.9;       // Phong highlight peak (albedo units) on bare steel
+  double shininess = 30;
+  Eigen::Vector3d light_direction_camera = Eigen::Vector3d(-0.4, -0.6, -1).normalized();
+
+  double radius_mm() const { return 0.5 * diameter_mm; }
+  // Axial positions (mm from the tip) of every band edge on the needle,
+  // ascending; consecutive edges alternate bare-to-black and black-to-bare.
+  std::vector<double> EdgePositionsMm() const;
+  bool IsBlackAt(double axial_mm) const;
+  // The axis from the tip (point) along the needle (direction).
+  Line3 Axis() const { return {tip_camera, direction_camera}; }
+};
+
+// A needle whose axis passes through point_camera, at angle_to_axis (rad)
+// from the camera's optical axis (pi/2: parallel to the image plane),
+// azimuth (rad) turning the needle about the optical axis (0: the needle
+// runs towards +x in the image, the tip on the -x side), with its tip
+// tip_to_point_mm before point_camera. The paper's poses: depth
+// (point_camera.z()) 10-50 mm, needle-to-optical-axis 40-90 degrees, yaw
+// +-30 degrees. Other fields as default.
+Needle NeedleThrough(const Eigen::Vector3d& point_camera, double angle_to_axis, double azimuth,
+                     double tip_to_point_mm);
+
+// One flat shape printed on a clutter plane (object frame, mm).
+struct ClutterShape {
+  enum Kind { Disc, Box, Stroke };
+  Kind kind = Disc;
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  Eigen::Vector2d half_size = Eigen::Vector2d(5, 5);  // disc: x = radius; stroke: length/2, width/2
+  double angle = 0;                                   // box and stroke orientation (rad)
+  double albedo = 0.5;
+  bool Contains(const Eigen::Vector2d& p) const;
+};
+
+// A cluttered background: a plane (z = 0 of its frame, spanning rect) with a
+// smooth sinusoidal texture and shapes painted over it, the last shape on
+// top. The needle paper's scenes show drapes, gloves and instruments
+// behind the needle; this gives Canny and Hough straight and curved
+// distractor edges of every contrast.
+struct ClutterPlane {
+  RigidTransform T_camera_plane;
+  Rect2 rect{-200, -200, 200, 200};
+  double base_albedo = 0.45;
+  // Texture: base + sum_k amplitude_k * sin(frequency_k . p + phase_k).
+  std::vector<Eigen::Vector2d> texture_frequency;  // rad / mm
+  std::vector<double> texture_amplitude;
+  std::vector<double> texture_phase;
+  std::vector<ClutterShape> shapes;
+
+  double AlbedoAt(double x, double y) const;  // clamped to [0.02, 0.98]
+};
+
+// A random clutter plane at T_camera_plane: num_shapes discs, boxes and
+// long strokes of random albedo spread over rect, over a texture of four
+// random sinusoids. Deterministic in seed.
+ClutterPlane RandomClutterPlane(const RigidTransform& T_camera_plane, const Rect2& rect,
+                                int num_shapes, std::uint64_t seed);
+
 // What the camera looks at. Object indices are positions in targets /
-// mirrors.
+// mirrors / needles / clutter.
 struct Scene {
   std::vector<SceneTarget> targets;
   std::vector<Mirror> mirrors;
+  std::vector<Needle> needles;
+  std::vector<ClutterPlane> clutter;
   double background_albedo = 0.3;  // rays that hit nothing
 
   int AddTarget(const TargetPattern& pattern, const RigidTransform& T_camera_object);
   int AddMirror(const Mirror& mirror);
+  int AddNeedle(const Needle& needle);
+  int AddClutter(const ClutterPlane& plane);
 };
 
 // Pose of a chessboard glued flat on a mirror's front (the needle paper's
@@ -134,7 +219,9 @@ RigidTransform BoardOnMirror(const Mirror& mirror, const ChessboardPattern& boar
 
 // Throws std::invalid_argument if a target mounted on a mirror (parallel
 // and within 20 mm of its front) overlaps the mirror's reflective region,
-// or if a mirror's reflective region leaves its glass. SetScene calls it.
+// or if a mirror's reflective region leaves its glass, or a needle has a
+// non-positive diameter or length or a direction that is not unit. SetScene
+// calls it.
 void ValidateScene(const Scene& scene);
 
 // Where a mirror shows a point. For a first-surface mirror the virtual

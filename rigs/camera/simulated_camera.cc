@@ -15,20 +15,21 @@ namespace calbench {
 // plane of a frame, with the camera-to-object rotation and the camera
 // centre in that frame precomputed (primary rays all start at the origin).
 struct SimulatedCamera::Tracer {
-  enum Type { kChessboard, kAprilGrid, kMirror };
+  enum Type { kChessboard, kAprilGrid, kMirror, kClutter, kNeedle };
   struct Surface {
     Eigen::Matrix3d R_object_camera;
     Eigen::Vector3d t_object_camera;  // the camera centre in the object frame
     Eigen::Vector3d normal_camera;    // object z axis, camera frame
-    Rect2 rect;
+    Rect2 rect;  // kNeedle: x_max = radius, y_max = length
     Type type;
-    int index;  // into scene.targets or scene.mirrors
+    int index;  // into scene.targets, mirrors, clutter or needles
   };
   struct Hit {
     int surface = -1;
     double s = std::numeric_limits<double>::infinity();
     double x = 0, y = 0;   // object-frame hit point
     double dz = 0;         // object-frame ray direction z (sign: which face)
+    double z = 0;          // kNeedle: axial position of the hit
   };
 
   const Scene& scene;
@@ -45,6 +46,47 @@ struct SimulatedCamera::Tracer {
     for (std::size_t i = 0; i < scene.mirrors.size(); ++i) {
       Add(scene.mirrors[i].T_camera_mirror, scene.mirrors[i].GlassRect(), kMirror, int(i));
     }
+    for (std::size_t i = 0; i < scene.clutter.size(); ++i) {
+      Add(scene.clutter[i].T_camera_plane, scene.clutter[i].rect, kClutter, int(i));
+    }
+    for (std::size_t i = 0; i < scene.needles.size(); ++i) {
+      const Needle& n = scene.needles[i];
+      Add(NeedleFrame(n), {0, 0, n.radius_mm(), n.length_mm}, kNeedle, int(i));
+    }
+  }
+
+  // Needle frame: origin at the tip, z along the axis.
+  static RigidTransform NeedleFrame(const Needle& n) {
+    const Eigen::Vector3d z = n.direction_camera.normalized();
+    const Eigen::Vector3d x = z.unitOrthogonal();
+    Eigen::Matrix3d R;
+    R << x, z.cross(x), z;
+    return {R, n.tip_camera};
+  }
+
+  // Smallest s in (1e-9, max_s) where o + s d meets the open cylinder
+  // x^2 + y^2 = r^2, 0 <= z <= length (outer or, through the open end,
+  // inner wall).
+  static bool HitCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double r,
+                          double length, double max_s, Hit* hit) {
+    const double a = d.x() * d.x() + d.y() * d.y();
+    if (a == 0) return false;
+    const double b = o.x() * d.x() + o.y() * d.y();
+    const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+    const double disc = b * b - a * c;
+    if (disc < 0) return false;
+    const double root = std::sqrt(disc);
+    for (double s : {(-b - root) / a, (-b + root) / a}) {
+      if (!(s > 1e-9) || s >= max_s) continue;
+      const double z = o.z() + s * d.z();
+      if (z < 0 || z > length) continue;
+      hit->s = s;
+      hit->x = o.x() + s * d.x();
+      hit->y = o.y() + s * d.y();
+      hit->z = z;
+      return true;
+    }
+    return false;
   }
 
   void Add(const RigidTransform& T_camera_object, const Rect2& rect, Type type, int index) {
@@ -66,6 +108,14 @@ struct SimulatedCamera::Tracer {
       const Eigen::Vector3d o =
           from_camera ? f.t_object_camera : Eigen::Vector3d(f.R_object_camera * origin + f.t_object_camera);
       const Eigen::Vector3d d = f.R_object_camera * dir;
+      if (f.type == kNeedle) {
+        Hit h;
+        if (HitCylinder(o, d, f.rect.x_max, f.rect.y_max, best.s, &h)) {
+          h.surface = int(k);
+          best = h;
+        }
+        continue;
+      }
       if (d.z() == 0) continue;
       const double s = -o.z() / d.z();
       if (!(s > 1e-9) || s >= best.s) continue;
@@ -83,12 +133,32 @@ struct SimulatedCamera::Tracer {
     return black ? options.black_albedo : options.white_albedo;
   }
 
+  // Lambert + Phong on the needle's wall (normal turned to face the ray).
+  double NeedleRadiance(const Surface& f, const Hit& h, const Eigen::Vector3d& dir) const {
+    const Needle& n = scene.needles[std::size_t(f.index)];
+    const Eigen::Vector3d view = -dir.normalized();
+    Eigen::Vector3d normal = f.R_object_camera.transpose() * Eigen::Vector3d(h.x, h.y, 0).normalized();
+    if (normal.dot(view) < 0) normal = -normal;
+    const Eigen::Vector3d& light = n.light_direction_camera;
+    const double lambert = std::max(0.0, normal.dot(light));
+    const bool black = n.IsBlackAt(h.z);
+    const double albedo = black ? n.band_albedo : n.metal_albedo;
+    double value = albedo * (n.ambient + (1 - n.ambient) * lambert);
+    if (!black && lambert > 0) {
+      const Eigen::Vector3d reflected = 2 * normal.dot(light) * normal - light;
+      value += n.specular * std::pow(std::max(0.0, reflected.dot(view)), n.shininess);
+    }
+    return value;
+  }
+
   // Albedo (radiance over illumination) seen along a ray.
   double Radiance(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, int skip,
                   int bounces, bool from_camera) const {
     const Hit h = Nearest(origin, dir, skip, std::numeric_limits<double>::infinity(), from_camera);
     if (h.surface < 0) return scene.background_albedo;
     const Surface& f = surfaces[std::size_t(h.surface)];
+    if (f.type == kClutter) return scene.clutter[std::size_t(f.index)].AlbedoAt(h.x, h.y);
+    if (f.type == kNeedle) return NeedleRadiance(f, h, dir);
     if (f.type != kMirror) return TargetAlbedo(f, h.x, h.y);
     const Mirror& m = scene.mirrors[std::size_t(f.index)];
     // Only the front (+z) face of the reflective region reflects.
@@ -401,6 +471,41 @@ TrueCornerViews SimulatedCamera::TrueCorners(int object_index, double margin_px)
                    clear(Eigen::Vector3d::Zero(), img.front_hit, mirror_surface, mirror_surface) &&
                    clear(img.exit_point, p, mirror_surface, self);
     }
+  }
+  return out;
+}
+
+TrueNeedleView SimulatedCamera::TrueNeedle(int needle_index, double margin_px) const {
+  if (needle_index < 0 || std::size_t(needle_index) >= scene_.needles.size()) {
+    throw std::out_of_range("TrueNeedle: no needle " + std::to_string(needle_index));
+  }
+  const Tracer tracer(scene_, options_);
+  const Needle& needle = scene_.needles[std::size_t(needle_index)];
+  const int self = int(scene_.targets.size() + scene_.mirrors.size() + scene_.clutter.size()) +
+                   needle_index;
+  const ImagerSize im = model_.imager();
+  TrueNeedleView out;
+  out.axis = Line3{needle.tip_camera, needle.direction_camera.normalized()};
+  for (double axial : needle.EdgePositionsMm()) {
+    NeedleEdgeView e;
+    e.axial_mm = axial;
+    e.axis_point_camera = out.axis.point + axial * out.axis.direction;
+    // The edge circle meets the plane of the axis and the camera centre
+    // at two points; the one towards the camera is seen.
+    const Eigen::Vector3d to_camera = -e.axis_point_camera;
+    const Eigen::Vector3d across =
+        to_camera - to_camera.dot(out.axis.direction) * out.axis.direction;
+    e.front_point_camera = e.axis_point_camera + needle.radius_mm() * across.normalized();
+    e.to_black = needle.IsBlackAt(axial + 1e-6);
+    e.axis_pixel = model_.Project(e.axis_point_camera);
+    e.centreline_pixel = model_.Project(e.front_point_camera);
+    const Eigen::Vector2d& q = e.centreline_pixel;
+    const bool inside = q.x() >= -0.5 + margin_px && q.y() >= -0.5 + margin_px &&
+                        q.x() <= im.width - 0.5 - margin_px && q.y() <= im.height - 0.5 - margin_px;
+    const Tracer::Hit h = tracer.Nearest(Eigen::Vector3d::Zero(), e.front_point_camera, self,
+                                         1 - 1e-9);
+    e.visible = e.front_point_camera.z() > 0 && across.norm() > 1e-9 && inside && h.surface < 0;
+    out.edges.push_back(e);
   }
   return out;
 }

@@ -78,6 +78,30 @@ struct TrueCornerViews {
   std::vector<std::vector<CornerView>> via_mirror;  // [mirror index][corner id]
 };
 
+// The truth about one band edge of a needle in the scene.
+struct NeedleEdgeView {
+  double axial_mm = 0;  // from the tip (Needle::EdgePositionsMm)
+  // The edge circle's centre on the axis: the P_i of the pose (eq. 2).
+  Eigen::Vector3d axis_point_camera = Eigen::Vector3d::Zero();
+  Eigen::Vector2d axis_pixel = Eigen::Vector2d::Zero();  // its projection
+  // Where the visible edge crosses the image of the axis: the front point
+  // of the edge circle in the plane of the axis and the camera centre. This
+  // is the Q_i an image-based extraction finds; it lies on the image of the
+  // axis, displaced from axis_pixel by about f r |cos(needle, ray)| / depth
+  // along it (the band edge is a circle of radius r seen at an angle).
+  Eigen::Vector3d front_point_camera = Eigen::Vector3d::Zero();
+  Eigen::Vector2d centreline_pixel = Eigen::Vector2d::Zero();
+  bool to_black = false;  // going from the tip, the needle turns black here
+  // In front of the camera, centreline_pixel inside the imager by the
+  // margin and the front point not hidden by another object.
+  bool visible = false;
+};
+
+struct TrueNeedleView {
+  Line3 axis;                          // the needle's 3-D line, camera frame
+  std::vector<NeedleEdgeView> edges;   // every band edge, from the tip
+};
+
 class SimulatedCamera : public Camera {
  public:
   // Cheap: the ray lattice is unprojected by PrepareRays() or the first
@@ -116,6 +140,10 @@ class SimulatedCamera : public Camera {
   // directly and through every mirror. margin_px: distance the corner must
   // keep from the imager border to count as visible.
   TrueCornerViews TrueCorners(int object_index, double margin_px = 3) const;
+
+  // Truth for scene().needles[needle_index]: its axis and every band edge
+  // (direct view only).
+  TrueNeedleView TrueNeedle(int needle_index, double margin_px = 3) const;
 
  private:
   struct Tracer;
