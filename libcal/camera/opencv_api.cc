@@ -366,3 +366,37 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const Ima
 }
 
 }  // namespace calbench
+
+namespace calbench {
+
+// ---- Appended for the needle tracker (cal_needle) ----
+
+std::vector<HoughLine> CannyHoughLines(const ImageU8& image, double low, double high, int downscale,
+                                       int min_votes, int max_lines) {
+  std::vector<HoughLine> out;
+  if (!ImageSearchRefusal(image).empty() || downscale < 1 || max_lines <= 0) return out;
+  try {
+    cv::Mat small = View(image);
+    if (downscale > 1) {
+      cv::resize(View(image), small, cv::Size(image.width / downscale, image.height / downscale), 0,
+                 0, cv::INTER_AREA);
+    }
+    cv::Mat edges;
+    cv::Canny(small, edges, low, high, 3);
+    std::vector<cv::Vec3f> lines;  // rho, theta, votes
+    cv::HoughLines(edges, lines, 1, CV_PI / 180, std::max(1, min_votes));
+    const double s = double(downscale);
+    for (const cv::Vec3f& l : lines) {
+      if (int(out.size()) >= max_lines) break;
+      // A pixel centre x_small = (x + 0.5) / s - 0.5 in the small image.
+      const double c = std::cos(l[1]), sn = std::sin(l[1]);
+      const double rho = s * (l[0] + 0.5 * (c + sn)) - 0.5 * (c + sn);
+      out.push_back({rho, double(l[1]), int(std::lround(l[2]))});
+    }
+  } catch (const cv::Exception& e) {
+    throw OpenCvError(std::string("CannyHoughLines: ") + e.what());
+  }
+  return out;
+}
+
+}  // namespace calbench

@@ -177,3 +177,29 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboardCornersQuick(const Ima
                                                                        int cols, int rows);
 
 }  // namespace calbench
+
+namespace calbench {
+
+// ---- Appended for the needle tracker (cal_needle) ----
+
+// A straight image line of OpenCV's Hough transform in normal form:
+// x cos(theta) + y sin(theta) = rho (pixels of the full image), with its
+// accumulator votes.
+struct HoughLine {
+  double rho = 0;
+  double theta = 0;
+  int votes = 0;
+};
+
+// Canny edges (hysteresis thresholds low / high, 3x3 Sobel) and the
+// standard Hough transform (1 px, 1 degree; at most max_lines, strongest
+// first, at least min_votes edge pixels of the downscaled image) on the
+// image downscaled by an integer factor (area averaging; 1 = full size):
+// Canny + Hough cost grows with the edge pixels, so a factor of 2 makes a
+// first frame four times cheaper. Lines are returned in full-image
+// pixels. Empty for an image ImageSearchRefusal refuses; OpenCvError if
+// OpenCV fails.
+std::vector<HoughLine> CannyHoughLines(const ImageU8& image, double low, double high, int downscale,
+                                       int min_votes, int max_lines);
+
+}  // namespace calbench
