@@ -1,0 +1,62 @@
+// One frame's needle: edge points (extracted, or given) -> closed-form pose
+// (optionally refined) -> the needle line in the camera, transducer and
+// ultrasound-image frames and its intersection with the image plane; and
+// the log lines (CSV, JSON lines) that record it.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "apps/track-needle/calibration.h"
+#include "libcal/needle/feature_extraction.h"
+#include "libcal/needle/needle_pose.h"
+
+namespace calbench::track_needle {
+
+struct TrackOptions {
+  NeedleMarkings markings;  // spacings grow to the points found (equal spacing)
+  double spacing_mm = 10;
+  bool refine = false;
+  NeedleRefinementOptions refinement;
+};
+
+struct FrameResult {
+  std::string frame;
+  bool found = false;
+  std::string reason;  // found == false: why (no needle, degenerate pose)
+  std::vector<Eigen::Vector2d> edge_points_px;
+  std::optional<ImageLine2> centreline;
+  NeedlePose pose;
+  NeedleLine camera, transducer;
+  std::optional<NeedleLine> image;                 // ultrasound-image frame (mm)
+  std::optional<Eigen::Vector3d> intersection_mm;  // with the image plane z = 0, image frame
+  std::optional<Eigen::Vector2d> intersection_px;  // (u, v) pixels of the B-mode image
+};
+
+// The pose from given edge points (ordered from the tip).
+FrameResult TrackPoints(const std::string& frame, const std::vector<Eigen::Vector2d>& points,
+                        const TrackerCalibration& calibration, const TrackOptions& options);
+
+// Edge points from the extraction, then TrackPoints.
+FrameResult TrackExtraction(const std::string& frame, const NeedleExtraction& extraction,
+                            const TrackerCalibration& calibration, const TrackOptions& options);
+
+// Edge points per frame from a CSV file: "frame,u,v" rows (a header line
+// and '#' comments allowed), a frame's points in order from the tip; or
+// "u,v" rows, all one frame named after the file. Throws
+// std::runtime_error naming the file and line.
+std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> ReadPointsCsv(const std::string& path);
+
+enum class LogFormat { kCsv, kJsonLines };
+// .csv: CSV; .jsonl / .json / .ndjson: JSON lines; else std::invalid_argument.
+LogFormat LogFormatFor(const std::string& path);
+
+void WriteLogHeader(std::ostream& out, LogFormat format);
+void WriteLogLine(std::ostream& out, LogFormat format, const FrameResult& result);
+// The human line printed per frame.
+std::string Summary(const FrameResult& result);
+
+}  // namespace calbench::track_needle
