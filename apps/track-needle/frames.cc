@@ -63,10 +63,13 @@ class CameraFrames : public FrameSource {
 Needle SimulatedNeedle(int k, unsigned seed) {
   std::mt19937 rng(seed * 7919u + static_cast<unsigned>(k));
   std::uniform_real_distribution<double> u(0, 1);
-  const double depth = 30 + 20 * u(rng);
-  const double angle = (55 + 30 * u(rng)) * M_PI / 180;
+  const double depth = 45 + 15 * u(rng);
+  // 55-85 deg between the needle and the optical axis, the tip the farther
+  // end (a transducer-mounted camera looks along the insertion).
+  const double angle = M_PI - (55 + 30 * u(rng)) * M_PI / 180;
   const double azimuth = (-20 + 40 * u(rng)) * M_PI / 180;
-  return NeedleThrough(Eigen::Vector3d(-3 + 6 * u(rng), -3 + 6 * u(rng), depth), angle, azimuth, 15);
+  // The point 40 mm from the tip: the edges at 30, 40, 50 mm (and more) in view.
+  return NeedleThrough(Eigen::Vector3d(-3 + 6 * u(rng), -3 + 6 * u(rng), depth), angle, azimuth, 40);
 }
 
 Scene SimulatedScene(int k, unsigned seed) {

@@ -37,7 +37,8 @@ std::unique_ptr<FrameSource> OpenDevice(const std::string& backend, const std::s
 
 // The simulated camera (lens: the loaded intrinsics) viewing a 1.3 mm
 // needle with 1 cm bands over a cluttered background, num_frames poses over
-// the paper's ranges (depth 30-50 mm, 55-85 deg to the optical axis),
+// the paper's ranges (45-60 mm away, 55-85 deg to the optical axis, the
+// tip the farther end),
 // deterministic in seed.
 std::unique_ptr<FrameSource> OpenSimulated(const LensModel& lens, int num_frames, unsigned seed);
 

@@ -30,6 +30,7 @@ struct Options {
   unsigned seed = 1;
   double spacing = 10, tip_to_first = 0, edge_sigma = 2.5;
   std::vector<double> spacings;
+  std::vector<double> tip_towards;
   bool refine = false, force = false;
   bool sensitivity = false;
   int trials = 500;
@@ -112,10 +113,12 @@ int RunTracker(const Options& o) {
   } else {
     const std::unique_ptr<FrameSource> source = OpenFrames(o, cal);
     std::optional<ImageLine2> previous;
+    NeedleExtractionOptions extraction;
+    if (o.tip_towards.size() == 2) extraction.tip_towards = Eigen::Vector2d(o.tip_towards[0], o.tip_towards[1]);
     NamedImage frame;
     while (source->Next(&frame)) {
       CheckImageSize(cal, frame.image.width, frame.image.height, frame.name);
-      const NeedleExtraction e = ExtractNeedleFeatures(frame.image, {}, previous);
+      const NeedleExtraction e = ExtractNeedleFeatures(frame.image, extraction, previous);
       previous = e.found ? std::optional<ImageLine2>(e.centreline) : std::nullopt;
       record({TrackExtraction(frame.name, e, cal, to), frame.image});
     }
@@ -150,6 +153,9 @@ int main(int argc, char** argv) {
   app.add_option("--spacing", o.spacing, "distance between consecutive marking edges (mm)")->check(CLI::PositiveNumber);
   app.add_option("--spacings", o.spacings, "unequal edge spacings from the tip (mm), overriding --spacing");
   app.add_option("--tip-to-first-edge", o.tip_to_first, "distance from the tip to the first visible edge (mm)");
+  app.add_option("--tip-towards", o.tip_towards,
+                 "image direction DX DY towards the needle's tip (default: the previous frame's, else perspective)")
+      ->expected(2);
   app.add_flag("--refine", o.refine, "refine the closed form by reprojection (Ceres) with covariance");
   app.add_option("--edge-sigma", o.edge_sigma, "edge-point noise (px) for the covariance and --sensitivity")
       ->check(CLI::PositiveNumber);

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -18,6 +19,7 @@
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/provenance.h"
 #include "libcal/needle/needle_pose.h"
+#include "libcal/report/figures.h"
 
 namespace calbench {
 namespace {
@@ -219,6 +221,72 @@ TEST_F(TrackNeedleApp, DegeneratePointsAreReportedPerFrame) {
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "two.csv").string());
   EXPECT_EQ(r.code, 3) << r.output;  // no frame with a needle
   EXPECT_NE(r.output.find("too-few-points"), std::string::npos) << r.output;
+}
+
+// A drawn figure: a PNG of the given size with more than one grey level.
+void ExpectFigure(const fs::path& png) {
+  ASSERT_TRUE(fs::exists(png)) << png;
+  const report::PngSummary s = report::InspectPng(png);
+  EXPECT_GT(s.width, 300) << png;
+  EXPECT_GT(s.height, 200) << png;
+  EXPECT_GT(s.grey_variance, 400) << png;
+  EXPECT_GT(s.coloured, 0.001) << png;  // the data drawn in colour, not only axes
+}
+
+// One simulated frame (the ray-traced banded needle over clutter, the
+// paper's camera): extracted, posed and drawn. The extraction's own
+// accuracy is tested with it (needleimage); here the chain from pixels to
+// the line: the direction within 2 deg and the line within 2 mm of the
+// true axis at the edges (the edge points' ~0.5 px error is ~0.1 mm at
+// 40 mm, magnified along the line by the 3-7 point lever).
+TEST_F(TrackNeedleApp, SimulatedFrameIsTrackedAndDrawn) {
+  const track_needle::SimulatedTruth truth = track_needle::SimulatedFrameTruth(NeedlePaperCamera(), 0, 1);
+  ASSERT_GE(truth.visible_edges_px.size(), 3u);
+  const fs::path log = *dir_ / "sim.jsonl", report = *dir_ / "sim-report";
+  // The user's knowledge of the mounting: which way the tip enters the image.
+  const Eigen::Vector2d towards_tip = truth.visible_edges_px[0] - truth.visible_edges_px[1];
+  std::ostringstream args;
+  args << " --tip-to-first-edge " << truth.first_visible_edge_mm << " --tip-towards " << towards_tip.x() << " "
+       << towards_tip.y();
+  const Result r = RunApp(Calibration() + " --simulate 1 --seed 1" + args.str() + " --log " +
+                          log.string() + " --report " + report.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(log);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const nlohmann::json j = nlohmann::json::parse(line);
+  ASSERT_TRUE(j["found"].get<bool>()) << line;
+  auto vec = [](const nlohmann::json& a) { return Eigen::Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); };
+  const Eigen::Vector3d U = vec(j["camera"]["direction"]);
+  const Eigen::Vector3d P = vec(j["camera"]["point"]);
+  const Eigen::Vector3d U_true = truth.direction_camera;  // tip towards the hub, as U
+  EXPECT_LT(std::acos(std::min(1.0, U.dot(U_true))) * 180 / M_PI, 2.0) << line;
+  const Eigen::Vector3d w = P - truth.tip_camera;
+  EXPECT_LT((w - w.dot(U_true) * U_true).norm(), 2.0) << line;
+  EXPECT_LT((vec(j["tip_camera"]) - truth.tip_camera).norm(), 4.0) << line;
+  ASSERT_TRUE(fs::exists(report / "index.html"));
+  ExpectFigure(report / "frame0-edges.png");
+  ExpectFigure(report / "frame0-ultrasound.png");
+}
+
+TEST_F(TrackNeedleApp, SensitivityWritesTheCurvesAndTheirPlots) {
+  const fs::path out = *dir_ / "sensitivity";
+  const Result r = RunApp("--sensitivity --trials 40 --seed 3 --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(out / "sensitivity.csv");
+  std::string line;
+  std::map<std::string, int> counts;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, "scenario,value,rms_error_mm,mean_error_mm,trials,failures");
+  while (std::getline(in, line)) ++counts[line.substr(0, line.find(','))];
+  EXPECT_EQ(counts["depth"], 5);
+  EXPECT_EQ(counts["tilt"], 6);
+  EXPECT_EQ(counts["yaw"], 5);
+  EXPECT_EQ(counts["points"], 5);
+  for (const char* s : {"calibration-alpha", "calibration-beta", "calibration-gamma"}) EXPECT_EQ(counts[s], 5) << s;
+  for (const char* png : {"depth.png", "tilt.png", "yaw.png", "points.png", "calibration.png"}) {
+    ExpectFigure(out / "report" / png);
+  }
 }
 
 }  // namespace
