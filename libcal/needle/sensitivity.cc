@@ -112,32 +112,21 @@ std::vector<SensitivityRow> RunSensitivityStudy(const LensModel& lens, const Sen
   const RigidTransform T_image_camera = SensitivityCameraPose(o.geometry, o.base);
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   std::vector<SensitivityRow> rows;
-  // Every curve point gets its own seed, so adding a value to one list does
-  // not change the others' numbers.
+  // Each curve point draws from its own seed (o.seed, o.seed + 1, ... in
+  // the order below), so the curves' noise is independent.
   std::uint64_t seed = o.seed;
-  auto noisy = [&](const NeedleConfiguration& c) {
-    return EvaluateConfiguration(lens, o.geometry, T_image_camera, c, o.edge_sigma_px, I, o.trials, seed++);
+  auto sweep = [&](const std::string& name, const auto& values, auto set) {
+    for (const auto v : values) {
+      NeedleConfiguration c = o.base;
+      set(c, v);
+      AddScenario(&rows, name, v,
+                  EvaluateConfiguration(lens, o.geometry, T_image_camera, c, o.edge_sigma_px, I, o.trials, seed++));
+    }
   };
-  for (double v : o.depths_mm) {
-    NeedleConfiguration c = o.base;
-    c.depth_mm = v;
-    AddScenario(&rows, "depth", v, noisy(c));
-  }
-  for (double v : o.tilts_deg) {
-    NeedleConfiguration c = o.base;
-    c.tilt_deg = v;
-    AddScenario(&rows, "tilt", v, noisy(c));
-  }
-  for (double v : o.yaws_deg) {
-    NeedleConfiguration c = o.base;
-    c.yaw_deg = v;
-    AddScenario(&rows, "yaw", v, noisy(c));
-  }
-  for (int v : o.point_counts) {
-    NeedleConfiguration c = o.base;
-    c.num_points = v;
-    AddScenario(&rows, "points", v, noisy(c));
-  }
+  sweep("depth", o.depths_mm, [](NeedleConfiguration& c, double v) { c.depth_mm = v; });
+  sweep("tilt", o.tilts_deg, [](NeedleConfiguration& c, double v) { c.tilt_deg = v; });
+  sweep("yaw", o.yaws_deg, [](NeedleConfiguration& c, double v) { c.yaw_deg = v; });
+  sweep("points", o.point_counts, [](NeedleConfiguration& c, int v) { c.num_points = v; });
   const char* axis_names[] = {"calibration-alpha", "calibration-beta", "calibration-gamma"};
   for (int axis = 0; axis < 3; ++axis) {
     const Eigen::Matrix3d R_error =

@@ -43,6 +43,18 @@ Result RunApp(const std::string& args) {
   return r;
 }
 
+// The first record of a JSON-lines log.
+nlohmann::json FirstLogRecord(const fs::path& log) {
+  std::ifstream in(log);
+  std::string line;
+  EXPECT_TRUE(std::getline(in, line)) << log;
+  return nlohmann::json::parse(line.empty() ? "{}" : line);
+}
+
+Eigen::Vector3d Vec3(const nlohmann::json& a) {
+  return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()};
+}
+
 Provenance TestProvenance() {
   ProvenanceRequest req;
   req.tool = "track-needle-test";
@@ -149,19 +161,16 @@ TEST_F(TrackNeedleApp, PointsGiveTheTrueLineInEveryFrame) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("libcalbench_tracker.so"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("meets the ultrasound image at"), std::string::npos) << r.output;
-  std::ifstream in(log);
-  std::string line;
-  ASSERT_TRUE(std::getline(in, line));
-  const nlohmann::json j = nlohmann::json::parse(line);
-  ASSERT_TRUE(j["found"].get<bool>()) << line;
-  auto vec = [](const nlohmann::json& a) { return Eigen::Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); };
+  const nlohmann::json j = FirstLogRecord(log);
+  const std::string line = j.dump();
+  ASSERT_TRUE(j.value("found", false)) << line;
   const Truth t = MakeTruth();
-  EXPECT_LT((vec(j["camera"]["point"]) - t.P1).norm(), 1e-6);
-  EXPECT_LT((vec(j["camera"]["direction"]) - t.U).norm(), 1e-8);
-  EXPECT_LT((vec(j["tip_camera"]) - (t.P1 - 20 * t.U)).norm(), 1e-6);
+  EXPECT_LT((Vec3(j["camera"]["point"]) - t.P1).norm(), 1e-6);
+  EXPECT_LT((Vec3(j["camera"]["direction"]) - t.U).norm(), 1e-8);
+  EXPECT_LT((Vec3(j["tip_camera"]) - (t.P1 - 20 * t.U)).norm(), 1e-6);
   const RigidTransform T_transducer_camera = kT_camera_transducer.inverse();
-  EXPECT_LT((vec(j["transducer"]["point"]) - T_transducer_camera * t.P1).norm(), 1e-6);
-  const Eigen::Vector3d x = vec(j["intersection_mm"]);
+  EXPECT_LT((Vec3(j["transducer"]["point"]) - T_transducer_camera * t.P1).norm(), 1e-6);
+  const Eigen::Vector3d x = Vec3(j["intersection_mm"]);
   EXPECT_LT((x - t.intersection_image).norm(), 1e-6);
   EXPECT_NEAR(j["intersection_px"][0].get<double>(), t.intersection_image.x() / kSpacingU, 1e-4);
   EXPECT_NEAR(j["intersection_px"][1].get<double>(), t.intersection_image.y() / kSpacingV, 1e-4);
@@ -223,6 +232,26 @@ TEST_F(TrackNeedleApp, DegeneratePointsAreReportedPerFrame) {
   EXPECT_NE(r.output.find("too-few-points"), std::string::npos) << r.output;
 }
 
+// The capture path (rigs/camera CaptureCamera, here its image-sequence
+// backend): frames of the wrong size are refused; frames of the right size
+// without a needle are "no needle", exit 3, never a needle.
+TEST_F(TrackNeedleApp, DeviceFramesAreCheckedAndTracked) {
+  WriteImage((*dir_ / "small00.png").string(), ImageU8(640, 480, 90));
+  Result r = RunApp(Calibration() + " --backend image_sequence --device " + (*dir_ / "small%02d.png").string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("is 640x480 but the camera is calibrated at 1288x964"), std::string::npos) << r.output;
+
+  ImageU8 plain(1288, 964, 0);
+  for (int y = 0; y < plain.height; ++y)
+    for (int x = 0; x < plain.width; ++x) plain.at(x, y) = static_cast<std::uint8_t>(60 + (x / 97 + y / 83) % 3 * 20);
+  WriteImage((*dir_ / "plain00.png").string(), plain);
+  WriteImage((*dir_ / "plain01.png").string(), plain);
+  r = RunApp(Calibration() + " --backend image_sequence --frames 2 --device " + (*dir_ / "plain%02d.png").string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("0 of 2 frame(s) with a needle"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no needle"), std::string::npos) << r.output;
+}
+
 // A drawn figure: a PNG of the given size with more than one grey level.
 void ExpectFigure(const fs::path& png) {
   ASSERT_TRUE(fs::exists(png)) << png;
@@ -251,19 +280,16 @@ TEST_F(TrackNeedleApp, SimulatedFrameIsTrackedAndDrawn) {
   const Result r = RunApp(Calibration() + " --simulate 1 --seed 1" + args.str() + " --log " +
                           log.string() + " --report " + report.string());
   ASSERT_EQ(r.code, 0) << r.output;
-  std::ifstream in(log);
-  std::string line;
-  ASSERT_TRUE(std::getline(in, line));
-  const nlohmann::json j = nlohmann::json::parse(line);
-  ASSERT_TRUE(j["found"].get<bool>()) << line;
-  auto vec = [](const nlohmann::json& a) { return Eigen::Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); };
-  const Eigen::Vector3d U = vec(j["camera"]["direction"]);
-  const Eigen::Vector3d P = vec(j["camera"]["point"]);
+  const nlohmann::json j = FirstLogRecord(log);
+  const std::string line = j.dump();
+  ASSERT_TRUE(j.value("found", false)) << line;
+  const Eigen::Vector3d U = Vec3(j["camera"]["direction"]);
+  const Eigen::Vector3d P = Vec3(j["camera"]["point"]);
   const Eigen::Vector3d U_true = truth.direction_camera;  // tip towards the hub, as U
   EXPECT_LT(std::acos(std::min(1.0, U.dot(U_true))) * 180 / M_PI, 2.0) << line;
   const Eigen::Vector3d w = P - truth.tip_camera;
   EXPECT_LT((w - w.dot(U_true) * U_true).norm(), 2.0) << line;
-  EXPECT_LT((vec(j["tip_camera"]) - truth.tip_camera).norm(), 4.0) << line;
+  EXPECT_LT((Vec3(j["tip_camera"]) - truth.tip_camera).norm(), 4.0) << line;
   ASSERT_TRUE(fs::exists(report / "index.html"));
   ExpectFigure(report / "frame0-edges.png");
   ExpectFigure(report / "frame0-ultrasound.png");
