@@ -90,24 +90,39 @@ UltrasoundImageCalibration ReadUltrasound(const std::string& path) {
 
 }  // namespace
 
-TrackerCalibration LoadTrackerCalibration(const CalibrationPaths& paths) {
-  if (paths.camera.empty()) throw CalibrationRefused("no camera intrinsics given (--camera FILE)");
-  if (paths.camera_to_transducer.empty()) {
-    throw CalibrationRefused("no camera-to-transducer calibration given (--camera-to-transducer FILE)");
-  }
-  CameraModelFile camera;
+namespace {
+
+CameraModelFile ReadCamera(const std::string& path) {
+  if (path.empty()) throw CalibrationRefused("no camera intrinsics given (--camera FILE)");
   try {
-    camera = ReadCameraModel(paths.camera);
+    return ReadCameraModel(path);
   } catch (const DocumentError& e) {
     throw CalibrationRefused(std::string(e.what()) + " (the camera intrinsics)");
   }
-  const CameraRecord& c = camera.camera;
-  std::optional<LensModel> lens;
+}
+
+LensModel LensOf(const CameraRecord& c, const std::string& path) {
   try {
-    lens.emplace(c.lensmodel, c.intrinsics, ImagerSize{c.imager_size[0], c.imager_size[1]});
+    return LensModel(c.lensmodel, c.intrinsics, ImagerSize{c.imager_size[0], c.imager_size[1]});
   } catch (const std::exception& e) {
-    Refuse(paths.camera, e.what());
+    Refuse(path, e.what());
   }
+}
+
+}  // namespace
+
+std::pair<LensModel, std::string> LoadCameraIntrinsics(const std::string& path) {
+  const CameraModelFile camera = ReadCamera(path);
+  return {LensOf(camera.camera, path), std::string(ToString(camera.format))};
+}
+
+TrackerCalibration LoadTrackerCalibration(const CalibrationPaths& paths) {
+  const CameraModelFile camera = ReadCamera(paths.camera);
+  if (paths.camera_to_transducer.empty()) {
+    throw CalibrationRefused("no camera-to-transducer calibration given (--camera-to-transducer FILE)");
+  }
+  const CameraRecord& c = camera.camera;
+  const LensModel lens = LensOf(c, paths.camera);
 
   const CalibrationDocument c2t =
       ReadKind(paths.camera_to_transducer, DocumentKind::kCameraToTransducer, "camera-to-transducer");
@@ -115,7 +130,7 @@ TrackerCalibration LoadTrackerCalibration(const CalibrationPaths& paths) {
   if (!T) Refuse(paths.camera_to_transducer, "has no transform between frames \"camera\" and \"transducer\"");
   CheckSameCamera(c2t, paths.camera_to_transducer, c, paths.camera);
 
-  TrackerCalibration out{*lens, std::string(ToString(camera.format)), *T, std::nullopt};
+  TrackerCalibration out{lens, std::string(ToString(camera.format)), *T, std::nullopt};
   if (!paths.image_to_transducer.empty()) out.ultrasound = ReadUltrasound(paths.image_to_transducer);
   return out;
 }

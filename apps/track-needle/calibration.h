@@ -17,6 +17,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "libcal/camera/lens_model.h"
 #include "libcal/geometry/rigid_transform.h"
@@ -45,6 +46,10 @@ struct CalibrationPaths {
   std::string camera_to_transducer;
   std::string image_to_transducer;  // empty: none
 };
+
+// The camera alone (for --sensitivity): its lens model and what the file
+// is. Throws CalibrationRefused naming the file.
+std::pair<LensModel, std::string> LoadCameraIntrinsics(const std::string& path);
 
 // Throws CalibrationRefused naming the file and the reason.
 TrackerCalibration LoadTrackerCalibration(const CalibrationPaths& paths);

@@ -96,8 +96,13 @@ class Simulated : public FrameSource {
  private:
   static RenderOptions Options() {
     RenderOptions o;
-    o.samples_per_axis = 2;
+    // One sample per pixel, 4 x 4 where an edge crosses: the clutter's
+    // texture (the cost) is smooth, the needle's edges stay near-exact.
+    o.samples_per_axis = 1;
     o.edge_samples_per_axis = 4;
+    // Rays bilinear on a 2 px lattice: a quarter of the unprojections; the
+    // error grows with the step squared, ~4e-3 px (1e-3 px at 1 px).
+    o.ray_lattice_step_px = 2;
     return o;
   }
   SimulatedCamera camera_;

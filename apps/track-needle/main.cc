@@ -43,13 +43,7 @@ int RunSensitivity(const Options& o) {
   so.seed = o.seed;
   so.edge_sigma_px = o.edge_sigma;
   std::optional<LensModel> lens;
-  if (!o.calibration.camera.empty()) {
-    lens = LoadTrackerCalibration({o.calibration.camera, o.calibration.camera_to_transducer.empty()
-                                                             ? std::string()
-                                                             : o.calibration.camera_to_transducer,
-                                   ""})
-               .lens;
-  }
+  if (!o.calibration.camera.empty()) lens = LoadCameraIntrinsics(o.calibration.camera).first;
   const LensModel camera = lens ? *lens : SensitivityPinholeCamera();
   std::cout << "sensitivity: " << so.trials << " trials per value, sigma " << so.edge_sigma_px << " px, camera "
             << camera.name() << "\n"
