@@ -252,6 +252,18 @@ TEST_F(TrackNeedleApp, DeviceFramesAreCheckedAndTracked) {
   EXPECT_NE(r.output.find("no needle"), std::string::npos) << r.output;
 }
 
+// --sensitivity with the user's camera: only the intrinsics are read (no
+// transducer calibration needed), and the study runs through that lens.
+TEST_F(TrackNeedleApp, SensitivityUsesTheGivenCamera) {
+  Result r = RunApp("--sensitivity --trials 5 --camera " + (*dir_ / "camera.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("camera LENSMODEL_OPENCV5"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("calibration-beta,50,"), std::string::npos) << r.output;
+  r = RunApp("--sensitivity --trials 5 --camera " + (*dir_ / "absent.json").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("absent.json"), std::string::npos) << r.output;
+}
+
 // A drawn figure: a PNG of the given size with more than one grey level.
 void ExpectFigure(const fs::path& png) {
   ASSERT_TRUE(fs::exists(png)) << png;
