@@ -151,6 +151,11 @@ void WriteLogLine(std::ostream& out, LogFormat format, const FrameResult& r) {
       j["refined"] = r.pose.refined;
       j["camera"] = LineJson(r.camera);
       j["tip_camera"] = Vec(r.pose.tip_camera);
+      if (r.pose.covariance) {
+        nlohmann::json rows = nlohmann::json::array();
+        for (int i = 0; i < 6; ++i) rows.push_back(Vec(r.pose.covariance->row(i).transpose()));
+        j["covariance_P1_U_camera"] = rows;  // 6 x 6, [P_1 (mm); U], from --edge-sigma
+      }
       j["transducer"] = LineJson(r.transducer);
       if (r.image) j["ultrasound_image"] = LineJson(*r.image);
       if (r.intersection_mm) j["intersection_mm"] = Vec(*r.intersection_mm);

@@ -176,6 +176,20 @@ TEST_F(TrackNeedleApp, PointsGiveTheTrueLineInEveryFrame) {
   EXPECT_NEAR(j["intersection_px"][1].get<double>(), t.intersection_image.y() / kSpacingV, 1e-4);
 }
 
+// --refine on noiseless points keeps the exact line and logs the 6 x 6
+// covariance of (P_1, U), positive on P_1's diagonal.
+TEST_F(TrackNeedleApp, RefinementLogsTheCovariance) {
+  const fs::path log = *dir_ / "refined.jsonl";
+  const Result r = RunApp(Calibration() + " --points " + (*dir_ / "points.csv").string() + " --refine --log " +
+                          log.string() + " --force");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json j = FirstLogRecord(log);
+  EXPECT_TRUE(j.value("refined", false)) << j.dump();
+  EXPECT_LT((Vec3(j["camera"]["point"]) - MakeTruth().P1).norm(), 1e-5) << j.dump();
+  ASSERT_EQ(j["covariance_P1_U_camera"].size(), 6u) << j.dump();
+  for (int i = 0; i < 3; ++i) EXPECT_GT(j["covariance_P1_U_camera"][i][i].get<double>(), 0) << j.dump();
+}
+
 TEST_F(TrackNeedleApp, CsvLogHasOneRowPerFrame) {
   const fs::path log = *dir_ / "points.csv.log.csv";
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "points.csv").string() + " --log " + log.string() +
