@@ -7,6 +7,7 @@
 #include <random>
 
 #include "libcal/camera/opencv_api.h"
+#include "libcal/geometry/fit.h"
 #include "libcal/needle/smooth_differentiator.h"
 
 namespace calbench {
@@ -335,6 +336,7 @@ struct Edge {
   int sign;
   Eigen::Vector2d centre;
   int support;
+  std::vector<Eigen::Vector2d> members;  // the cluster's candidate points
 };
 
 }  // namespace
@@ -349,11 +351,13 @@ class Attempt {
       : ex_(*ex), opt_(opt), out_(*out), diag_(out->diagnostics) {}
 
   bool Run(const ImageLine2& initial, bool wide) {
+    const int tried_before = diag_.lines_tried, on_before = diag_.lines_on_needle;
     const std::vector<Candidate> cands = ex_.Collect(initial, wide, &diag_);
     diag_.candidate_points.clear();
     for (const Candidate& c : cands) diag_.candidate_points.push_back(c.pixel);
     if (ex_.last_fraction() < opt_.min_on_needle_fraction || cands.empty()) {
-      return Fail(std::to_string(diag_.lines_on_needle) + " of " + std::to_string(diag_.lines_tried) +
+      return Fail(std::to_string(diag_.lines_on_needle - on_before) + " of " +
+                  std::to_string(diag_.lines_tried - tried_before) +
                   " lines crossed alternating marking edges (" +
                   std::to_string(int(100 * opt_.min_on_needle_fraction)) + " % needed)");
     }
@@ -405,7 +409,7 @@ class Attempt {
       const ImageLine2 frame{mean / double(m.size()), dir.normalized()};
       const std::optional<Eigen::Vector2d> centre = ClusterCentre(xy, frame);
       if (!centre || sign == 0) continue;
-      edges_.push_back({0, sign > 0 ? 1 : -1, *centre, int(m.size())});
+      edges_.push_back({0, sign > 0 ? 1 : -1, *centre, int(m.size()), xy});
       diag_.cluster_centres.push_back(*centre);
     }
     diag_.clusters_kept = int(edges_.size());
@@ -413,7 +417,6 @@ class Attempt {
       return Fail(std::to_string(edges_.size()) + " clusters of marking-edge points, " +
                   std::to_string(opt_.min_edge_points) + " needed");
     }
-    for (const Candidate& c : pts) lateral_.push_back(c.pixel);
     return true;
   }
 
@@ -471,18 +474,24 @@ class Attempt {
   // through them at the middle is Q_i.
   bool FineTune() {
     const Eigen::Vector2d n = Normal(line_.direction);
-    std::vector<double> spread;
-    for (const Eigen::Vector2d& p : lateral_) spread.push_back(std::abs((p - line_.point).dot(n)));
-    std::nth_element(spread.begin(), spread.begin() + std::ptrdiff_t(spread.size() * 9 / 10), spread.end());
-    const double r = std::min(kMaxScanPx, 2 * spread[spread.size() * 9 / 10] + 10);
-    std::vector<double> offsets;
-    for (double o = -r; o <= r + 1e-9; o += 1) offsets.push_back(o);
     struct Fine {
       Edge edge;
       double mid, half_width;
     };
     std::vector<Fine> kept;
     for (const Edge& e : edges_) {
+      // The scan spans the cluster's lateral range and as much again on
+      // either side (>= 20 px), so that it reaches past the silhouette.
+      double t_min = 1e300, t_max = -1e300;
+      for (const Eigen::Vector2d& p : e.members) {
+        const double t = (p - line_.point).dot(n);
+        t_min = std::min(t_min, t), t_max = std::max(t_max, t);
+      }
+      const double margin = std::max(20.0, t_max - t_min);
+      std::vector<double> offsets;
+      for (double o = std::max(-kMaxScanPx, t_min - margin); o <= std::min(kMaxScanPx, t_max + margin); o += 1) {
+        offsets.push_back(o);
+      }
       const std::vector<Extractor::EdgeSample> scan = ex_.ScanEdge(line_, e.axial, e.sign, offsets);
       double lo, hi;
       if (!Extent(scan, e.axial, &lo, &hi)) continue;
@@ -491,6 +500,20 @@ class Attempt {
     if (int(kept.size()) < opt_.min_edge_points) {
       return Fail(std::to_string(kept.size()) + " marking edges bounded by a needle's silhouette, " +
                   std::to_string(opt_.min_edge_points) + " needed");
+    }
+    // The needle's middle along it: a line through the edges' mids (each
+    // mid alone carries the noise of two silhouette crossings).
+    if (kept.size() >= 3) {
+      std::vector<Eigen::Vector2d> mids;
+      for (const Fine& f : kept) mids.emplace_back(f.edge.axial, f.mid);
+      if (const std::optional<GraphLine2> g = FitGraphLine(mids)) {
+        for (const Fine& f : kept) {
+          if (std::abs(f.mid - (*g)(f.edge.axial)) > opt_.max_centre_residual_px) {
+            return Fail("the marking edges' middles are not on one line");
+          }
+        }
+        for (Fine& f : kept) f.mid = (*g)(f.edge.axial);
+      }
     }
     out_.edges.clear();
     double width_sum = 0;
@@ -527,32 +550,54 @@ class Attempt {
     }
     diag_.needle_half_width_px = width_sum / double(out_.edges.size());
     out_.centreline = *FitImageLine(q, line_.direction);
+    // A needle's edge points lie on one line (up to lens distortion) and
+    // its width changes smoothly (perspective): the final consistency test.
+    double worst = 0;
+    for (const Eigen::Vector2d& p : q) worst = std::max(worst, out_.centreline.Distance(p));
+    const auto [w_min, w_max] = std::minmax_element(half_widths_.begin(), half_widths_.end());
+    if (worst > opt_.max_centre_residual_px) {
+      return Fail("the fine-tuned edge points are up to " + std::to_string(worst) +
+                  " px off one line");
+    }
+    if (*w_max > kMaxWidthRatio * *w_min) {
+      return Fail("the marking edges' widths differ more than a needle's in perspective");
+    }
     return true;
   }
 
   // The contiguous run of offsets around the strongest response whose peak
-  // stays above max(min_peak_height, 1/4 of the strongest) and moves
-  // smoothly from line to line; its ends interpolated at that level.
+  // stays above min_peak_height and moves smoothly from line to line (a
+  // run reaching the scan's end is no needle's); its ends where the step
+  // has fallen to half its height near them.
   bool Extent(const std::vector<Extractor::EdgeSample>& scan, double axial, double* lo, double* hi) const {
     if (scan.size() < 3) return false;
     std::size_t best = 0;
     for (std::size_t i = 0; i < scan.size(); ++i) {
       if (scan[i].height > scan[best].height && std::abs(scan[i].axial - axial) <= opt_.fine_search_px) best = i;
     }
-    const double level = std::max(opt_.min_peak_height, 0.25 * scan[best].height);
+    const double level = opt_.min_peak_height;
     if (scan[best].height < level) return false;
     std::size_t a = best, b = best;
     while (a > 0 && scan[a - 1].height >= level && std::abs(scan[a - 1].axial - scan[a].axial) <= 3) --a;
     while (b + 1 < scan.size() && scan[b + 1].height >= level && std::abs(scan[b + 1].axial - scan[b].axial) <= 3) ++b;
     if (a == 0 || b + 1 == scan.size()) return false;  // not bounded by a silhouette
-    auto cross = [&](std::size_t in, std::size_t outside) {
-      const double h0 = scan[in].height, h1 = scan[outside].height;
+    if (b - a < 2 * kLimbInsetPx + 2) return false;
+    // Each end where the step falls to half its height kLimbInsetPx inside
+    // the run (the silhouette, as for any blurred edge, whichever side is
+    // darker), searched no farther than one line past the run.
+    auto end = [&](std::size_t run_end, int step) {
+      const int inside = int(run_end) - step * int(kLimbInsetPx);
+      const double level = 0.5 * scan[std::size_t(inside)].height;
+      int i = inside;
+      while (i != int(run_end) && scan[std::size_t(i + step)].height >= level) i += step;
+      const std::size_t o = std::size_t(i + step);
+      const double h0 = scan[std::size_t(i)].height, h1 = scan[o].height;
       const double f = h0 > h1 ? (h0 - level) / (h0 - h1) : 0.5;
-      return scan[in].offset + std::clamp(f, 0.0, 1.0) * (scan[outside].offset - scan[in].offset);
+      return scan[std::size_t(i)].offset + std::clamp(f, 0.0, 1.0) * (scan[o].offset - scan[std::size_t(i)].offset);
     };
-    *lo = cross(a, a - 1);
-    *hi = cross(b, b + 1);
-    return *hi - *lo >= kMinNeedleWidthPx;
+    *lo = end(a, -1);
+    *hi = end(b, +1);
+    return std::isfinite(*lo) && std::isfinite(*hi) && *hi - *lo >= kMinNeedleWidthPx;
   }
 
   // Tip first: by the caller's hint, the previous frame, or perspective
@@ -593,6 +638,8 @@ class Attempt {
   static constexpr std::size_t kMaxCandidates = 4000;  // bounds the clustering
   static constexpr double kMaxScanPx = 200;           // lateral scan half range
   static constexpr double kMinNeedleWidthPx = 3;
+  static constexpr double kMaxWidthRatio = 2;
+  static constexpr std::size_t kLimbInsetPx = 2;
 
   Extractor& ex_;
   const NeedleExtractionOptions& opt_;
@@ -601,7 +648,6 @@ class Attempt {
   std::optional<ImageLine2> previous_;
   Eigen::Vector2d ref_ = Eigen::Vector2d::UnitX();
   std::vector<Edge> edges_;
-  std::vector<Eigen::Vector2d> lateral_;
   ImageLine2 line_;
   std::vector<double> half_widths_;
 };
@@ -646,7 +692,9 @@ NeedleExtraction ExtractNeedleFeatures(const ImageU8& image, const NeedleExtract
     out.diagnostics.cluster_centres.clear();
     Attempt a(&ex, options, &out);
     a.set_previous(previous);
-    return a.Run(line, wide);
+    const bool found = a.Run(line, wide);
+    out.diagnostics.attempts.push_back(source + ": " + (found ? "found" : out.no_needle_reason));
+    return found;
   };
   if (previous && attempt(*previous, false, "previous")) return out;
   try {

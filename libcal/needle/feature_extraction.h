@@ -106,6 +106,9 @@ struct NeedleExtractionDiagnostics {
   double centreline_rms_px = 0;  // cluster centres about the fitted centreline
   double needle_half_width_px = 0;
   std::string tip_rule;  // "hint", "previous" or "perspective"
+  // Every initial line tried, in order: "<source>: found" or
+  // "<source>: <why not>".
+  std::vector<std::string> attempts;
 };
 
 struct NeedleExtraction {

@@ -2,6 +2,8 @@
 
 #include "libcal/camera/detection.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -148,6 +150,14 @@ Needle NeedleThrough(const Eigen::Vector3d& point_camera, double angle_to_axis, 
                                        std::sin(angle_to_axis) * std::sin(azimuth),
                                        std::cos(angle_to_axis));
   n.tip_camera = point_camera - tip_to_point_mm * n.direction_camera;
+  // The lamp: where the view of point_camera, mirrored in the plane
+  // normal to the needle, points (that is where a cylinder reflects the
+  // camera's view), turned 25 degrees about the needle so that the
+  // highlight runs beside the centreline.
+  const Eigen::Vector3d& a = n.direction_camera;
+  const Eigen::Vector3d view = -point_camera.normalized();
+  const Eigen::Vector3d mirrored = view - 2 * view.dot(a) * a;
+  n.light_direction_camera = Eigen::AngleAxisd(25 * M_PI / 180, a) * mirrored;
   return n;
 }
 

@@ -153,7 +153,10 @@ struct Needle {
 // runs towards +x in the image, the tip on the -x side), with its tip
 // tip_to_point_mm before point_camera. The paper's poses: depth
 // (point_camera.z()) 10-50 mm, needle-to-optical-axis 40-90 degrees, yaw
-// +-30 degrees. Other fields as default.
+// +-30 degrees. The lamp is placed so that the bare steel shows its
+// highlight (the view mirrored in the plane normal to the needle, turned
+// 25 degrees about it: the stripe runs beside the centreline). Other fields
+// as default.
 Needle NeedleThrough(const Eigen::Vector3d& point_camera, double angle_to_axis, double azimuth,
                      double tip_to_point_mm);
 
