@@ -1,0 +1,6 @@
+foreach(t needle_pose sensitivity)
+  calbench_test(needle_${t}_test SOURCES ${t}_test.cc DEPS cal_needle)
+endforeach()
+foreach(t feature_extraction smooth_differentiator)
+  calbench_test(libcal_needle_${t}_test SOURCES ${t}_test.cc DEPS cal_needle rigs_camera)
+endforeach()
