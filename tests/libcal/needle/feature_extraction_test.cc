@@ -177,9 +177,9 @@ TEST(NeedleFeatureExtraction, NoFalseDetectionWithoutANeedle) {
   }
 }
 
-// Too few edges in view (30 mm deep, nearly side-on: 2 edges) is "no
-// needle" for the pose, with the count in the reason.
-TEST(NeedleFeatureExtraction, RefusesTooFewEdgesAndBadImages) {
+// An image too small to search is refused with the reason; a blank one
+// has no needle.
+TEST(NeedleFeatureExtraction, RefusesBadImages) {
   const NeedleExtraction tiny = ExtractNeedleFeatures(ImageU8(8, 8, 100));
   EXPECT_FALSE(tiny.found);
   EXPECT_NE(tiny.no_needle_reason.find("not searched"), std::string::npos) << tiny.no_needle_reason;
