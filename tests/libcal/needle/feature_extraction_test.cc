@@ -34,13 +34,15 @@ struct Rendered {
 };
 
 // Each shot is rendered once per test binary (~1-3 s each).
-const Rendered& Render(const test::NeedleShot& shot, int key) {
+// samples 0: 2 x 2 with a needle (sub-pixel truth), 1 x 1 without.
+const Rendered& Render(const test::NeedleShot& shot, int key, int samples = 0) {
   static std::map<int, Rendered> cache;
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   Rendered r;
   RenderOptions options = test::NeedleRenderOptions();
   if (!shot.with_needle) options.samples_per_axis = 1;  // clutter needs no sub-pixel truth
+  if (samples > 0) options.samples_per_axis = samples;
   r.camera = std::make_unique<SimulatedCamera>("needle", NeedlePaperCamera(), options);
   r.camera->SetScene(test::NeedleScene(shot));
   r.irradiance = r.camera->RenderIrradiance();
@@ -175,6 +177,19 @@ TEST(NeedleFeatureExtraction, NoFalseDetectionWithoutANeedle) {
         r.Frame(2), TestOptions(), ImageLine2{{644, 482}, Eigen::Vector2d(1, 0.2).normalized()});
     EXPECT_FALSE(t.found) << "seed " << seed;
   }
+}
+
+// 30 mm deep, nearly side-on: two edges in view, fewer than the pose
+// needs, so "no needle" with the count in the reason.
+TEST(NeedleFeatureExtraction, TwoEdgesInViewAreNotEnough) {
+  test::NeedleShot shot;
+  shot.depth_mm = 30, shot.angle_deg = 75, shot.azimuth_deg = -25, shot.tip_to_point_mm = 45;
+  shot.clutter_seed = 2;
+  const Rendered& r = Render(shot, 50, 1);  // the count matters, not sub-pixel positions
+  ASSERT_EQ(VisibleEdges(r.truth).size(), 2u);
+  const NeedleExtraction x = ExtractNeedleFeatures(r.Frame(1), TestOptions());
+  EXPECT_FALSE(x.found) << x.edges.size() << " edges";
+  EXPECT_NE(x.no_needle_reason.find("3 needed"), std::string::npos) << x.no_needle_reason;
 }
 
 // An image too small to search is refused with the reason; a blank one
