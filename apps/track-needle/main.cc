@@ -28,7 +28,7 @@ struct Options {
   std::string points, device, backend = "v4l2", log, report;
   int frames = 1, simulate = 0;
   unsigned seed = 1;
-  double spacing = 10, tip_to_first = 0, edge_sigma = 2.5;
+  double spacing = 10, tip_to_first = 0, edge_sigma = 2.5, needle_diameter = 1.3;
   std::vector<double> spacings;
   std::vector<double> tip_towards;
   bool refine = false, force = false;
@@ -80,6 +80,7 @@ int RunTracker(const Options& o) {
   to.markings.tip_to_first_edge_mm = o.tip_to_first;
   to.refine = o.refine;
   to.refinement.edge_sigma_px = o.edge_sigma;
+  to.needle_radius_mm = o.needle_diameter / 2;
 
   std::optional<LogFormat> format;
   std::ofstream log;
@@ -150,6 +151,10 @@ int main(int argc, char** argv) {
   app.add_option("--tip-towards", o.tip_towards,
                  "image direction DX DY towards the needle's tip (default: the previous frame's, else perspective)")
       ->expected(2);
+  app.add_option("--needle-diameter", o.needle_diameter,
+                 "outer diameter of the needle at its markings (mm, default 1.3): the edges are seen on its surface, "
+                 "the axis is half of it behind them")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--refine", o.refine, "refine the closed form by reprojection (Ceres) with covariance");
   app.add_option("--edge-sigma", o.edge_sigma, "edge-point noise (px) for the covariance and --sensitivity")
       ->check(CLI::PositiveNumber);

@@ -58,6 +58,7 @@ FrameResult TrackPoints(const std::string& frame, const std::vector<Eigen::Vecto
     const NeedleMarkings m = MarkingsFor(options, points.size());
     r.pose = SolveNeedlePose(calibration.lens, points, m);
     if (options.refine) r.pose = RefineNeedlePose(calibration.lens, points, m, r.pose, options.refinement);
+    r.pose = NeedleAxisFromNearGenerator(r.pose, options.needle_radius_mm);
   } catch (const NeedlePoseError& e) {
     r.reason = e.what();
     return r;

@@ -21,6 +21,10 @@ struct TrackOptions {
   double spacing_mm = 10;
   bool refine = false;
   NeedleRefinementOptions refinement;
+  // The edges are found on the needle's surface; the axis is this far
+  // behind them (NeedleAxisFromNearGenerator). 0.65 mm: the paper's and the
+  // simulated bench's 1.3 mm needle.
+  double needle_radius_mm = 0.65;
 };
 
 struct FrameResult {

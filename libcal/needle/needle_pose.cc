@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 #include "libcal/needle/pose_cost.h"
 
@@ -275,6 +276,20 @@ NeedlePose RefineNeedlePose(const LensModel& lens, std::span<const Eigen::Vector
     pose.covariance = var * cov;
   }
   return pose;
+}
+
+NeedlePose NeedleAxisFromNearGenerator(const NeedlePose& surface_pose, double radius_mm) {
+  if (!(radius_mm >= 0)) throw std::invalid_argument("needle radius must be >= 0 mm");
+  NeedlePose axis = surface_pose;
+  const Eigen::Vector3d& u = surface_pose.direction_camera;
+  // From the generator towards the camera centre (the origin), across the needle.
+  const Eigen::Vector3d to_camera = -surface_pose.points_camera.front();
+  const Eigen::Vector3d across = to_camera - to_camera.dot(u) * u;
+  if (radius_mm == 0 || across.norm() == 0) return axis;
+  const Eigen::Vector3d shift = -radius_mm * across.normalized();
+  for (Eigen::Vector3d& p : axis.points_camera) p += shift;
+  axis.tip_camera += shift;
+  return axis;
 }
 
 }  // namespace calbench

@@ -144,4 +144,17 @@ NeedlePose RefineNeedlePose(const LensModel& lens, std::span<const Eigen::Vector
                             const NeedleMarkings& markings, const NeedlePose& initial,
                             const NeedleRefinementOptions& options = {});
 
+// The needle's axis from a pose solved on its surface. A marking edge is a
+// circle around the axis; where the image centreline crosses it is the
+// projection of the circle's point on the generator nearest the camera: the
+// plane through the camera centre and the axis contains that generator, and
+// projects to the axis' image line. So the points found lie on that
+// generator (collinear, same spacings), and the closed form and the
+// refinement return it; the axis is radius_mm further, perpendicular to the
+// needle and away from the camera centre. Shifts the points and the tip
+// (the needle's direction and the covariance are unchanged). Without it the
+// line is off by the radius (0.65 mm for a 1.3 mm needle), and its point
+// along the needle by up to r / tan(angle between needle and view ray).
+NeedlePose NeedleAxisFromNearGenerator(const NeedlePose& surface_pose, double radius_mm);
+
 }  // namespace calbench

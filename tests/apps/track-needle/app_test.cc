@@ -130,12 +130,16 @@ class TrackNeedleApp : public ::testing::Test {
     other[0] += 40;  // another camera: fx 40 px off
     WriteIntrinsics(*dir_ / "other-camera.json", LensModel(lens.name(), other, lens.imager()));
     WriteIntrinsics(*dir_ / "small-camera.json", LensModel(lens.name(), lens.intrinsics(), {640, 480}));
-    // Edge points of the true needle, 4 edges 10 mm apart.
+    // Edge points of the true needle, 4 edges 10 mm apart, seen where they
+    // are: on the surface of the 1.3 mm needle (the app's default), on the
+    // generator nearest the camera, 0.65 mm in front of the axis.
     const Truth t = MakeTruth();
+    const Eigen::Vector3d across = -t.P1 - (-t.P1).dot(t.U) * t.U;
+    const Eigen::Vector3d surface = 0.65 * across.normalized();
     std::ofstream csv(*dir_ / "points.csv");
     csv << "frame,u,v\n";
     for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector2d q = lens.Project(t.P1 + 10.0 * k * t.U);
+      const Eigen::Vector2d q = lens.Project(t.P1 + 10.0 * k * t.U + surface);
       csv << "f0," << std::setprecision(17) << q.x() << "," << q.y() << "\n";
     }
   }

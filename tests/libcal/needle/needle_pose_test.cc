@@ -215,3 +215,36 @@ TEST(NeedlePose, LineMeetsThePlaneZEqualsZero) {
 
 }  // namespace
 }  // namespace calbench
+
+namespace calbench {
+namespace {
+
+// A marking edge is a circle of radius r around the axis. The point of it
+// nearest the camera (on the generator facing the camera) projects onto the
+// axis' image line, so that is the point an extraction finds on the
+// centreline; solved from those points, the pose is the generator's, and
+// NeedleAxisFromNearGenerator gives back the axis exactly.
+TEST(NeedlePose, TheAxisIsRecoveredFromEdgesSeenOnTheNeedlesSurface) {
+  std::mt19937 rng(7);
+  const double radius = 0.65;  // a 1.3 mm needle
+  for (int trial = 0; trial < 20; ++trial) {
+    const NeedleMarkings m = NeedleMarkings::Equal(5, 10.0, 30.0);
+    const TrueNeedle truth = RandomNeedle(rng, Length(m));
+    std::vector<Eigen::Vector3d> seen;
+    for (const Eigen::Vector3d& P : EdgePoints(truth, m)) {
+      // Nearest circle point to the camera centre O = 0: O projected onto
+      // the circle's plane, pushed out to the radius.
+      const Eigen::Vector3d in_plane = -P - (-P).dot(truth.U) * truth.U;
+      seen.push_back(P + radius * in_plane.normalized());
+      // It lies in the plane through the camera centre and the axis, so on
+      // the axis' image line.
+      EXPECT_LT(std::abs(seen.back().normalized().dot(truth.P1.cross(truth.U).normalized())), 1e-12);
+    }
+    const NeedlePose surface = SolveNeedlePoseFromRays(seen, m);
+    EXPECT_NEAR((surface.points_camera.front() - truth.P1).norm(), radius, 1e-9);  // off by the radius
+    ExpectExact(NeedleAxisFromNearGenerator(surface, radius), truth, m, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace calbench
