@@ -2,5 +2,5 @@
 # multi-wedge phantom model and reader, face segmentation and the absolute,
 # differential and joint (Ceres) solvers.
 calbench_module(cal_ultrasound
-  SOURCES phantom.cc face_segmentation.cc wedge_solver.cc
+  SOURCES phantom.cc face_segmentation.cc wedge_solver.cc volume.cc
   DEPS cal_geometry cal_io Ceres::ceres)
