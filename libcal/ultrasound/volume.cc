@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <utility>
 
 namespace calbench {
@@ -116,6 +117,43 @@ std::optional<Eigen::Vector3d> LineBoxEntry(const Eigen::Vector3d& lower, const 
 std::optional<Eigen::Vector3d> LineEntry(const Volume& volume, const Eigen::Vector3d& p_im,
                                          const Eigen::Vector3d& d_im) {
   return LineBoxEntry(volume.lower_corner(), volume.upper_corner(), p_im, d_im);
+}
+
+}  // namespace calbench
+
+namespace calbench {
+
+std::optional<RigidTransform> ShaftFrameA(const Volume& volume, const Eigen::Vector3d& apex_im,
+                                          const Eigen::Vector3d& axis_point_im,
+                                          const Eigen::Vector3d& axis_direction_im) {
+  if (!axis_direction_im.allFinite() || axis_direction_im.norm() == 0 || !apex_im.allFinite()) return std::nullopt;
+  const Eigen::Vector3d z = axis_direction_im.normalized();
+  const std::optional<Eigen::Vector3d> origin = LineEntry(volume, axis_point_im, z);
+  if (!origin) return std::nullopt;
+  const Eigen::Vector3d to_apex = apex_im - *origin;
+  const Eigen::Vector3d y_raw = to_apex - z * z.dot(to_apex);
+  if (y_raw.norm() < 1e-6) return std::nullopt;
+  const Eigen::Vector3d y = y_raw.normalized();
+  Eigen::Matrix3d R;
+  R.col(0) = y.cross(z);
+  R.col(1) = y;
+  R.col(2) = z;
+  return RigidTransform(R, *origin);
+}
+
+RollShift MarkerRollShift(const RigidTransform& T_A_M) {
+  const Eigen::Matrix3d& R = T_A_M.rotation();
+  double theta = std::atan2(R(1, 0), R(0, 0));
+  if (theta < 0) theta += 2 * std::numbers::pi;
+  if (theta >= 2 * std::numbers::pi) theta = 0;
+  return {theta, T_A_M.translation().z()};
+}
+
+RigidTransform MarkerTransformInA(double theta, double t) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  Eigen::Matrix3d R;
+  R << c, -s, 0, s, c, 0, 0, 0, 1;
+  return RigidTransform(R, Eigen::Vector3d(0, 0, t));
 }
 
 }  // namespace calbench

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "libcal/geometry/rigid_transform.h"
+
 namespace calbench {
 
 // Bounds a volume is held to (a corrupt header must not allocate terabytes):
@@ -97,5 +99,27 @@ std::optional<Eigen::Vector3d> LineEntry(const Volume& volume, const Eigen::Vect
 // The same for any axis-aligned box [lower, upper].
 std::optional<Eigen::Vector3d> LineBoxEntry(const Eigen::Vector3d& lower, const Eigen::Vector3d& upper,
                                             const Eigen::Vector3d& p, const Eigen::Vector3d& d);
+
+// The marker paper's frame A (Section II, Fig. 2) for a shaft axis through
+// axis_point_im along axis_direction_im (pointing to the instrument tip):
+// z_A the unit axis direction; y_A in the plane of z_A and the volume's apex,
+// pointing from the axis towards the apex (the instrument's "top", facing
+// the probe, is +y_A); x_A = y_A x z_A; origin where the axis enters the
+// volume (LineEntry). nullopt if the axis misses the volume, the direction
+// is zero or not finite, or the axis passes within 1e-6 mm of the apex.
+std::optional<RigidTransform> ShaftFrameA(const Volume& volume, const Eigen::Vector3d& apex_im,
+                                          const Eigen::Vector3d& axis_point_im,
+                                          const Eigen::Vector3d& axis_direction_im);
+
+// theta (wrapped to [0, 2 pi)) and t of T_A_M = (RotZ(theta), (0, 0, t))
+// (eq. 1): the marker's roll about and shift along z_A. T_A_M's rotation
+// off the z axis and its lateral offset are ignored (zero for a marker on
+// the axis).
+struct RollShift {
+  double theta = 0;
+  double t = 0;
+};
+RollShift MarkerRollShift(const RigidTransform& T_A_M);
+RigidTransform MarkerTransformInA(double theta, double t);
 
 }  // namespace calbench
