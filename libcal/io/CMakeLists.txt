@@ -19,9 +19,12 @@ calbench_module(cal_io
   SOURCES document_error.cc lens_model.cc schema_validation.cc
           calibration_document.cc atomic_file.cc sha256.cc provenance.cc
           utc_time.cc fixtures.cc json_format.cc
-          camera_model_reader.cc python_literal.cc yaml_text.cc
+          camera_model_reader.cc python_literal.cc yaml_text.cc metaimage.cc
           ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_schema.cc
   DEPS cal_geometry nlohmann_json::nlohmann_json OpenSSL::Crypto)
+# zlib: CompressedData in MetaImage volumes (metaimage.cc).
+find_package(ZLIB REQUIRED)
+target_link_libraries(cal_io PRIVATE ZLIB::ZLIB)
 # yaml-cpp reads the OpenCV and ROS camera files; only yaml_text.cc uses it.
 find_package(yaml-cpp REQUIRED)
 target_link_libraries(cal_io PRIVATE yaml-cpp)

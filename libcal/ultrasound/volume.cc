@@ -6,6 +6,8 @@
 #include <numbers>
 #include <utility>
 
+#include "libcal/io/metaimage.h"
+
 namespace calbench {
 
 VolumeError::VolumeError(std::string source, std::string detail)
@@ -154,6 +156,44 @@ RigidTransform MarkerTransformInA(double theta, double t) {
   Eigen::Matrix3d R;
   R << c, -s, 0, s, c, 0, 0, 0, 1;
   return RigidTransform(R, Eigen::Vector3d(0, 0, t));
+}
+
+}  // namespace calbench
+
+namespace calbench {
+
+Volume ReadVolumeFile(const std::string& path) {
+  MetaImage image;
+  try {
+    image = ReadMetaImage(path);
+  } catch (const MetaImageError& e) {
+    // The MetaImage error already names the file (or its raw file).
+    throw VolumeError(e.file(), (e.key().empty() ? "" : e.key() + ": ") + e.detail());
+  }
+  Volume volume;
+  volume.size = image.dim_size;
+  volume.spacing = image.spacing;
+  volume.origin = image.offset;
+  volume.data = std::move(image.data);
+  CheckVolume(volume, path);
+  return volume;
+}
+
+void WriteVolumeFile(const Volume& volume, const std::string& path, VolumeFileType type,
+                     const WriteOptions& options) {
+  CheckVolume(volume, path);
+  MetaImage image;
+  image.ndims = 3;
+  image.dim_size = volume.size;
+  image.spacing = volume.spacing;
+  image.offset = volume.origin;
+  image.data = volume.data;
+  try {
+    WriteMetaImage(image, path, type == VolumeFileType::kUchar ? MetaElementType::kUchar : MetaElementType::kFloat,
+                   options);
+  } catch (const MetaImageError& e) {
+    throw VolumeError(e.file(), e.detail());
+  }
 }
 
 }  // namespace calbench

@@ -6,6 +6,7 @@
 // centre); data is x fastest: index i + size[0] (j + size[1] k). Intensity
 // is the scanner's displayed grey level, 0 .. 255 (8-bit scanners), kept as
 // float so that a filtered volume or a MET_FLOAT file fits the same type.
+// Files: ReadVolumeFile / WriteVolumeFile (MetaImage) below.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "libcal/geometry/rigid_transform.h"
+#include "libcal/io/atomic_file.h"
 
 namespace calbench {
 
@@ -121,5 +123,16 @@ struct RollShift {
 };
 RollShift MarkerRollShift(const RigidTransform& T_A_M);
 RigidTransform MarkerTransformInA(double theta, double t);
+
+// Volume files: MetaImage (.mha with the data inline, .mhd + .raw), read by
+// libcal/io/metaimage.h; any supported element type is read as float, a
+// 2-D image as one slice. Throws VolumeError naming the file (also for a
+// MetaImageError, whose message it keeps). Writing stores MET_UCHAR (values
+// rounded and clamped to 0 .. 255, the scanners' form) or MET_FLOAT (exact);
+// options as WriteFileAtomically's (force to replace an existing file).
+enum class VolumeFileType { kUchar, kFloat };
+Volume ReadVolumeFile(const std::string& path);
+void WriteVolumeFile(const Volume& volume, const std::string& path, VolumeFileType type = VolumeFileType::kUchar,
+                     const WriteOptions& options = {});
 
 }  // namespace calbench

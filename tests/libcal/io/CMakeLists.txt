@@ -12,3 +12,8 @@ target_link_libraries(io_lens_model_test PRIVATE cal_camera)
 find_package(yaml-cpp REQUIRED)
 calbench_test(io_camera_exports_test SOURCES camera_exports_test.cc
               DEPS cal_io cal_intrinsics opencv_core opencv_calib3d yaml-cpp)
+# MetaImage volumes, checked against VTK's own reader and writer (what 3-D
+# Slicer and ParaView use); VTK and zlib only in the test.
+find_package(VTK 9.1 REQUIRED COMPONENTS IOImage CommonCore CommonDataModel)
+find_package(ZLIB REQUIRED)
+calbench_test(io_metaimage_test SOURCES metaimage_test.cc DEPS cal_io VTK::IOImage VTK::CommonDataModel ZLIB::ZLIB)

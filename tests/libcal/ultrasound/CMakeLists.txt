@@ -1,4 +1,4 @@
-foreach(t phantom face_segmentation wedge_solver)
+foreach(t phantom face_segmentation wedge_solver volume)
   calbench_test(ultrasound_${t}_test SOURCES ${t}_test.cc DEPS cal_ultrasound)
 endforeach()
 # The acceptance of issue 11 on the B-mode twin: libcal's segmentation and
