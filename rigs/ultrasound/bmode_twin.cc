@@ -42,33 +42,6 @@ double GaussianBeamRadius(double lambda, double a, double f, double y) {
 // Standard normal CDF: the fraction of a Gaussian beam inside an edge.
 double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
-// A SplitMix64 sequence started from a hashed key: one Mix64 a uniform, so
-// the per-frame noise and the per-cell scatterers cost a few ns a number
-// (rigs/motion's HashUniform / HashGaussian hash every draw from scratch,
-// and Box-Muller costs a log and a cos per value).
-class SplitMix {
- public:
-  explicit SplitMix(std::uint64_t key) : state_(Mix64(key)) {}
-  double Uniform() {  // [0, 1)
-    state_ += 0x9e3779b97f4a7c15ULL;
-    return double(Mix64(state_) >> 11) * 0x1.0p-53;
-  }
-  // Two independent standard normals (Marsaglia's polar method).
-  std::pair<double, double> GaussianPair() {
-    double x, y, r2;
-    do {
-      x = 2 * Uniform() - 1;
-      y = 2 * Uniform() - 1;
-      r2 = x * x + y * y;
-    } while (r2 >= 1 || r2 == 0);
-    const double scale = std::sqrt(-2 * std::log(r2) / r2);
-    return {x * scale, y * scale};
-  }
-
- private:
-  std::uint64_t state_;
-};
-
 // Adds Gaussian noise of std sigma to every value, keyed to (seed, frame).
 void AddNoise(std::uint64_t seed, std::uint64_t frame, float sigma, std::vector<float>& values) {
   SplitMix random(seed ^ KeyedStream(kNoiseStream, frame));

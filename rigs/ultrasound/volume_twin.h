@@ -103,20 +103,29 @@ struct VolumeProbe {
 VolumeProbe VolumeProbeFromJson(const JsonNode& root);
 VolumeProbe ReadVolumeProbeFile(const std::string& path);
 
-// Echogenicity: the echo amplitude of a material's surface per mm^2 at
-// normal incidence, relative to the steel shaft (1). Water's is the
-// background level per voxel (0 = clear water).
+// Echogenicity. A smooth (specular) surface's value is its reflection
+// coefficient: a plane of it at normal incidence echoes with that amplitude;
+// a rough (diffuse) surface's is the RMS amplitude of its speckle. Relative
+// to the steel shaft (1); water's is the background's RMS amplitude per
+// voxel (0 = clear water).
 struct Echogenicity {
   double water = 0;
-  double shaft = 1;    // stainless steel: smooth (coherent, specular)
-  double sleeve = 0.25; // heat-shrink plastic: rough (diffuse)
-  double ridge = 0.6;   // the glued tubes: rough, brighter than the sleeve
+  double shaft = 1;              // stainless steel, specular
+  double shaft_diffuse = 0.05;   // its residual roughness
+  double sleeve = 0.2;           // heat-shrink plastic, diffuse
+  double ridge = 0.8;            // the glued tubes: smooth, specular (a tube always has a
+                                 // part facing the probe, so it stays bright when the shaft is pitched)
+  double ridge_diffuse = 0.2;
+  double sleeve_transmission = 0.5;  // two-way amplitude of the steel's echo through the sleeve
 };
 
 // The instrument in frame M (see above). The shaft runs from z_M =
 // shaft_begin_mm (proximal, at the robot) to shaft_end_mm (the tip); the
-// sleeve covers [sleeve_begin_mm, sleeve_end_mm]; default (both NaN): the
-// ridges' axial span over all psi plus sleeve_margin_mm each side.
+// plastic sleeve covers [sleeve_begin_mm, sleeve_end_mm] (default, NaN: the
+// whole shaft, as the paper's heat-shrink covering). The ridges are tubes
+// of ridge_radius_mm along the marker shape's curves, sunk
+// ridge_embedding_mm into the sleeve; at a jump of a discontinuous shape the
+// ridge simply ends (no connecting segment is modelled).
 struct MarkedInstrument {
   MarkerShape shape;          // the TRUE shape (with any manufacturing error)
   double shaft_radius_mm = 1.5;       // the paper's 3 mm tube
@@ -127,7 +136,6 @@ struct MarkedInstrument {
   double shaft_end_mm = 20;
   double sleeve_begin_mm = std::numeric_limits<double>::quiet_NaN();
   double sleeve_end_mm = std::numeric_limits<double>::quiet_NaN();
-  double sleeve_margin_mm = 3;
   Echogenicity echo;
   std::uint64_t seed = 1;             // the scatterers' amplitudes and roughness phases
 
@@ -206,14 +214,15 @@ class VolumeTwin {
 
  private:
   // A point scatterer on a surface of the instrument, frame M: position,
-  // outward unit normal, complex amplitude (magnitude, roughness phase) and
-  // whether it is smooth steel (specular) or diffuse plastic.
+  // outward unit normal, the specular part of its amplitude (reflection
+  // coefficient times its area, coherent) and the diffuse part (RMS
+  // amplitude times sqrt(area), with its random roughness phase).
   struct Scatterer {
     Eigen::Vector3f p_M;
     Eigen::Vector3f n_M;
-    float amplitude = 0;
-    float phase = 0;
-    bool specular = false;
+    float specular = 0;
+    float diffuse_re = 0;
+    float diffuse_im = 0;
   };
   void BuildScatterers();
   void BuildTextures();
@@ -221,10 +230,16 @@ class VolumeTwin {
   VolumeProbe probe_;
   MarkedInstrument instrument_;
   VolumeScanSettings settings_;
-  std::vector<Scatterer> scatterers_;         // in frame M
+  Volume grid_;                               // the voxel grid's geometry (no data)
+  std::vector<Scatterer> scatterers_;         // in frame M, sorted by z_M
   std::vector<std::uint8_t> field_of_view_;   // per voxel
-  std::vector<float> background_;             // complex texture, re/im interleaved
-  std::vector<float> noise_;                  // complex unit noise, re/im interleaved
+  // Per z slice: the 1-D PSF kernels along x and y (half-widths 3 sigma),
+  // and the amplitude normalisations of a specular and a diffuse scatterer.
+  std::vector<std::vector<float>> kernel_x_, kernel_y_;
+  std::vector<float> kernel_z_;
+  std::vector<float> specular_norm_, diffuse_norm_;
+  std::vector<float> background_;             // complex periodic texture, re/im interleaved
+  std::vector<float> noise_;                  // complex noise (std settings.noise), re/im interleaved
 };
 
 }  // namespace calbench::rigs
