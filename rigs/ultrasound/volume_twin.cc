@@ -197,6 +197,19 @@ bool VolumeTwin::InFieldOfView(const Eigen::Vector3d& p_im) const {
          std::abs(std::atan2(d.y(), d.z())) <= 0.5 * probe_.elevation_opening_deg * to_rad;
 }
 
+RigidTransform VolumeTwin::MarkerPose(const Eigen::Vector3d& axis_point_im, const Eigen::Vector3d& axis_direction_im,
+                                     double theta) const {
+  Require(axis_point_im.allFinite() && axis_direction_im.allFinite() && axis_direction_im.norm() > 0,
+          "the axis must be finite with a non-zero direction");
+  const Eigen::Vector3d z = axis_direction_im.normalized();
+  const Eigen::Vector3d to_apex = probe_.apex_im - axis_point_im;
+  const Eigen::Vector3d y = to_apex - z * z.dot(to_apex);
+  Require(y.norm() > 1e-6, "the shaft axis passes through the apex: frame A is undefined");
+  Eigen::Matrix3d R;
+  R << y.normalized().cross(z), y.normalized(), z;
+  return RigidTransform(R, axis_point_im) * MarkerTransformInA(theta, 0);
+}
+
 Volume VolumeTwin::EmptyVolume() const { return Volume::Zeros(probe_.size, probe_.spacing, probe_.origin_im, probe_.id); }
 
 void VolumeTwin::BuildScatterers() {
@@ -439,10 +452,12 @@ SimulatedVolume VolumeTwin::Render(const RigidTransform& T_im_M, std::uint64_t v
       hi[a] = std::max(hi[a], int(std::floor(s.v[a])) + 1);
     }
   }
+  // The region may reach a kernel's half-width beyond the grid: scatterers
+  // just outside still blur into it.
   const std::array<int, 3> pads{pad_x, pad_y, pad_z};
   for (int a = 0; a < 3; ++a) {
-    lo[a] = std::max(lo[a] - pads[a], 0);
-    hi[a] = std::min(hi[a] + pads[a], grid.size[a] - 1);
+    lo[a] = std::max(lo[a] - pads[a], -pads[a]);
+    hi[a] = std::min(hi[a] + pads[a], grid.size[a] - 1 + pads[a]);
   }
   const bool has_region = !splats.empty() && lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2];
   const int rx = has_region ? hi[0] - lo[0] + 1 : 0, ry = has_region ? hi[1] - lo[1] + 1 : 0,
@@ -473,8 +488,9 @@ SimulatedVolume VolumeTwin::Render(const RigidTransform& T_im_M, std::uint64_t v
     }
     std::vector<Complex> scratch;
     for (int k = lo[2]; k <= hi[2]; ++k) {
-      for (int j = lo[1]; j <= hi[1]; ++j) ConvolveLine(&cell(lo[0], j, k), rx, 1, kernel_x_[std::size_t(k)], scratch);
-      for (int i = lo[0]; i <= hi[0]; ++i) ConvolveLine(&cell(i, lo[1], k), ry, rx, kernel_y_[std::size_t(k)], scratch);
+      const std::size_t slice = std::size_t(std::clamp(k, 0, nz - 1));
+      for (int j = lo[1]; j <= hi[1]; ++j) ConvolveLine(&cell(lo[0], j, k), rx, 1, kernel_x_[slice], scratch);
+      for (int i = lo[0]; i <= hi[0]; ++i) ConvolveLine(&cell(i, lo[1], k), ry, rx, kernel_y_[slice], scratch);
     }
     for (int j = lo[1]; j <= hi[1]; ++j)
       for (int i = lo[0]; i <= hi[0]; ++i) ConvolveLine(&cell(i, j, lo[2]), rz, std::ptrdiff_t(rx) * ry, kernel_z_, scratch);

@@ -158,8 +158,10 @@ struct VolumeTruth {
   RigidTransform T_im_M;             // the marker (always given)
   Eigen::Vector3d axis_point_im = Eigen::Vector3d::Zero();      // frame A's origin if shaft_in_view, else M's
   Eigen::Vector3d axis_direction_im = Eigen::Vector3d::UnitZ(); // z_M, unit, to the tip
-  // The shaft axis meets the volume box (between the shaft's ends) and frame
-  // A is defined; then T_im_A, theta (wrapped to [0, 2 pi)) and t hold.
+  // The shaft (between its ends) crosses the volume box. T_im_A, theta
+  // (wrapped to [0, 2 pi)) and t are set whenever the axis line meets the
+  // box (frame A exists); otherwise they and the ridge vectors are empty /
+  // identity and marker_in_view is false.
   bool shaft_in_view = false;
   RigidTransform T_im_A;
   double theta = 0;
@@ -200,6 +202,14 @@ class VolumeTwin {
   SimulatedVolume Render(const SimRobot& robot, const InstrumentMount& mount, std::uint64_t volume_index = 0) const;
   // The truth alone (what Render puts in SimulatedVolume::truth).
   VolumeTruth Truth(const RigidTransform& T_im_M, std::uint64_t volume_index = 0) const;
+
+  // The marker pose with M's origin at axis_point_im, z_M along
+  // axis_direction_im (to the tip) and roll theta as the truth reports it
+  // (T_im_M = T_im_A RotZ(theta) shifted along the axis): a way to place
+  // the instrument by the quantities a tracker measures. Throws
+  // std::invalid_argument if the axis passes through the apex.
+  RigidTransform MarkerPose(const Eigen::Vector3d& axis_point_im, const Eigen::Vector3d& axis_direction_im,
+                            double theta) const;
 
   // The voxel grid (all zeros).
   Volume EmptyVolume() const;

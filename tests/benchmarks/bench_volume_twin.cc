@@ -18,13 +18,6 @@ namespace {
 
 const std::filesystem::path kFixtures = CALBENCH_FIXTURES_DIR;
 
-RigidTransform MarkerPose(const Eigen::Vector3d& p, const Eigen::Vector3d& d, double theta) {
-  const Eigen::Vector3d z = d.normalized();
-  const Eigen::Vector3d y = (-p - z * z.dot(-p)).normalized();
-  Eigen::Matrix3d R;
-  R << y.cross(z), y, z;
-  return RigidTransform(R, p) * MarkerTransformInA(theta, 0);
-}
 
 MarkedInstrument Instrument(double water) {
   MarkedInstrument m{ReadMarkerShapeFile((kFixtures / "markers/stoll2012-example2.json").string())};
@@ -35,8 +28,8 @@ MarkedInstrument Instrument(double water) {
 void BM_RenderX4Volume(benchmark::State& state) {
   const VolumeProbe probe = ReadVolumeProbeFile((kFixtures / "transducers/x4-volume.json").string());
   const VolumeTwin twin(probe, Instrument(state.range(0) == 2 ? 0.05 : 0));
-  const RigidTransform pose = state.range(0) == 1 ? MarkerPose({-5, 0, 25}, {1, 0, 1}, 0.5)
-                                                  : MarkerPose({-5, 0, 30}, {1, 0, 0}, 0.5);
+  const RigidTransform pose = state.range(0) == 1 ? twin.MarkerPose({-5, 0, 25}, {1, 0, 1}, 0.5)
+                                                  : twin.MarkerPose({-5, 0, 30}, {1, 0, 0}, 0.5);
   std::uint64_t index = 0;
   for (auto _ : state) benchmark::DoNotOptimize(twin.Render(pose, index++));
 }

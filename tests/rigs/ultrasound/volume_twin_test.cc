@@ -34,17 +34,6 @@ MarkedInstrument PaperInstrument() {
   return MarkedInstrument{ReadMarkerShapeFile((kFixtures / "markers/stoll2012-example2.json").string())};
 }
 
-// The marker frame for a shaft along direction d through point p (im), with
-// roll theta about it: frame A's axes (y towards the apex at the origin)
-// rotated by theta.
-RigidTransform MarkerPose(const Eigen::Vector3d& p, const Eigen::Vector3d& d, double theta) {
-  const Eigen::Vector3d z = d.normalized();
-  const Eigen::Vector3d y = (-p - z * z.dot(-p)).normalized();
-  Eigen::Matrix3d R;
-  R << y.cross(z), y, z;
-  return RigidTransform(R, p) * MarkerTransformInA(theta, 0);
-}
-
 // Amplitude of a grey level (the inverse of the log compression); 0 for
 // grey 0 (clamped: anything under the dynamic range).
 double Amplitude(const VolumeScanSettings& s, float grey) {
@@ -78,7 +67,7 @@ TEST(VolumeTwinTest, FixtureHoldsThePapersProbe) {
 TEST(VolumeTwinTest, TruthFollowsThePapersFrames) {
   const VolumeTwin twin(SmallProbe(), PaperInstrument());
   const Eigen::Vector3d d(std::cos(0.3), 0.1, std::sin(0.3));
-  const RigidTransform T_im_M = MarkerPose({-2, 0.5, 15}, d, 1.2);
+  const RigidTransform T_im_M = twin.MarkerPose({-2, 0.5, 15}, d, 1.2);
   const VolumeTruth truth = twin.Truth(T_im_M, 7);
   ASSERT_TRUE(truth.shaft_in_view);
   EXPECT_NEAR(truth.time_s, 7 / 20.0, 1e-12);
@@ -103,6 +92,18 @@ TEST(VolumeTwinTest, TruthFollowsThePapersFrames) {
     EXPECT_LT(truth.ridges_im[std::size_t(i)].norm(), on_axis.norm());
   }
   EXPECT_TRUE(truth.marker_in_view);
+  // By hand: a level shaft along x below the apex, y_M along +y: frame A
+  // has y_A = -z (up, to the apex), x_A = y_A x z_A = -y, so y_M = -x_A is
+  // the roll theta = pi / 2; t is M's distance from the grid's x edge.
+  Eigen::Matrix3d R;
+  R.col(0) = -Eigen::Vector3d::UnitZ();
+  R.col(1) = Eigen::Vector3d::UnitY();
+  R.col(2) = Eigen::Vector3d::UnitX();
+  const VolumeTruth level = twin.Truth(RigidTransform(R, Eigen::Vector3d(1, 0, 12)), 0);
+  EXPECT_NEAR(level.theta, kPi / 2, 1e-12);
+  EXPECT_NEAR(level.t, 1 - grid.origin.x(), 1e-12);
+  EXPECT_NEAR((level.T_im_A.rotation().col(1) + Eigen::Vector3d::UnitZ()).norm(), 0, 1e-12);
+  EXPECT_NEAR((twin.MarkerPose({1, 0, 12}, {1, 0, 0}, kPi / 2).matrix() - RigidTransform(R, Eigen::Vector3d(1, 0, 12)).matrix()).norm(), 0, 1e-12);
 }
 
 // The paper's set-up on the small grid: shaft along x at 15 mm depth.
@@ -111,7 +112,7 @@ class RenderedMarker : public ::testing::Test {
   static void SetUpTestSuite() {
     twin_ = std::make_unique<VolumeTwin>(SmallProbe(), PaperInstrument());
     // M 4 mm before the grid centre so that the ridges (f in 0 .. 10 mm) straddle it.
-    shot_ = std::make_unique<SimulatedVolume>(twin_->Render(MarkerPose({-4, 0.4, 15}, {1, 0, 0.15}, 0.9), 3));
+    shot_ = std::make_unique<SimulatedVolume>(twin_->Render(twin_->MarkerPose({-4, 0.4, 15}, {1, 0, 0.15}, 0.9), 3));
   }
   static void TearDownTestSuite() {
     twin_.reset();
@@ -192,7 +193,7 @@ TEST(VolumeTwinTest, FieldOfViewIsRespected) {
   MarkedInstrument m = PaperInstrument();
   m.echo.water = 0.1;
   const VolumeTwin twin(SmallProbe(), m);
-  const Volume v = twin.Render(MarkerPose({-8, 0, 3}, {1, 0, 0}, 0.3), 0).volume;
+  const Volume v = twin.Render(twin.MarkerPose({-8, 0, 3}, {1, 0, 0}, 0.3), 0).volume;
   int outside = 0, inside = 0, dark_inside = 0;
   for (int k = 0; k < v.size[2]; ++k)
     for (int j = 0; j < v.size[1]; ++j)
@@ -259,7 +260,7 @@ TEST(VolumeTwinTest, PsfWidensWithDepth) {
   double previous_lateral = 0;
   for (double depth : {8.0, 28.0}) {
     // The wire along +y through (0.1, ., depth): its tip beyond the grid.
-    const RigidTransform pose = MarkerPose({0.1, -20, depth}, {0, 1, 0}, 0) ;
+    const RigidTransform pose = twin.MarkerPose({0.1, -20, depth}, {0, 1, 0}, 0);
     const Volume v = twin.Render(pose, 0).volume;
     const int j = v.size[1] / 2;
     // Second moments of the intensity (amplitude^2) across x and along z at j.
@@ -269,6 +270,7 @@ TEST(VolumeTwinTest, PsfWidensWithDepth) {
       for (int n = -12; n <= 12; ++n) {
         const int i = axis == 0 ? v.size[0] / 2 + n : v.size[0] / 2;
         const int k = axis == 0 ? k0 : k0 + n;
+        if (!v.InBounds(i, j, k + 3) || !v.InBounds(i, j, k - 3)) continue;
         double best = 0;  // the profile's peak over the other axis (the wire's top)
         for (int m = -3; m <= 3; ++m) {
           const double a = Amplitude(quiet, v.at(axis == 0 ? i : i + m, j, axis == 0 ? k + m : k));
@@ -301,20 +303,20 @@ TEST(VolumeTwinTest, PsfWidensWithDepth) {
 TEST(VolumeTwinTest, MarkerOutOfViewIsReported) {
   const VolumeTwin twin(SmallProbe(), PaperInstrument());
   // The shaft crosses the volume but the marker is 30 mm beyond it (+x).
-  const VolumeTruth far = twin.Truth(MarkerPose({40, 0, 15}, {1, 0, 0}, 0.5), 0);
+  const VolumeTruth far = twin.Truth(twin.MarkerPose({40, 0, 15}, {1, 0, 0}, 0.5), 0);
   EXPECT_TRUE(far.shaft_in_view);
   EXPECT_FALSE(far.marker_in_view);
   EXPECT_EQ(std::count(far.ridge_visible.begin(), far.ridge_visible.end(), true), 0);
   // Partly in: at theta = 0.5 the ridges are at f = 1.6, 5.6, 7.8 mm from
   // M; with M at x = 1.5 the last (x = 9.3) is inside the grid (to 9.5)
   // but outside the 60 deg pyramid (8.7 at 15 mm depth).
-  const VolumeTruth half = twin.Truth(MarkerPose({1.5, 0, 15}, {1, 0, 0}, 0.5), 0);
+  const VolumeTruth half = twin.Truth(twin.MarkerPose({1.5, 0, 15}, {1, 0, 0}, 0.5), 0);
   EXPECT_TRUE(half.ridge_visible[0]);
   EXPECT_FALSE(half.ridge_visible[2]);
   EXPECT_FALSE(half.marker_in_view);
   EXPECT_GT(std::count(half.ridge_visible.begin(), half.ridge_visible.end(), true), 0);
   // The whole instrument outside (above the probe face): nothing in view, nothing rendered.
-  const SimulatedVolume none = twin.Render(MarkerPose({0, 0, -30}, {1, 0, 0}, 0), 0);
+  const SimulatedVolume none = twin.Render(twin.MarkerPose({0, 0, -30}, {1, 0, 0}, 0), 0);
   EXPECT_FALSE(none.truth.shaft_in_view);
   EXPECT_FALSE(none.truth.marker_in_view);
   EXPECT_LT(*std::max_element(none.volume.data.begin(), none.volume.data.end()), 100.f);  // noise only
@@ -337,7 +339,7 @@ TEST(VolumeTwinTest, RobotHoldsTheInstrument) {
   InstrumentMount mount;
   mount.T_wrist_M = RigidTransform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 120));
   // Put the probe so that the marker is at 15 mm depth, shaft along x.
-  const RigidTransform wanted = MarkerPose({-4, 0, 15}, {1, 0, 0}, 0.7);
+  const RigidTransform wanted = twin.MarkerPose({-4, 0, 15}, {1, 0, 0}, 0.7);
   mount.T_im_base = wanted * (robot.true_T_base_wrist() * mount.T_wrist_M).inverse();
   const SimulatedVolume shot = twin.Render(robot, mount, 5);
   EXPECT_NEAR((shot.truth.T_im_M.matrix() - wanted.matrix()).norm(), 0, 1e-9);
