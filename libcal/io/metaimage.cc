@@ -344,6 +344,9 @@ MetaImage ReadMetaImage(const std::string& path) {
   std::string data_path = path;
   std::uintmax_t data_offset = header.data_offset;
   if (Lower(data_file) != "local") {
+    if (std::any_of(data_file.begin(), data_file.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; })) {
+      throw MetaImageError(path, "ElementDataFile", "holds control characters: not a file name (a corrupt header?)");
+    }
     if (Lower(data_file) == "list" || data_file.find('%') != std::string::npos || data_file.find(' ') != std::string::npos) {
       throw MetaImageError(path, "ElementDataFile",
                            "is \"" + data_file.substr(0, 80) + "\": file lists and patterns are not supported (one raw file or LOCAL)");
