@@ -48,6 +48,10 @@
 // view (a pyramid of the given opening angles from the apex, to the imaging
 // depth) are 0.
 //
+// A ridge's echo comes from the part of its tube that faces the probe, so
+// its image lies up to ridge_radius_mm off the centre line the truth gives
+// (an acoustic shift of the kind the paper's shape calibration absorbs).
+//
 // Not modelled: reverberation inside the tube and the comet-tail artefact,
 // side lobes, refraction, attenuation (water), beam steering's effect on the
 // PSF direction (the PSF's axes are the volume's), the scanner's
