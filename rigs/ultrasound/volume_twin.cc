@@ -275,6 +275,7 @@ void VolumeTwin::BuildScatterers() {
             if (std::hypot(p.x(), p.y()) <= m.SleeveRadius()) continue;  // in the groove
             add(p, n, e.ridge, e.ridge_diffuse, arc * speed * dpsi);
           }
+          if (!(psi + dpsi > psi)) break;  // the piece's end is within rounding
           psi += dpsi;
         }
       }
