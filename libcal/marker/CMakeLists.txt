@@ -3,3 +3,6 @@
 calbench_module(cal_marker
   SOURCES marker_shape.cc design_analysis.cc pose_solve.cc shape_calibration.cc shape_calibration_document.cc
   DEPS cal_io Eigen3::Eigen)
+# The marker tracker's shaft segmentation and ridge detection in 3-D volumes (issue 13).
+target_sources(cal_marker PRIVATE shaft_segmentation.cc ridge_detection.cc)
+target_link_libraries(cal_marker PUBLIC cal_geometry cal_ultrasound PRIVATE fmt::fmt)

@@ -1,0 +1,136 @@
+// Instrument shaft segmentation in a 3-D ultrasound volume, the first step
+// of the marker tracker (Stoll, Ren, Dupont 2012, Section IV-A): it gives
+// T_im^A of eq. (1), the intermediate frame A on the shaft.
+//
+//   1. Threshold: voxels brighter than a level are collected (every
+//      stride-th voxel along each axis, inside the search region when a
+//      prediction is given), then a seeded random subsample of at most
+//      max_points of them is kept.
+//   2. PCA on subregions: the points are binned into cubic cells; a cell's
+//      principal axes give its eccentricity (lambda_2 / lambda_1 of the
+//      scatter) and its alignment (the first axis).
+//   3. Adjoining cells of high eccentricity and similar alignment (first
+//      axes within max_alignment_deg, each cell's line passing near the
+//      other's centroid) form groups; the group with the most points is the
+//      shaft (with a prediction: the most points among those aligned with
+//      it).
+//   4. RANSAC (libcal/geometry/ransac.h, LineEstimator) drops outliers among
+//      the group's points; PCA of the inliers (FitLine) is the axis.
+//   5. Frame A (the paper's Fig. 2 inset), as calbench::ShaftFrameA
+//      (libcal/ultrasound/volume.h) builds it: z_A along the axis, toward
+//      the instrument tip; y_A in the plane of z_A and the volume's apex,
+//      pointing from the axis toward the apex (the shaft surface facing the
+//      probe is on the +y_A side); x_A = y_A x z_A; the origin r_imA where
+//      the axis enters the box of voxel centres going along +z_A. The tip's
+//      direction is, in this order: the prediction's (when tracking); the
+//      caller's tip_direction (the side the instrument comes from is often
+//      known); else the end of the shaft's bright extent that stops inside
+//      the volume, while the other end runs to the boundary (the shaft
+//      leaves the volume there), when the two ends' gaps to the boundary
+//      differ by more than cell_size_mm; else z_A has a positive component
+//      along the volume's x axis (and oriented_by says which rule held).
+//
+// Bad input is a named status, never an exception: a volume with too few
+// bright voxels, or bright voxels that form no elongated group (no shaft
+// in view). Run time is bounded: the scan touches each strided voxel once,
+// PCA and RANSAC see at most max_points points.
+//
+// Millimetres, the image frame im of the volume (libcal/ultrasound/volume.h).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "libcal/geometry/fit.h"
+#include "libcal/geometry/rigid_transform.h"
+#include "libcal/ultrasound/volume.h"
+
+namespace calbench {
+
+// Frame A in the image frame and the axis' length inside the volume.
+struct ShaftFrame {
+  RigidTransform T_im_A;       // maps points of A into im
+  double length_in_volume = 0;  // from the origin along z_A to where the axis leaves the voxel box, mm
+
+  Eigen::Vector3d origin() const { return T_im_A.translation(); }
+  Eigen::Vector3d x_axis() const { return T_im_A.rotation().col(0); }
+  Eigen::Vector3d y_axis() const { return T_im_A.rotation().col(1); }  // toward the apex
+  Eigen::Vector3d z_axis() const { return T_im_A.rotation().col(2); }  // toward the tip
+  // The point at s mm along z_A from the origin.
+  Eigen::Vector3d AxisPoint(double s) const { return origin() + s * z_axis(); }
+};
+
+// Frame A (ShaftFrameA) for an axis line whose direction points toward the
+// tip, with its length inside the volume. nullopt when the line misses the
+// voxel box or passes through the apex.
+std::optional<ShaftFrame> ShaftFrameFromAxis(const Volume& volume, const Line3& axis_toward_tip,
+                                             const Eigen::Vector3d& apex);
+
+enum class ShaftStatus {
+  kOk,
+  kInvalidVolume,       // the volume breaks Volume's invariants (CheckVolume's message)
+  kTooFewBrightVoxels,  // fewer than min_bright_points above the threshold (in the search region)
+  kNoShaft,             // bright voxels, but no elongated group of cells (speckle, a blob, clutter)
+  kAxisOutsideVolume,   // the fitted axis does not cross the voxel box (degenerate volume)
+};
+const char* ShaftStatusName(ShaftStatus status);
+
+// Which rule chose the direction of z_A (see above).
+enum class AxisOrientation { kPrediction, kTipDirection, kExtent, kConvention };
+
+// A predicted pose while tracking: the search is limited to the cylinder of
+// radius radius_mm about the predicted axis (direction toward the tip).
+struct ShaftSearchRegion {
+  Line3 axis;
+  double radius_mm = 6;
+};
+
+struct ShaftSegmentationOptions {
+  float threshold = 120;  // grey level (0..255) of a bright voxel
+  int stride = 2;         // scan every stride-th voxel along each axis
+  int max_points = 2500;  // random subsample of the bright voxels
+  int min_bright_points = 40;
+  double cell_size_mm = 8;
+  int min_cell_points = 12;
+  // A cell is eccentric when lambda_2 / lambda_1 of its scatter is below
+  // this (a line segment: 0; an isotropic blob: 1; a 3 mm shaft across an 8
+  // mm cell: ~0.1).
+  double max_eigen_ratio = 0.2;
+  double max_alignment_deg = 15;   // first axes of adjoining cells
+  double max_offset_mm = 3;        // a cell's centroid from its neighbour's line
+  int min_shaft_points = 30;       // points in the chosen group
+  double ransac_max_error_mm = 2;  // about the shaft radius plus the PSF
+  Eigen::Vector3d apex = Eigen::Vector3d::Zero();  // the probe's apex in im (frame A's y_A)
+  std::optional<Eigen::Vector3d> tip_direction;    // orients z_A when the extent cannot
+  std::uint64_t seed = 0;
+};
+
+struct ShaftSegmentation {
+  ShaftStatus status = ShaftStatus::kNoShaft;
+  std::string reason;  // empty when ok; otherwise what was found and which option to look at
+  bool ok() const { return status == ShaftStatus::kOk; }
+
+  ShaftFrame frame;
+  Line3 axis;  // the PCA line of the inliers, direction = frame.z_axis
+  // The inliers' extent along z_A from the origin (mm): where the shaft is seen.
+  double support_begin = 0;
+  double support_end = 0;
+  double rms_mm = 0;  // inliers' distance to the axis
+  AxisOrientation oriented_by = AxisOrientation::kConvention;
+
+  int bright_points = 0;   // strided voxels above the threshold
+  int sampled_points = 0;  // after the random subsample
+  int eccentric_cells = 0;
+  int shaft_cells = 0;
+  int inliers = 0;
+  std::vector<Eigen::Vector3d> inlier_points;  // for a report
+};
+
+ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOptions& options,
+                               const ShaftSearchRegion* prediction = nullptr);
+
+}  // namespace calbench
