@@ -186,7 +186,7 @@ std::vector<RidgeCandidate> Candidates(const RidgeSlice& slice, const GraphLine2
     candidate.correlation = v;
     const double contour = slice.contour[std::size_t(c)];
     candidate.height = std::isfinite(contour) ? contour - surface(slice.ColumnS(c)) : 0;
-    found.push_back(candidate);
+    if (candidate.height >= options.min_height_mm) found.push_back(candidate);
   }
   std::sort(found.begin(), found.end(),
             [](const RidgeCandidate& a, const RidgeCandidate& b) { return a.correlation > b.correlation; });
@@ -274,6 +274,7 @@ struct Search {
     }
     if (prediction) weight -= 0.5 * ((l - prediction->l) / prediction->sigma_mm).squaredNorm();
     const PoseSolution pose = solver.Solve(l);
+    if (pose.residual > options.max_residual_mm) return;
     weight -= 0.5 * std::pow(pose.residual / options.residual_sigma_mm, 2);
     if (weight > best_weight) {
       best_weight = weight;
@@ -397,9 +398,10 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
   result.candidates = Candidates(slice, surface, options, n);
   if (int(result.candidates.size()) < n) {
     result.status = RidgeStatus::kTooFewRidges;
-    result.reason = fmt::format("{} ridge candidates (kernel correlation >= {}) on {:.1f} mm of shaft, the shape "
-                                "has {} ridges",
-                                result.candidates.size(), options.min_correlation, s_end - s_begin, n);
+    result.reason = fmt::format("{} ridge candidates (kernel correlation >= {}, height >= {} mm) on {:.1f} mm of "
+                                "shaft, the shape has {} ridges",
+                                result.candidates.size(), options.min_correlation, options.min_height_mm,
+                                s_end - s_begin, n);
     return result;
   }
 
@@ -410,8 +412,9 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
   if (search.best.empty()) {
     result.status = RidgeStatus::kNoValidCombination;
     result.reason = fmt::format("none of the {}-ridge combinations of {} candidates is spaced as the shape allows "
-                                "(spacing tolerance {} mm)",
-                                n, result.candidates.size(), options.spacing_tolerance_mm);
+                                "(spacing tolerance {} mm) and fits it within {} mm ({} passed the spacing)",
+                                n, result.candidates.size(), options.spacing_tolerance_mm, options.max_residual_mm,
+                                search.combinations);
     return result;
   }
   result.l.resize(n);

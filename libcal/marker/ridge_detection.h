@@ -15,11 +15,14 @@
 //   4. Ridge likelihood: a ridge kernel (a bump of the ridge's width on the
 //      surface, zero mean) is scanned along the surface line; its normalised
 //      correlation with the equal-sized subregion of the slice at each
-//      column is the likelihood. Its local maxima are the candidates.
+//      column is the likelihood. Its local maxima that rise at least
+//      min_height_mm above the surface line in the contour are the
+//      candidates.
 //   5. All n-ridge combinations of the candidates (n = the shape's ridges),
 //      in order along the shaft; a combination is kept when each spacing
 //      l_{i+1} - l_i and the span l_n - l_1 lie within the shape's range of
-//      them over theta (plus spacing_tolerance_mm). The rest are weighted by
+//      them over theta (plus spacing_tolerance_mm) and the theta/t solve's
+//      residual is at most max_residual_mm. The rest are weighted by
 //      their correlation, their height in the surface contour, their
 //      distance from the predicted ridges (when tracking), and -- beyond the
 //      paper -- the residual of the theta/t solve (a combination the shape
@@ -58,7 +61,7 @@ enum class RidgeStatus {
   kSliceOutsideVolume,  // the axis has too little length inside the volume for the marker
   kNoSurface,           // no surface contour along the shaft (too few columns with an edge)
   kTooFewRidges,        // fewer ridge candidates than the shape has ridges
-  kNoValidCombination,  // candidates, but no n of them spaced as the shape allows
+  kNoValidCombination,  // candidates, but no n of them spaced as the shape allows and fitting it
 };
 const char* RidgeStatusName(RidgeStatus status);
 
@@ -80,9 +83,13 @@ struct RidgeDetectionOptions {
   double ridge_height_mm = 0.5;     // the ridge's protrusion above the sleeve
   int max_candidates = 12;
   double min_correlation = 0.2;     // a candidate's normalised correlation
+  // A candidate must rise this far above the surface line in the contour
+  // (speckle on the sleeve correlates but does not protrude).
+  double min_height_mm = 0.2;
   double spacing_tolerance_mm = 0.6;
-  double height_weight = 1;         // per mm of contour height (relative to a correlation of 1)
+  double height_weight = 2;         // per mm of contour height (relative to a correlation of 1)
   double residual_sigma_mm = 0.4;   // shape residual weight: -(residual / sigma)^2 / 2
+  double max_residual_mm = 1.0;     // a combination the shape fits worse is refused
   double ambiguity_q_mm = 0.5;      // PoseSolution::Ambiguous(q)
   // The radius of the surface whose echo the contour follows (the shaft's,
   // or the sleeve's where the slice shows mostly sleeve); NaN: the axis is

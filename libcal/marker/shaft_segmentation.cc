@@ -86,8 +86,8 @@ void Subsample(std::vector<Eigen::Vector3d>& points, int max_points, std::uint64
 }
 
 // Bins the points into cubic cells and runs PCA on each populated cell.
-std::vector<Cell> CellScatter(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& origin,
-                              const ShaftSegmentationOptions& options) {
+void CellScatter(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& origin,
+                 const ShaftSegmentationOptions& options, std::vector<Cell>& cells) {
   std::vector<std::pair<std::int64_t, int>> keyed(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d g = (points[i] - origin) / options.cell_size_mm;
@@ -96,7 +96,6 @@ std::vector<Cell> CellScatter(const std::vector<Eigen::Vector3d>& points, const 
     keyed[i] = {(a * 4096 + b) * 4096 + c, int(i)};
   }
   std::sort(keyed.begin(), keyed.end());
-  std::vector<Cell> cells;
   for (std::size_t i = 0; i < keyed.size();) {
     std::size_t j = i;
     while (j < keyed.size() && keyed[j].first == keyed[i].first) ++j;
@@ -118,7 +117,6 @@ std::vector<Cell> CellScatter(const std::vector<Eigen::Vector3d>& points, const 
     }
     i = j;
   }
-  return cells;
 }
 
 int FindRoot(std::vector<int>& parent, int i) {
@@ -215,7 +213,12 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
   result.sampled_points = int(points.size());
 
   // 2. PCA per cell; 3. the group of adjoining, aligned, eccentric cells.
-  const std::vector<Cell> cells = CellScatter(points, volume.origin, options);
+  // Two grids, the second offset by half a cell: a shaft that one grid cuts
+  // into short pieces at a cell corner runs through the middle of the
+  // other's cells.
+  std::vector<Cell> cells;
+  CellScatter(points, volume.origin, options, cells);
+  CellScatter(points, volume.origin - Eigen::Vector3d::Constant(0.5 * options.cell_size_mm), options, cells);
   std::vector<int> eccentric;
   for (std::size_t i = 0; i < cells.size(); ++i) {
     if (cells[i].eigen_ratio < options.max_eigen_ratio) eccentric.push_back(int(i));
@@ -223,9 +226,13 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
   result.eccentric_cells = int(eccentric.size());
   const std::vector<int> group = ShaftGroup(cells, eccentric, options, prediction);
   result.shaft_cells = int(group.size());
-  std::vector<Eigen::Vector3d> shaft_points;
+  std::vector<char> in_group(points.size(), 0);
   for (int c : group) {
-    for (int p : cells[std::size_t(c)].points) shaft_points.push_back(points[std::size_t(p)]);
+    for (int p : cells[std::size_t(c)].points) in_group[std::size_t(p)] = 1;
+  }
+  std::vector<Eigen::Vector3d> shaft_points;
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    if (in_group[p]) shaft_points.push_back(points[p]);
   }
   if (int(shaft_points.size()) < options.min_shaft_points) {
     result.status = ShaftStatus::kNoShaft;

@@ -1,0 +1,140 @@
+#include "libcal/marker/shaft_segmentation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "tests/libcal/marker/synthetic_shaft_volume.h"
+
+namespace calbench {
+namespace {
+
+using testing::MakeShaftVolume;
+using testing::SyntheticShaft;
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
+}
+
+// Synthetic volumes (exact truth, cheap): the behaviour of each rule.
+
+TEST(ShaftSegmentation, FindsTheSyntheticAxisAndFrameA) {
+  const SyntheticShaft shaft;
+  const Volume volume = MakeShaftVolume(shaft);
+  ShaftSegmentationOptions options;
+  options.tip_direction = shaft.direction;
+  const ShaftSegmentation seg = SegmentShaft(volume, options);
+  ASSERT_TRUE(seg.ok()) << seg.reason;
+  EXPECT_EQ(seg.oriented_by, AxisOrientation::kTipDirection);
+  // PCA fits the echoing half of the shaft, whose visible arc narrows as
+  // the beam meets the surface more obliquely away from the foot of the
+  // apex: its centroid (0.64 r .. r off the axis, r = 1.5 mm) drifts by up
+  // to ~0.5 mm over the ~25 mm seen, a tilt of ~1.2 deg, on top of the
+  // direction's noise (rms / (L sqrt(N / 12)) ~ 0.4 deg for ~450 points).
+  // Detection's refinement removes the tilt (ridge_detection_test).
+  EXPECT_LT(AngleDeg(seg.frame.z_axis(), shaft.direction), 2.0);
+  EXPECT_GT(seg.frame.z_axis().dot(shaft.direction), 0);
+  // PCA runs through the echoing top half: it is off the axis toward the
+  // apex, by less than the radius.
+  EXPECT_LT(seg.axis.Distance(shaft.point), shaft.radius + 0.3);
+  // Frame A: y toward the apex, orthonormal, the origin on the boundary.
+  const Eigen::Vector3d to_apex = shaft.apex - seg.frame.origin();
+  EXPECT_GT(seg.frame.y_axis().dot(to_apex), 0);
+  EXPECT_NEAR(seg.frame.y_axis().dot(seg.frame.z_axis()), 0, 1e-12);
+  EXPECT_NEAR(seg.frame.x_axis().dot(to_apex), 0, 1e-9);
+  const Eigen::Vector3d g = volume.VoxelCoordinates(seg.frame.origin());
+  const bool on_boundary = (g.array().abs() < 1e-6).any() ||
+                           std::abs(g.x() - (volume.size[0] - 1)) < 1e-6 ||
+                           std::abs(g.y() - (volume.size[1] - 1)) < 1e-6 ||
+                           std::abs(g.z() - (volume.size[2] - 1)) < 1e-6;
+  EXPECT_TRUE(on_boundary) << g.transpose();
+  EXPECT_GT(seg.frame.length_in_volume, 20);
+  EXPECT_LE(seg.support_end, seg.frame.length_in_volume + 1);
+}
+
+TEST(ShaftSegmentation, DeterministicForASeed) {
+  const Volume volume = MakeShaftVolume(SyntheticShaft{});
+  ShaftSegmentationOptions options;
+  options.max_points = 200;  // forces the random subsample
+  const ShaftSegmentation a = SegmentShaft(volume, options), b = SegmentShaft(volume, options);
+  ASSERT_TRUE(a.ok()) << a.reason;
+  EXPECT_EQ(a.sampled_points, 200);
+  EXPECT_EQ(a.axis.direction, b.axis.direction);
+  EXPECT_EQ(a.frame.origin(), b.frame.origin());
+  options.seed = 7;
+  const ShaftSegmentation c = SegmentShaft(volume, options);
+  ASSERT_TRUE(c.ok()) << c.reason;
+  EXPECT_NE(a.axis.point, c.axis.point);  // another subsample ...
+  EXPECT_LT(AngleDeg(a.axis.direction, c.axis.direction), 2.0);  // ... the same shaft
+}
+
+TEST(ShaftSegmentation, EmptyVolumeIsTooFewBrightVoxels) {
+  SyntheticShaft shaft;
+  shaft.point = {0, 0, 500};  // far outside
+  const ShaftSegmentation seg = SegmentShaft(MakeShaftVolume(shaft, {40, 30, 40}), {});
+  EXPECT_EQ(seg.status, ShaftStatus::kTooFewBrightVoxels);
+  EXPECT_NE(seg.reason.find("fewer than"), std::string::npos) << seg.reason;
+}
+
+TEST(ShaftSegmentation, BlobAndScatteredSpeckleAreNoShaft) {
+  Volume volume = Volume::Zeros({60, 50, 60}, {0.301, 0.386, 0.314}, {0, 0, 0});
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> x(0, 59), y(0, 49), z(0, 59);
+  for (int k = 0; k < 3000; ++k) volume.at(x(rng), y(rng), z(rng)) = 250;  // bright speckle everywhere
+  const Eigen::Vector3d centre = volume.Position(30, 25, 30);
+  for (int k = 0; k < 60; ++k)
+    for (int j = 0; j < 50; ++j)
+      for (int i = 0; i < 60; ++i)
+        if ((volume.Position(i, j, k) - centre).norm() < 3.5) volume.at(i, j, k) = 240;  // a round blob
+  const ShaftSegmentation seg = SegmentShaft(volume, {});
+  EXPECT_EQ(seg.status, ShaftStatus::kNoShaft) << seg.reason;
+  EXPECT_FALSE(seg.reason.empty());
+}
+
+TEST(ShaftSegmentation, InvalidVolumeIsNamed) {
+  Volume volume = Volume::Zeros({20, 20, 20}, {0.3, 0.3, 0.3}, {0, 0, 0});
+  volume.data.resize(10);
+  const ShaftSegmentation seg = SegmentShaft(volume, {});
+  EXPECT_EQ(seg.status, ShaftStatus::kInvalidVolume);
+  EXPECT_FALSE(seg.reason.empty());
+}
+
+TEST(ShaftSegmentation, PredictionSelectsItsShaftAndOrientsIt) {
+  // Two shafts: the long one is the default choice; a prediction near the
+  // short one restricts the search to it.
+  SyntheticShaft long_shaft;
+  long_shaft.tip_s = 30;
+  SyntheticShaft short_shaft;
+  short_shaft.point = {0, 0, 40};
+  short_shaft.direction = {-1, 0, -0.1};
+  short_shaft.tip_s = 0;
+  Volume volume = MakeShaftVolume(long_shaft);
+  const Volume second = MakeShaftVolume(short_shaft);
+  for (std::size_t i = 0; i < volume.data.size(); ++i) volume.data[i] = std::max(volume.data[i], second.data[i]);
+
+  const ShaftSegmentation free = SegmentShaft(volume, {});
+  ASSERT_TRUE(free.ok()) << free.reason;
+  EXPECT_LT(AngleDeg(free.axis.direction, long_shaft.direction), 1.5);
+
+  ShaftSearchRegion region;
+  region.axis.point = short_shaft.point + Eigen::Vector3d(0, 0, 0.5);
+  region.axis.direction = Eigen::Vector3d(-1, 0, -0.12).normalized();  // a slightly wrong prediction
+  region.radius_mm = 5;
+  const ShaftSegmentation tracked = SegmentShaft(volume, {}, &region);
+  ASSERT_TRUE(tracked.ok()) << tracked.reason;
+  EXPECT_EQ(tracked.oriented_by, AxisOrientation::kPrediction);
+  EXPECT_LT(AngleDeg(tracked.axis.direction, short_shaft.direction), 1.5);
+  EXPECT_GT(tracked.frame.z_axis().dot(short_shaft.direction), 0);
+  EXPECT_LT(tracked.bright_points, free.bright_points);
+
+  // A prediction where nothing is bright: too few voxels in the region.
+  region.axis.point = {0, 0, 12};
+  region.axis.direction = Eigen::Vector3d::UnitY();
+  region.radius_mm = 2;
+  EXPECT_EQ(SegmentShaft(volume, {}, &region).status, ShaftStatus::kTooFewBrightVoxels);
+}
+
+}  // namespace
+}  // namespace calbench
