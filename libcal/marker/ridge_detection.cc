@@ -162,7 +162,7 @@ void RidgeLikelihood(RidgeSlice& slice, const GraphLine2& surface, const RidgeDe
 // Local maxima of the likelihood at least a ridge width apart, the best
 // max_candidates of them, in order along the shaft.
 std::vector<RidgeCandidate> Candidates(const RidgeSlice& slice, const GraphLine2& surface,
-                                       const RidgeDetectionOptions& options, int n) {
+                                       const RidgeDetectionOptions& options, int n, double s_begin, double s_end) {
   const int W = slice.columns;
   const int reach = std::max(1, int(std::lround(0.5 * options.ridge_width_mm / slice.pixel_mm)));
   const auto L = [&](int c) { return c >= 0 && c < W ? slice.likelihood[std::size_t(c)] : kNaN; };
@@ -186,7 +186,9 @@ std::vector<RidgeCandidate> Candidates(const RidgeSlice& slice, const GraphLine2
     candidate.correlation = v;
     const double contour = slice.contour[std::size_t(c)];
     candidate.height = std::isfinite(contour) ? contour - surface(slice.ColumnS(c)) : 0;
-    if (candidate.height >= options.min_height_mm) found.push_back(candidate);
+    if (candidate.height >= options.min_height_mm && candidate.l >= s_begin && candidate.l <= s_end) {
+      found.push_back(candidate);
+    }
   }
   std::sort(found.begin(), found.end(),
             [](const RidgeCandidate& a, const RidgeCandidate& b) { return a.correlation > b.correlation; });
@@ -373,21 +375,27 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
     return result;
   }
   const int min_columns = int(std::ceil(range.span_lo / options.pixel_mm / 2));
+  // The surface line is fitted along all the axis in view (the most
+  // support; under a prediction the ridges may fill much of the search
+  // range), the candidates then kept in the search range.
   result.frame = frame;
   GraphLine2 surface;
-  if (!MeasureSurface(volume, result.frame, s_begin, s_end, options, min_columns, result.slice, surface,
-                      result.reason)) {
+  const auto measure = [&]() {
+    const double full_end = std::min(result.frame.length_in_volume, options.max_slice_length_mm);
+    return MeasureSurface(volume, result.frame, 0, full_end, options, min_columns, result.slice, surface,
+                          result.reason);
+  };
+  if (!measure()) {
     result.status = RidgeStatus::kNoSurface;
     return result;
   }
   if (std::isfinite(options.surface_radius_mm)) {
     // Move the axis under the surface echo's peak line, in the slice's plane.
     const std::optional<ShaftFrame> refined =
-        RefinedFrame(volume, result.frame, result.slice, options.surface_radius_mm, result.axis_shift_mm);
+        RefinedFrame(volume, frame, result.slice, options.surface_radius_mm, result.axis_shift_mm);
     if (refined) {
       result.frame = *refined;
-      if (!MeasureSurface(volume, result.frame, s_begin, s_end, options, min_columns, result.slice, surface,
-                          result.reason)) {
+      if (!measure()) {
         result.status = RidgeStatus::kNoSurface;
         return result;
       }
@@ -395,7 +403,7 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
   }
   RidgeSlice& slice = result.slice;
   RidgeLikelihood(slice, surface, options);
-  result.candidates = Candidates(slice, surface, options, n);
+  result.candidates = Candidates(slice, surface, options, n, s_begin, s_end);
   if (int(result.candidates.size()) < n) {
     result.status = RidgeStatus::kTooFewRidges;
     result.reason = fmt::format("{} ridge candidates (kernel correlation >= {}, height >= {} mm) on {:.1f} mm of "

@@ -6,7 +6,8 @@
 //      probe's apex (Fig. 2 inset, Fig. 17b), on the side facing the probe.
 //      Column c is s = s0 + c * pixel_mm along z_A from frame A's origin;
 //      row r is v = v0 + r * pixel_mm from the axis toward the probe (+y_A).
-//      Sampled trilinearly from the volume.
+//      Sampled trilinearly from the volume along all the axis in view (at
+//      most max_slice_length_mm), so the surface line has the most support.
 //   2. Gaussian smoothing (separable, smoothing_sigma_mm).
 //   3. The surface contour: per column, the point of highest gradient
 //      (grey level rising from the water toward the axis), sub-pixel; a
@@ -69,7 +70,7 @@ const char* RidgeStatusName(RidgeStatus status);
 struct RidgePrediction {
   Eigen::VectorXd l;
   double sigma_mm = 1.5;        // the prediction's uncertainty (weight of the distance)
-  double search_margin_mm = 4;  // the slice covers [min l - margin, max l + margin]
+  double search_margin_mm = 4;  // candidates are taken in [min l - margin, max l + margin]
 };
 
 struct RidgeDetectionOptions {

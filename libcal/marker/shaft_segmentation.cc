@@ -257,11 +257,17 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
     result.reason = fmt::format("RANSAC found no line through {} points of the shaft cells", shaft_points.size());
     return result;
   }
+  // The band about the PCA line, twice: RANSAC's line is one of many
+  // through the shaft's cross-section, the PCA line its centre.
   std::vector<Eigen::Vector3d> inliers;
-  for (const Eigen::Vector3d& p : points) {
-    if (report.model.Distance(p) <= options.ransac_max_error_mm) inliers.push_back(p);
+  std::optional<Line3> fitted = report.model;
+  for (int pass = 0; pass < 2 && fitted; ++pass) {
+    inliers.clear();
+    for (const Eigen::Vector3d& p : points) {
+      if (fitted->Distance(p) <= options.ransac_max_error_mm) inliers.push_back(p);
+    }
+    fitted = FitLine(inliers);
   }
-  const std::optional<Line3> fitted = FitLine(inliers);
   if (!fitted || int(inliers.size()) < options.min_shaft_points) {
     result.status = ShaftStatus::kNoShaft;
     result.reason = fmt::format("{} points within {} mm of the RANSAC line, fewer than {}", inliers.size(),

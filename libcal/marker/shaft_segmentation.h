@@ -15,7 +15,10 @@
 //      shaft (with a prediction: the most points among those aligned with
 //      it).
 //   4. RANSAC (libcal/geometry/ransac.h, LineEstimator) drops outliers among
-//      the group's points; PCA of the inliers (FitLine) is the axis.
+//      the group's points; PCA (FitLine) of every sampled point within the
+//      band about it, repeated once on the band about the PCA line, is the
+//      axis (cells at the tip or clipped at a corner are not eccentric but
+//      hold shaft points).
 //   5. Frame A (the paper's Fig. 2 inset), as calbench::ShaftFrameA
 //      (libcal/ultrasound/volume.h) builds it: z_A along the axis, toward
 //      the instrument tip; y_A in the plane of z_A and the volume's apex,
@@ -103,7 +106,9 @@ struct ShaftSegmentationOptions {
   double max_alignment_deg = 15;   // first axes of adjoining cells
   double max_offset_mm = 3;        // a cell's centroid from its neighbour's line
   int min_shaft_points = 30;       // points in the chosen group
-  double ransac_max_error_mm = 2;  // about the shaft radius plus the PSF
+  // RANSAC's inlier band about the axis: the shaft's radius plus the PSF
+  // plus PCA's offset toward the echoing top (a 3 mm shaft: 3 mm).
+  double ransac_max_error_mm = 3;
   Eigen::Vector3d apex = Eigen::Vector3d::Zero();  // the probe's apex in im (frame A's y_A)
   std::optional<Eigen::Vector3d> tip_direction;    // orients z_A when the extent cannot
   std::uint64_t seed = 0;

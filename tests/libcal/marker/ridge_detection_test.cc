@@ -14,34 +14,137 @@ namespace {
 using testing::MakeShaftVolume;
 using testing::SyntheticShaft;
 
-TEST(RidgeDetection, SyntheticMarker) {
-  const PoseSolver solver(testing::LoadMarker("stoll2012-example2"));
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
+}
+
+// A synthetic shaft with the marker's ridges at f(theta) + t along frame A
+// of the true axis.
+struct SyntheticMarker {
   SyntheticShaft shaft;
-  const double theta = 1.0;
-  const std::optional<RigidTransform> T_im_A = ShaftFrameA(MakeShaftVolume(shaft, {4, 4, 4}), shaft.apex, shaft.point, shaft.direction);
-  (void)T_im_A;
-  // Frame A of the true axis in the real volume.
-  Volume probe = MakeShaftVolume(SyntheticShaft{.ridge_s = {}, .noise = 0}, {100, 56, 120});
-  const std::optional<RigidTransform> A = ShaftFrameA(probe, shaft.apex, shaft.point, shaft.direction);
-  ASSERT_TRUE(A);
-  const Eigen::Vector3d z = shaft.direction.normalized();
-  const double origin_s = (A->translation() - shaft.point).dot(z);
-  const Eigen::VectorXd f = solver.shape().Value(theta);
-  const double t = 12 - f.minCoeff();  // marker 12-22 mm from the origin
-  for (int i = 0; i < f.size(); ++i) shaft.ridge_s.push_back(f[i] + t + origin_s);
-  const Volume volume = MakeShaftVolume(shaft);
-  ShaftSegmentationOptions seg_options;
-  const ShaftSegmentation seg = SegmentShaft(volume, seg_options);
-  ASSERT_TRUE(seg.ok()) << seg.reason;
-  RidgeDetectionOptions options;
-  options.surface_radius_mm = shaft.radius;
-  const RidgeDetection det = DetectRidges(volume, seg.frame, solver, options);
-  ASSERT_TRUE(det.ok()) << det.reason;
-  std::printf("shift %.3f candidates %zu combos %d\n", det.axis_shift_mm, det.candidates.size(), det.combinations);
-  for (const auto& c : det.candidates) std::printf("  cand l %.3f corr %.3f h %.3f\n", c.l, c.correlation, c.height);
-  const double origin_err = (det.frame.origin() - A->translation()).norm();
-  std::printf("truth l: %.3f %.3f %.3f  t %.3f theta %.3f; origin err %.3f\n", f[0] + t, f[1] + t, f[2] + t, t, theta, origin_err);
-  std::printf("meas  l: %.3f %.3f %.3f  t %.3f theta %.3f res %.3f\n", det.l[0], det.l[1], det.l[2], det.pose.t, det.pose.theta, det.pose.residual);
+  RigidTransform T_im_A;  // the truth
+  Eigen::VectorXd l;
+  Volume volume;
+};
+
+SyntheticMarker MakeMarker(const MarkerShape& shape, double theta, double first_ridge_mm, int drop_ridge = -1) {
+  SyntheticMarker m;
+  const std::array<int, 3> size{100, 56, 120};
+  // Frame A depends on the voxel box only (MakeShaftVolume's grid).
+  const Volume grid = Volume::Zeros(size, {0.301, 0.386, 0.314},
+                                    {-0.5 * (size[0] - 1) * 0.301, -0.5 * (size[1] - 1) * 0.386, 8});
+  m.T_im_A = *ShaftFrameA(grid, m.shaft.apex, m.shaft.point, m.shaft.direction);
+  const Eigen::Vector3d z = m.shaft.direction.normalized();
+  const double origin_s = (m.T_im_A.translation() - m.shaft.point).dot(z);
+  const Eigen::VectorXd f = shape.Value(theta);
+  m.l = f.array() + (first_ridge_mm - f.minCoeff());
+  for (int i = 0; i < f.size(); ++i) {
+    if (i != drop_ridge) m.shaft.ridge_s.push_back(m.l[i] + origin_s);
+  }
+  m.volume = MakeShaftVolume(m.shaft, size);
+  return m;
+}
+
+class RidgeDetectionTest : public ::testing::Test {
+ protected:
+  RidgeDetectionTest() : solver_(testing::LoadMarker("stoll2012-example2")) {}
+
+  RidgeDetection Detect(const SyntheticMarker& m, const RidgePrediction* prediction = nullptr) {
+    ShaftSegmentationOptions seg_options;
+    seg_options.tip_direction = m.shaft.direction;
+    const ShaftSegmentation seg = SegmentShaft(m.volume, seg_options);
+    EXPECT_TRUE(seg.ok()) << seg.reason;
+    RidgeDetectionOptions options;
+    options.surface_radius_mm = m.shaft.radius;
+    return DetectRidges(m.volume, seg.frame, solver_, options, prediction);
+  }
+
+  PoseSolver solver_;
+};
+
+// The synthetic ridge echo is a Gaussian of sigma = ridge radius + blur =
+// 0.6 mm along the axis; 30 % multiplicative speckle over the ~8 slice
+// pixels across it moves its correlation peak by ~0.6 * 0.3 / sqrt(8) =
+// 0.06 mm (1 sigma): ridges within 0.2 mm. Through the solve (Example 2:
+// eps_theta = 0.74 rad/mm, eps_t = 1/sqrt(3)) that is 0.045 rad and 0.035
+// mm: theta within 0.15 rad, t within 0.15 mm (3 sigma, plus the axis).
+TEST_F(RidgeDetectionTest, MeasuresRidgesThetaAndT) {
+  for (const double theta : {0.4, 2.5, 4.6}) {
+    const SyntheticMarker m = MakeMarker(solver_.shape(), theta, 12);
+    const RidgeDetection det = Detect(m);
+    ASSERT_TRUE(det.ok()) << det.reason;
+    // The refined axis: on the true one (the echoing top half pulled PCA
+    // ~1 mm toward the apex), origin within 0.1 mm.
+    EXPECT_LT((det.frame.origin() - m.T_im_A.translation()).norm(), 0.1) << theta;
+    EXPECT_LT(AngleDeg(det.frame.z_axis(), m.shaft.direction), 0.5) << theta;
+    EXPECT_LT(det.axis_shift_mm, -0.5) << "PCA's axis lies above the true one";
+    ASSERT_EQ(det.l.size(), 3);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(det.l[i], m.l[i], 0.2) << theta << " ridge " << i;
+    const PoseSolution truth = solver_.Solve(m.l);
+    EXPECT_NEAR(AngleDifference(det.pose.theta, theta), 0, 0.15);
+    EXPECT_NEAR(det.pose.t, truth.t, 0.15);
+    EXPECT_LT(det.pose.residual, 0.3);
+    EXPECT_FALSE(det.ambiguous);
+    // The slice for a report: its size, the contour, the likelihood.
+    EXPECT_EQ(det.slice.pixels.size(), std::size_t(det.slice.rows * det.slice.columns));
+    EXPECT_EQ(det.slice.contour.size(), std::size_t(det.slice.columns));
+    // The edge is the steepest rise of the log-compressed echo: above the
+    // surface, by less than the echo's reach at the 50 dB floor (3.4 sigma =
+    // 1.2 mm for the 0.35 mm blur).
+    EXPECT_GT(det.slice.surface_v, m.shaft.radius);
+    EXPECT_LT(det.slice.surface_v, m.shaft.radius + 1.2);
+  }
+}
+
+TEST_F(RidgeDetectionTest, PredictionLimitsTheSearch) {
+  const SyntheticMarker m = MakeMarker(solver_.shape(), 1.3, 10);
+  const RidgeDetection free = Detect(m);
+  ASSERT_TRUE(free.ok()) << free.reason;
+  RidgePrediction prediction;
+  prediction.l = m.l.array() + 0.3;  // a filter's prediction, 0.3 mm off
+  const RidgeDetection tracked = Detect(m, &prediction);
+  ASSERT_TRUE(tracked.ok()) << tracked.reason;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(tracked.l[i], free.l[i], 0.05);
+  for (const RidgeCandidate& c : tracked.candidates) {
+    EXPECT_GE(c.l, prediction.l.minCoeff() - prediction.search_margin_mm);
+    EXPECT_LE(c.l, prediction.l.maxCoeff() + prediction.search_margin_mm);
+  }
+  // A prediction 12 mm off: the marker is outside the search range.
+  prediction.l = m.l.array() + 12;
+  const RidgeDetection lost = Detect(m, &prediction);
+  EXPECT_EQ(lost.status, RidgeStatus::kTooFewRidges) << lost.reason;
+}
+
+TEST_F(RidgeDetectionTest, AMissingRidgeIsNamed) {
+  const SyntheticMarker m = MakeMarker(solver_.shape(), 2.0, 12, /*drop_ridge=*/1);
+  const RidgeDetection det = Detect(m);
+  EXPECT_FALSE(det.ok());
+  EXPECT_TRUE(det.status == RidgeStatus::kTooFewRidges || det.status == RidgeStatus::kNoValidCombination)
+      << RidgeStatusName(det.status);
+  EXPECT_NE(det.reason.find("3 ridges"), std::string::npos) << det.reason;
+}
+
+TEST_F(RidgeDetectionTest, AShaftWithoutMarkerHasTooFewRidges) {
+  SyntheticMarker m = MakeMarker(solver_.shape(), 2.0, 12);
+  m.shaft.ridge_s.clear();
+  m.volume = MakeShaftVolume(m.shaft, m.volume.size);
+  const RidgeDetection det = Detect(m);
+  EXPECT_EQ(det.status, RidgeStatus::kTooFewRidges) << det.reason;
+  EXPECT_LT(det.candidates.size(), 3u);
+}
+
+TEST_F(RidgeDetectionTest, NoSurfaceAndAxisOutsideAreNamed) {
+  const SyntheticMarker m = MakeMarker(solver_.shape(), 2.0, 12);
+  const ShaftFrame frame{m.T_im_A, 30};
+  // The true axis in an empty volume: no surface edge anywhere.
+  const Volume empty = Volume::Zeros(m.volume.size, m.volume.spacing, m.volume.origin);
+  const RidgeDetection none = DetectRidges(empty, frame, solver_);
+  EXPECT_EQ(none.status, RidgeStatus::kNoSurface);
+  EXPECT_FALSE(none.reason.empty());
+  // An axis with 3 mm inside the volume cannot hold a 6 mm marker.
+  const RidgeDetection short_axis = DetectRidges(m.volume, ShaftFrame{m.T_im_A, 3}, solver_);
+  EXPECT_EQ(short_axis.status, RidgeStatus::kSliceOutsideVolume);
+  EXPECT_FALSE(short_axis.reason.empty());
 }
 
 }  // namespace
