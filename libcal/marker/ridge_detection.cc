@@ -287,6 +287,12 @@ struct Search {
 };
 
 
+// The surface line's inlier band: half a ridge height (the ridges' contour
+// is above the line).
+double SurfaceBand(const RidgeDetectionOptions& options) {
+  return std::max(0.5 * options.ridge_height_mm, 0.5 * options.pixel_mm);
+}
+
 // The slice, smoothed, its contour and the surface line through it; false
 // (with the reason) when too few columns show a surface on one line.
 bool MeasureSurface(const Volume& volume, const ShaftFrame& frame, double s_begin, double s_end,
@@ -300,8 +306,7 @@ bool MeasureSurface(const Volume& volume, const ShaftFrame& frame, double s_begi
     if (std::isfinite(slice.contour[std::size_t(c)])) edge.emplace_back(slice.ColumnS(c), slice.contour[std::size_t(c)]);
   }
   RansacOptions ransac;
-  // Inliers within half a ridge height: the ridges' contour is above the line.
-  ransac.max_error = std::max(0.5 * options.ridge_height_mm, 0.5 * options.pixel_mm);
+  ransac.max_error = SurfaceBand(options);
   ransac.max_num_trials = 200;
   const RansacReport<GraphLineEstimator> line = FitGraphLineRansac(edge, ransac);
   if (!line.success || int(line.num_inliers) < min_columns) {
@@ -319,13 +324,20 @@ bool MeasureSurface(const Volume& volume, const ShaftFrame& frame, double s_begi
 // line through the surface echo's peaks. nullopt when the peaks give no
 // line or the moved axis leaves the volume.
 std::optional<ShaftFrame> RefinedFrame(const Volume& volume, const ShaftFrame& frame, const RidgeSlice& slice,
-                                       double radius, double& shift) {
+                                       const GraphLine2& surface, double band, double radius, double& shift) {
+  // Only the columns whose edge is on the surface line: a ridge's echo
+  // would pull the peak line up where it is.
   std::vector<Eigen::Vector2d> peaks;
   for (int c = 0; c < slice.columns; ++c) {
-    if (std::isfinite(slice.peak[std::size_t(c)])) peaks.emplace_back(slice.ColumnS(c), slice.peak[std::size_t(c)]);
+    const double s = slice.ColumnS(c);
+    if (std::isfinite(slice.peak[std::size_t(c)]) && std::abs(slice.contour[std::size_t(c)] - surface(s)) <= band) {
+      peaks.emplace_back(s, slice.peak[std::size_t(c)]);
+    }
   }
   RansacOptions ransac;
-  ransac.max_error = 0.3;  // the ridges' echoes (above the sleeve's) are outliers
+  // A tight band: the sleeve's echo (0.2 mm outside the steel's) and the
+  // ridges' must not tilt the line; it follows the dominant surface.
+  ransac.max_error = 0.1;
   ransac.max_num_trials = 200;
   const RansacReport<GraphLineEstimator> line = FitGraphLineRansac(peaks, ransac);
   if (!line.success) return std::nullopt;
@@ -392,7 +404,8 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
   if (std::isfinite(options.surface_radius_mm)) {
     // Move the axis under the surface echo's peak line, in the slice's plane.
     const std::optional<ShaftFrame> refined =
-        RefinedFrame(volume, frame, result.slice, options.surface_radius_mm, result.axis_shift_mm);
+        RefinedFrame(volume, frame, result.slice, surface, SurfaceBand(options), options.surface_radius_mm,
+                     result.axis_shift_mm);
     if (refined) {
       result.frame = *refined;
       if (!measure()) {

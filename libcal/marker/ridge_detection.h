@@ -85,8 +85,10 @@ struct RidgeDetectionOptions {
   int max_candidates = 12;
   double min_correlation = 0.2;     // a candidate's normalised correlation
   // A candidate must rise this far above the surface line in the contour
-  // (speckle on the sleeve correlates but does not protrude).
-  double min_height_mm = 0.2;
+  // (speckle on the sleeve correlates but does not protrude): a third of a
+  // 0.5 mm tube's protrusion (0.4 mm in its groove), which the PSF and the
+  // smoothing flatten to 0.2-0.4 mm in the twin's contour.
+  double min_height_mm = 0.12;
   double spacing_tolerance_mm = 0.6;
   double height_weight = 2;         // per mm of contour height (relative to a correlation of 1)
   double residual_sigma_mm = 0.4;   // shape residual weight: -(residual / sigma)^2 / 2

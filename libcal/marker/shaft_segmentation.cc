@@ -268,6 +268,19 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
     }
     fitted = FitLine(inliers);
   }
+  if (fitted && options.final_stride != options.stride) {
+    // The final PCA on the band's voxels at the finer stride: the axis's
+    // noise is the speckle's on the bright strip, which more voxels average.
+    ShaftSegmentationOptions dense = options;
+    dense.stride = options.final_stride;
+    const ShaftSearchRegion band{*fitted, options.ransac_max_error_mm};
+    std::vector<Eigen::Vector3d> band_points = BrightPoints(volume, dense, &band);
+    const std::optional<Line3> refit = FitLine(band_points);
+    if (refit && band_points.size() >= inliers.size()) {
+      fitted = refit;
+      inliers = std::move(band_points);
+    }
+  }
   if (!fitted || int(inliers.size()) < options.min_shaft_points) {
     result.status = ShaftStatus::kNoShaft;
     result.reason = fmt::format("{} points within {} mm of the RANSAC line, fewer than {}", inliers.size(),

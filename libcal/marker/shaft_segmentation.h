@@ -18,7 +18,8 @@
 //      the group's points; PCA (FitLine) of every sampled point within the
 //      band about it, repeated once on the band about the PCA line, is the
 //      axis (cells at the tip or clipped at a corner are not eccentric but
-//      hold shaft points).
+//      hold shaft points); the last PCA is on every bright voxel in the
+//      band (final_stride), which halves the axis's angular noise.
 //   5. Frame A (the paper's Fig. 2 inset), as calbench::ShaftFrameA
 //      (libcal/ultrasound/volume.h) builds it: z_A along the axis, toward
 //      the instrument tip; y_A in the plane of z_A and the volume's apex,
@@ -36,7 +37,8 @@
 // Bad input is a named status, never an exception: a volume with too few
 // bright voxels, or bright voxels that form no elongated group (no shaft
 // in view). Run time is bounded: the scan touches each strided voxel once,
-// PCA and RANSAC see at most max_points points.
+// cells and RANSAC see at most max_points points, the final PCA the voxels
+// of the band.
 //
 // Millimetres, the image frame im of the volume (libcal/ultrasound/volume.h).
 #pragma once
@@ -95,6 +97,9 @@ struct ShaftSearchRegion {
 struct ShaftSegmentationOptions {
   float threshold = 120;  // grey level (0..255) of a bright voxel
   int stride = 2;         // scan every stride-th voxel along each axis
+  // The final PCA takes every final_stride-th voxel in the band about the
+  // RANSAC line (the twin: 0.2-0.4 deg with 1, 0.6-1.3 deg with 2).
+  int final_stride = 1;
   int max_points = 2500;  // random subsample of the bright voxels
   int min_bright_points = 40;
   double cell_size_mm = 8;

@@ -66,8 +66,9 @@ TEST(ShaftSegmentation, DeterministicForASeed) {
   options.seed = 7;
   const ShaftSegmentation c = SegmentShaft(volume, options);
   ASSERT_TRUE(c.ok()) << c.reason;
-  EXPECT_NE(a.axis.point, c.axis.point);  // another subsample ...
-  EXPECT_LT(AngleDeg(a.axis.direction, c.axis.direction), 2.0);  // ... the same shaft
+  // Another subsample for the cells and RANSAC; the final PCA on the
+  // band's voxels gives the same axis.
+  EXPECT_LT(AngleDeg(a.axis.direction, c.axis.direction), 0.1);
 }
 
 TEST(ShaftSegmentation, EmptyVolumeIsTooFewBrightVoxels) {
