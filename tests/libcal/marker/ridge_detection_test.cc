@@ -7,6 +7,7 @@
 
 #include "tests/libcal/marker/marker_fixtures.h"
 #include "tests/libcal/marker/synthetic_shaft_volume.h"
+#include "tests/libcal/marker/twin_volumes.h"
 
 namespace calbench {
 namespace {
@@ -145,6 +146,86 @@ TEST_F(RidgeDetectionTest, NoSurfaceAndAxisOutsideAreNamed) {
   const RidgeDetection short_axis = DetectRidges(m.volume, ShaftFrame{m.T_im_A, 3}, solver_);
   EXPECT_EQ(short_axis.status, RidgeStatus::kSliceOutsideVolume);
   EXPECT_FALSE(short_axis.reason.empty());
+}
+
+
+// The volume twin: ridges, theta, t and the marker pose against the truth.
+// Tolerances: along z_A a ridge's echo is its 0.5 mm tube blurred by the
+// lateral PSF (sigma 0.33 mm at 15 mm depth) and the 0.3 mm voxels; speckle
+// moves its correlation peak by a fraction of that width, ~0.1 mm (1
+// sigma; the twin's own test finds the raw maximum within 0.35 mm): ridges
+// within 0.35 mm. Example 2's eps_theta = 0.74 rad/mm and eps_t = 1/sqrt(3)
+// turn 0.1 mm per ridge into 0.074 rad and 0.058 mm: theta within 0.22 rad,
+// t within 0.2 mm (3 sigma). Frame A's origin: the peak line follows the
+// steel's echo, which the sleeve's (0.2 mm outside it, over the marker)
+// pulls outward by up to ~0.15 mm, plus the axis noise (0.2-0.5 deg over
+// the ~19 mm chord): within 0.3 mm. The marker's position adds t's error:
+// within 0.5 mm (the paper's water tank: 0.7 mm mean).
+class RidgeDetectionTwinTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    twin_ = new rigs::VolumeTwin(testing::SmallTwinProbe(), testing::PaperInstrument());
+  }
+  static void TearDownTestSuite() {
+    delete twin_;
+    twin_ = nullptr;
+  }
+
+  // Segments and detects with the settings a tracker would use.
+  static RidgeDetection Track(const rigs::SimulatedVolume& shot, const PoseSolver& solver) {
+    ShaftSegmentationOptions seg_options;
+    seg_options.apex = twin_->probe().apex_im;
+    seg_options.tip_direction = Eigen::Vector3d::UnitX();
+    const ShaftSegmentation seg = SegmentShaft(shot.volume, seg_options);
+    EXPECT_TRUE(seg.ok()) << seg.reason;
+    RidgeDetectionOptions options;
+    options.surface_radius_mm = twin_->instrument().shaft_radius_mm;  // the steel's echo dominates
+    return DetectRidges(shot.volume, seg.frame, solver, options);
+  }
+
+  static rigs::VolumeTwin* twin_;
+};
+rigs::VolumeTwin* RidgeDetectionTwinTest::twin_ = nullptr;
+
+TEST_F(RidgeDetectionTwinTest, RidgesThetaTAndMarkerPoseAgainstTheTruth) {
+  const PoseSolver solver(twin_->instrument().shape);
+  int measured = 0, tried = 0;
+  for (const double theta : {0.3, 1.5, 2.9, 4.2, 5.5, 3.6}) {
+    const rigs::SimulatedVolume shot =
+        twin_->Render(testing::TwinMarkerPose({-4, 0.4, 15}, {1, 0, 0.15}, theta), std::uint64_t(tried));
+    ++tried;
+    ASSERT_TRUE(shot.truth.marker_in_view);
+    const RidgeDetection det = Track(shot, solver);
+    if (!det.ok()) {
+      // Where two ridges cross the top line 2 mm apart and one runs
+      // steeply across it, its echo can sink into the speckle: a named
+      // miss (the filter coasts), never a wrong pose.
+      EXPECT_EQ(det.status, RidgeStatus::kTooFewRidges) << theta << ": " << det.reason;
+      continue;
+    }
+    ++measured;
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(det.l[i], shot.truth.ridge_positions[i], 0.35) << theta << " ridge " << i;
+    EXPECT_NEAR(AngleDifference(det.pose.theta, shot.truth.theta), 0, 0.22) << theta;
+    EXPECT_NEAR(det.pose.t, shot.truth.t, 0.2) << theta;
+    EXPECT_LT((det.frame.origin() - shot.truth.T_im_A.translation()).norm(), 0.3) << theta;
+    EXPECT_LT(AngleDeg(det.frame.z_axis(), shot.truth.axis_direction_im), 1.0) << theta;
+    const RigidTransform T_im_M = det.frame.T_im_A * MarkerTransformInA(det.pose.theta, det.pose.t);
+    EXPECT_LT((T_im_M.translation() - shot.truth.T_im_M.translation()).norm(), 0.5) << theta;
+    EXPECT_FALSE(det.ambiguous) << theta;
+  }
+  EXPECT_GE(measured, 5) << "of " << tried;
+}
+
+TEST_F(RidgeDetectionTwinTest, FewerRidgesThanTheShapeAreNamed) {
+  // The twin's marker has 3 ridges; the tracker is given a 4-ridge shape
+  // (Example 4): a wrong calibration document, or a ridge lost.
+  const PoseSolver four(testing::LoadMarker("stoll2012-example4"));
+  const rigs::SimulatedVolume shot = twin_->Render(testing::TwinMarkerPose({-4, 0.4, 15}, {1, 0, 0.15}, 2.9), 0);
+  const RidgeDetection det = Track(shot, four);
+  EXPECT_FALSE(det.ok());
+  EXPECT_TRUE(det.status == RidgeStatus::kTooFewRidges || det.status == RidgeStatus::kNoValidCombination)
+      << RidgeStatusName(det.status) << ": " << det.reason;
+  EXPECT_NE(det.reason.find("4"), std::string::npos) << det.reason;
 }
 
 }  // namespace

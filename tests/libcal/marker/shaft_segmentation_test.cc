@@ -7,6 +7,7 @@
 #include <random>
 
 #include "tests/libcal/marker/synthetic_shaft_volume.h"
+#include "tests/libcal/marker/twin_volumes.h"
 
 namespace calbench {
 namespace {
@@ -135,6 +136,56 @@ TEST(ShaftSegmentation, PredictionSelectsItsShaftAndOrientsIt) {
   region.axis.direction = Eigen::Vector3d::UnitY();
   region.radius_mm = 2;
   EXPECT_EQ(SegmentShaft(volume, {}, &region).status, ShaftStatus::kTooFewBrightVoxels);
+}
+
+
+// The volume twin (speckle, depth-dependent PSF, shadowed lower half,
+// specular steel): the axis against the truth.
+
+TEST(ShaftSegmentationTwin, AxisWithinTheSpeckleNoise) {
+  const rigs::VolumeTwin twin(testing::SmallTwinProbe(), testing::PaperInstrument());
+  ShaftSegmentationOptions options;
+  options.apex = twin.probe().apex_im;
+  options.tip_direction = Eigen::Vector3d::UnitX();  // the instrument comes in from -x
+  const struct {
+    Eigen::Vector3d point, direction;
+  } poses[] = {{{-4, 0.4, 15}, {1, 0, 0.15}}, {{0, -1, 18}, {1, 0.15, -0.2}}, {{-3, 0.5, 21}, {1, 0.05, -0.25}}};
+  for (const auto& pose : poses) {
+    const rigs::SimulatedVolume shot = twin.Render(testing::TwinMarkerPose(pose.point, pose.direction, 2.0), 1);
+    ASSERT_TRUE(shot.truth.shaft_in_view);
+    const ShaftSegmentation seg = SegmentShaft(shot.volume, options);
+    ASSERT_TRUE(seg.ok()) << seg.reason;
+    // The bright strip is the steel's top, ~3 mm wide over a ~19 mm chord;
+    // speckle (cells of about the PSF, 0.5 mm) moves its thresholded centre
+    // by ~0.1 mm per cell, ~40 cells along it: the direction's noise is
+    // 0.1 sqrt(12) / (19 sqrt(40)) = 0.003 rad = 0.17 deg; the echoing arc's
+    // drift with the beam's incidence adds a tilt of the same order. 1 deg.
+    EXPECT_LT(AngleDeg(seg.frame.z_axis(), shot.truth.axis_direction_im), 1.0) << pose.point.transpose();
+    EXPECT_GT(seg.frame.z_axis().dot(shot.truth.axis_direction_im), 0);
+    // PCA runs through the echoing top, between the axis and the surface
+    // (r = 1.5 mm): frame A's origin is that far off the truth, no farther.
+    EXPECT_LT((seg.frame.origin() - shot.truth.T_im_A.translation()).norm(), 1.5 + 0.5);
+    // The frame's y axis points toward the apex, as the truth's.
+    EXPECT_GT(seg.frame.y_axis().dot(shot.truth.T_im_A.rotation().col(1)), 0.99);
+  }
+}
+
+TEST(ShaftSegmentationTwin, NoShaftInViewIsNamed) {
+  // The instrument far outside the field of view: clear water is dark.
+  const rigs::VolumeTwin clear(testing::SmallTwinProbe(), testing::PaperInstrument());
+  const rigs::SimulatedVolume away = clear.Render(testing::TwinMarkerPose({0, 0, 200}, {1, 0, 0}, 0), 0);
+  ASSERT_FALSE(away.truth.shaft_in_view);
+  ShaftSegmentationOptions options;
+  const ShaftSegmentation none = SegmentShaft(away.volume, options);
+  EXPECT_EQ(none.status, ShaftStatus::kTooFewBrightVoxels) << none.reason;
+  // A tank full of scatterers (-20 dB, above the threshold in most voxels)
+  // and no instrument: bright everywhere, elongated nowhere.
+  rigs::MarkedInstrument murky = testing::PaperInstrument();
+  murky.echo.water = 0.1;
+  const rigs::VolumeTwin tank(testing::SmallTwinProbe(), murky);
+  const ShaftSegmentation speckle = SegmentShaft(tank.Render(testing::TwinMarkerPose({0, 0, 200}, {1, 0, 0}, 0), 0).volume, options);
+  EXPECT_EQ(speckle.status, ShaftStatus::kNoShaft) << speckle.reason;
+  EXPECT_GT(speckle.bright_points, 1000);
 }
 
 }  // namespace
