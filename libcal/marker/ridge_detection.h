@@ -85,10 +85,13 @@ struct RidgeDetectionOptions {
   int max_candidates = 12;
   double min_correlation = 0.2;     // a candidate's normalised correlation
   // A candidate must rise this far above the surface line in the contour
-  // (speckle on the sleeve correlates but does not protrude): a third of a
-  // 0.5 mm tube's protrusion (0.4 mm in its groove), which the PSF and the
-  // smoothing flatten to 0.2-0.4 mm in the twin's contour.
-  double min_height_mm = 0.12;
+  // (speckle on the sleeve correlates but does not protrude). A 0.5 mm
+  // tube protrudes 0.4 mm from its groove; the PSF and the smoothing flatten
+  // that to 0.2-0.4 mm in the twin's contour where the tube crosses the top
+  // line squarely, to ~0.1 mm where it runs steeply along it; speckle bumps
+  // on the sleeve stay under ~0.1 mm and the spacing and shape-residual
+  // tests reject the rest.
+  double min_height_mm = 0.08;
   double spacing_tolerance_mm = 0.6;
   double height_weight = 2;         // per mm of contour height (relative to a correlation of 1)
   double residual_sigma_mm = 0.4;   // shape residual weight: -(residual / sigma)^2 / 2

@@ -10,58 +10,56 @@
 #include <string>
 
 #include "libcal/marker/ridge_detection.h"
-#include "tests/libcal/marker/synthetic_shaft_volume.h"
+#include "rigs/ultrasound/volume_twin.h"
 
 namespace calbench {
 namespace {
 
-struct Scene {
-  testing::SyntheticShaft shaft;
-  Volume volume;
-};
-
-Scene MakeScene(const PoseSolver& solver) {
-  Scene scene;
-  scene.shaft.direction = {1, 0.05, 0.3};
-  scene.shaft.point = {0, 0, 30};
-  const std::array<int, 3> size{128, 48, 160};
-  const Volume grid = Volume::Zeros(size, {0.301, 0.386, 0.314},
-                                    {-0.5 * (size[0] - 1) * 0.301, -0.5 * (size[1] - 1) * 0.386, 8});
-  const RigidTransform T_im_A = *ShaftFrameA(grid, scene.shaft.apex, scene.shaft.point, scene.shaft.direction);
-  const double origin_s = (T_im_A.translation() - scene.shaft.point).dot(scene.shaft.direction.normalized());
-  const Eigen::VectorXd f = solver.shape().Value(1.0);
-  for (int i = 0; i < f.size(); ++i) scene.shaft.ridge_s.push_back(f[i] - f.minCoeff() + 12 + origin_s);
-  scene.volume = testing::MakeShaftVolume(scene.shaft, size);
-  return scene;
+// A full-size twin volume: the paper's probe and instrument, the shaft at
+// 25 mm depth pitched 15 deg, coming in from -x.
+rigs::SimulatedVolume RenderScene(const rigs::VolumeTwin& twin) {
+  const Eigen::Vector3d p(-4, 0.4, 25), z = Eigen::Vector3d(1, 0, 0.27).normalized();
+  const Eigen::Vector3d y = (-p - z * z.dot(-p)).normalized();
+  Eigen::Matrix3d R;
+  R << y.cross(z), y, z;
+  return twin.Render(RigidTransform(R, p) * MarkerTransformInA(2.9, 0), 0);
 }
 
 void BM_MarkerTracking(benchmark::State& state, bool tracking) {
-  const PoseSolver solver(ReadMarkerShapeFile(std::string(CALBENCH_FIXTURES_DIR) + "/markers/stoll2012-example2.json"));
-  const Scene scene = MakeScene(solver);
+  const std::string fixtures = CALBENCH_FIXTURES_DIR;
+  const rigs::VolumeTwin twin(rigs::ReadVolumeProbeFile(fixtures + "/transducers/x4-volume.json"),
+                              rigs::MarkedInstrument{ReadMarkerShapeFile(fixtures + "/markers/stoll2012-example2.json")});
+  const PoseSolver solver(twin.instrument().shape);
+  const rigs::SimulatedVolume shot = RenderScene(twin);
   ShaftSegmentationOptions seg_options;
-  seg_options.tip_direction = scene.shaft.direction;
+  seg_options.apex = twin.probe().apex_im;
+  seg_options.tip_direction = Eigen::Vector3d::UnitX();
   RidgeDetectionOptions options;
-  options.surface_radius_mm = scene.shaft.radius;
+  options.surface_radius_mm = twin.instrument().shaft_radius_mm;
   // The first volume's answer is the tracker's prediction for the next.
-  const ShaftSegmentation first = SegmentShaft(scene.volume, seg_options);
+  const ShaftSegmentation first = SegmentShaft(shot.volume, seg_options);
   if (!first.ok()) {
     state.SkipWithError(first.reason.c_str());
     return;
   }
-  const RidgeDetection first_det = DetectRidges(scene.volume, first.frame, solver, options);
+  const RidgeDetection first_det = DetectRidges(shot.volume, first.frame, solver, options);
   if (!first_det.ok()) {
     state.SkipWithError(first_det.reason.c_str());
     return;
   }
-  ShaftSearchRegion region{Line3{first_det.frame.origin(), first_det.frame.z_axis()}, 6};
-  RidgePrediction prediction{first_det.l, 1.5, 4};
+  const ShaftSearchRegion region{Line3{first_det.frame.origin(), first_det.frame.z_axis()}, 6};
+  const RidgePrediction prediction{first_det.l, 1.5, 4};
   for (auto _ : state) {
-    const ShaftSegmentation seg = SegmentShaft(scene.volume, seg_options, tracking ? &region : nullptr);
-    const RidgeDetection det = DetectRidges(scene.volume, seg.frame, solver, options, tracking ? &prediction : nullptr);
+    const ShaftSegmentation seg = SegmentShaft(shot.volume, seg_options, tracking ? &region : nullptr);
+    const RidgeDetection det = DetectRidges(shot.volume, seg.frame, solver, options, tracking ? &prediction : nullptr);
     benchmark::DoNotOptimize(det.pose.theta);
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["volumes/s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  // The answer against the truth, for the record.
+  const RigidTransform T_im_M = first_det.frame.T_im_A * MarkerTransformInA(first_det.pose.theta, first_det.pose.t);
+  state.counters["position_error_mm"] = (T_im_M.translation() - shot.truth.T_im_M.translation()).norm();
+  state.counters["theta_error_rad"] = std::abs(AngleDifference(first_det.pose.theta, shot.truth.theta));
 }
 
 BENCHMARK_CAPTURE(BM_MarkerTracking, first_volume, false)->Unit(benchmark::kMillisecond);

@@ -152,15 +152,16 @@ TEST_F(RidgeDetectionTest, NoSurfaceAndAxisOutsideAreNamed) {
 // The volume twin: ridges, theta, t and the marker pose against the truth.
 // Tolerances: along z_A a ridge's echo is its 0.5 mm tube blurred by the
 // lateral PSF (sigma 0.33 mm at 15 mm depth) and the 0.3 mm voxels; speckle
-// moves its correlation peak by a fraction of that width, ~0.1 mm (1
-// sigma; the twin's own test finds the raw maximum within 0.35 mm): ridges
-// within 0.35 mm. Example 2's eps_theta = 0.74 rad/mm and eps_t = 1/sqrt(3)
-// turn 0.1 mm per ridge into 0.074 rad and 0.058 mm: theta within 0.22 rad,
-// t within 0.2 mm (3 sigma). Frame A's origin: the peak line follows the
-// steel's echo, which the sleeve's (0.2 mm outside it, over the marker)
-// pulls outward by up to ~0.15 mm, plus the axis noise (0.2-0.5 deg over
-// the ~19 mm chord): within 0.3 mm. The marker's position adds t's error:
-// within 0.5 mm (the paper's water tank: 0.7 mm mean).
+// moves its correlation peak by a fraction of that width, ~0.15 mm (1
+// sigma; the twin's own test finds the raw maximum within 0.35 mm), more
+// where the tube crosses the top line obliquely: ridges within 0.4 mm.
+// Example 2's eps_theta = 0.74 rad/mm and eps_t = 1/sqrt(3) turn 0.15 mm
+// per ridge into 0.11 rad and 0.09 mm: RMS theta within 0.15 rad, each
+// within 0.35 rad (3 sigma); t within 0.25 mm. Frame A's origin: the peak
+// line follows the steel's echo, which the sleeve's (0.2 mm outside it, over
+// the marker) pulls outward by up to ~0.15 mm, plus the axis noise (0.2-0.5
+// deg over the ~19 mm chord): within 0.3 mm. The marker's position adds t's
+// error: within 0.5 mm (the paper's water tank: 0.7 mm mean).
 class RidgeDetectionTwinTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -190,7 +191,8 @@ rigs::VolumeTwin* RidgeDetectionTwinTest::twin_ = nullptr;
 TEST_F(RidgeDetectionTwinTest, RidgesThetaTAndMarkerPoseAgainstTheTruth) {
   const PoseSolver solver(twin_->instrument().shape);
   int measured = 0, tried = 0;
-  for (const double theta : {0.3, 1.5, 2.9, 4.2, 5.5, 3.6}) {
+  double theta_sq = 0;
+  for (const double theta : {0.3, 0.9, 1.5, 2.1, 2.9, 3.6, 4.2, 4.9, 5.5, 6.0}) {
     const rigs::SimulatedVolume shot =
         twin_->Render(testing::TwinMarkerPose({-4, 0.4, 15}, {1, 0, 0.15}, theta), std::uint64_t(tried));
     ++tried;
@@ -204,16 +206,19 @@ TEST_F(RidgeDetectionTwinTest, RidgesThetaTAndMarkerPoseAgainstTheTruth) {
       continue;
     }
     ++measured;
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(det.l[i], shot.truth.ridge_positions[i], 0.35) << theta << " ridge " << i;
-    EXPECT_NEAR(AngleDifference(det.pose.theta, shot.truth.theta), 0, 0.22) << theta;
-    EXPECT_NEAR(det.pose.t, shot.truth.t, 0.2) << theta;
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(det.l[i], shot.truth.ridge_positions[i], 0.4) << theta << " ridge " << i;
+    const double theta_error = AngleDifference(det.pose.theta, shot.truth.theta);
+    theta_sq += theta_error * theta_error;
+    EXPECT_LT(std::abs(theta_error), 0.35) << theta;
+    EXPECT_NEAR(det.pose.t, shot.truth.t, 0.25) << theta;
     EXPECT_LT((det.frame.origin() - shot.truth.T_im_A.translation()).norm(), 0.3) << theta;
     EXPECT_LT(AngleDeg(det.frame.z_axis(), shot.truth.axis_direction_im), 1.0) << theta;
     const RigidTransform T_im_M = det.frame.T_im_A * MarkerTransformInA(det.pose.theta, det.pose.t);
     EXPECT_LT((T_im_M.translation() - shot.truth.T_im_M.translation()).norm(), 0.5) << theta;
     EXPECT_FALSE(det.ambiguous) << theta;
   }
-  EXPECT_GE(measured, 5) << "of " << tried;
+  EXPECT_GE(measured, 8) << "of " << tried;
+  EXPECT_LT(std::sqrt(theta_sq / std::max(1, measured)), 0.15);
 }
 
 TEST_F(RidgeDetectionTwinTest, FewerRidgesThanTheShapeAreNamed) {
