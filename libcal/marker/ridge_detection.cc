@@ -356,6 +356,7 @@ std::optional<ShaftFrame> RefinedFrame(const Volume& volume, const ShaftFrame& f
 const char* RidgeStatusName(RidgeStatus status) {
   switch (status) {
     case RidgeStatus::kOk: return "ok";
+    case RidgeStatus::kInvalidVolume: return "invalid volume";
     case RidgeStatus::kSliceOutsideVolume: return "slice outside the volume";
     case RidgeStatus::kNoSurface: return "no shaft surface";
     case RidgeStatus::kTooFewRidges: return "too few ridges";
@@ -372,6 +373,13 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
                                             prediction->l.size(), n));
   }
   RidgeDetection result;
+  try {
+    CheckVolume(volume, "DetectRidges");
+  } catch (const VolumeError& e) {
+    result.status = RidgeStatus::kInvalidVolume;
+    result.reason = e.what();
+    return result;
+  }
   // The columns: the axis inside the volume, or the predicted marker.
   double s_begin = 0, s_end = std::min(frame.length_in_volume, options.max_slice_length_mm);
   if (prediction) {

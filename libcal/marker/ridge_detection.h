@@ -59,6 +59,7 @@ namespace calbench {
 
 enum class RidgeStatus {
   kOk,
+  kInvalidVolume,       // the volume breaks Volume's invariants (CheckVolume's message)
   kSliceOutsideVolume,  // the axis has too little length inside the volume for the marker
   kNoSurface,           // no surface contour along the shaft (too few columns with an edge)
   kTooFewRidges,        // fewer ridge candidates than the shape has ridges

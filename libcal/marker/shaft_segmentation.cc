@@ -200,6 +200,17 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
   }
 
   // 1. Threshold and random subsample.
+  ShaftSearchRegion region;
+  if (prediction) {
+    region = *prediction;
+    if (!(region.axis.direction.norm() > 0) || !region.axis.point.allFinite() || !(region.radius_mm > 0)) {
+      result.status = ShaftStatus::kTooFewBrightVoxels;
+      result.reason = "the predicted search region is degenerate (zero direction, non-finite point or radius <= 0)";
+      return result;
+    }
+    region.axis.direction.normalize();
+    prediction = &region;
+  }
   std::vector<Eigen::Vector3d> points = BrightPoints(volume, options, prediction);
   result.bright_points = int(points.size());
   if (result.bright_points < options.min_bright_points) {

@@ -13,11 +13,8 @@ namespace calbench {
 namespace {
 
 using testing::MakeShaftVolume;
+using testing::AngleDeg;
 using testing::SyntheticShaft;
-
-double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
-}
 
 // A synthetic shaft with the marker's ridges at f(theta) + t along frame A
 // of the true axis.
@@ -142,6 +139,12 @@ TEST_F(RidgeDetectionTest, NoSurfaceAndAxisOutsideAreNamed) {
   const RidgeDetection none = DetectRidges(empty, frame, solver_);
   EXPECT_EQ(none.status, RidgeStatus::kNoSurface);
   EXPECT_FALSE(none.reason.empty());
+  // A volume whose data does not match its size.
+  Volume broken = m.volume;
+  broken.data.resize(100);
+  const RidgeDetection invalid = DetectRidges(broken, frame, solver_);
+  EXPECT_EQ(invalid.status, RidgeStatus::kInvalidVolume);
+  EXPECT_NE(invalid.reason.find("DetectRidges"), std::string::npos) << invalid.reason;
   // An axis with 3 mm inside the volume cannot hold a 6 mm marker.
   const RidgeDetection short_axis = DetectRidges(m.volume, ShaftFrame{m.T_im_A, 3}, solver_);
   EXPECT_EQ(short_axis.status, RidgeStatus::kSliceOutsideVolume);

@@ -13,11 +13,8 @@ namespace calbench {
 namespace {
 
 using testing::MakeShaftVolume;
+using testing::AngleDeg;
 using testing::SyntheticShaft;
-
-double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
-}
 
 // Synthetic volumes (exact truth, cheap): the behaviour of each rule.
 

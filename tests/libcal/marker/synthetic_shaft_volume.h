@@ -10,12 +10,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <vector>
 
 #include "libcal/ultrasound/volume.h"
 
 namespace calbench::testing {
+
+// The angle between two axes (either sign), degrees.
+inline double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
+}
 
 struct SyntheticShaft {
   Eigen::Vector3d apex = Eigen::Vector3d::Zero();
