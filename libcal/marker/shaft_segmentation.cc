@@ -35,8 +35,9 @@ struct Cell {
 
 // Collects the strided voxels above the threshold (inside the prediction's
 // cylinder when given).
+// region_voxels (with a prediction): counts every strided voxel of the region.
 std::vector<Eigen::Vector3d> BrightPoints(const Volume& volume, const ShaftSegmentationOptions& options,
-                                          const ShaftSearchRegion* prediction) {
+                                          const ShaftSearchRegion* prediction, std::size_t* region_voxels = nullptr) {
   Eigen::Vector3i lo = Eigen::Vector3i::Zero();
   Eigen::Vector3i hi(volume.size[0] - 1, volume.size[1] - 1, volume.size[2] - 1);
   if (prediction) {
@@ -60,6 +61,14 @@ std::vector<Eigen::Vector3d> BrightPoints(const Volume& volume, const ShaftSegme
     for (int y = lo.y(); y <= hi.y(); y += step) {
       const float* row = volume.data.data() + std::size_t(z) * nxy + std::size_t(y) * nx;
       for (int x = lo.x(); x <= hi.x(); x += step) {
+        if (region_voxels) {
+          // Every voxel of the region counts (the band's fill fraction).
+          const Eigen::Vector3d p = volume.origin + volume.spacing.cwiseProduct(Eigen::Vector3d(x, y, z));
+          if ((p - prediction->axis.point).cross(prediction->axis.direction).squaredNorm() > r2) continue;
+          ++*region_voxels;
+          if (row[x] > options.threshold) points.push_back(p);
+          continue;
+        }
         if (!(row[x] > options.threshold)) continue;
         const Eigen::Vector3d p = volume.origin + volume.spacing.cwiseProduct(Eigen::Vector3d(x, y, z));
         if (prediction) {
@@ -285,7 +294,19 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
     ShaftSegmentationOptions dense = options;
     dense.stride = options.final_stride;
     const ShaftSearchRegion band{*fitted, options.ransac_max_error_mm};
-    std::vector<Eigen::Vector3d> band_points = BrightPoints(volume, dense, &band);
+    std::size_t band_voxels = 0;
+    std::vector<Eigen::Vector3d> band_points = BrightPoints(volume, dense, &band, &band_voxels);
+    // A shaft is a bright strip on its top within the band; a band filled
+    // with bright voxels is a bright region (a low threshold, a wall).
+    const double fill = band_voxels ? double(band_points.size()) / double(band_voxels) : 0;
+    if (fill > options.max_band_fill) {
+      result.status = ShaftStatus::kNoShaft;
+      result.reason = fmt::format("{:.0f} % of the voxels within {} mm of the best line are bright (at most {:.0f} % "
+                                  "for a shaft): a bright region, not a shaft; raise the threshold ({})",
+                                  100 * fill, options.ransac_max_error_mm, 100 * options.max_band_fill,
+                                  options.threshold);
+      return result;
+    }
     const std::optional<Line3> refit = FitLine(band_points);
     if (refit && band_points.size() >= inliers.size()) {
       fitted = refit;

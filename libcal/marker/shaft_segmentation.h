@@ -100,6 +100,9 @@ struct ShaftSegmentationOptions {
   // The final PCA takes every final_stride-th voxel in the band about the
   // RANSAC line (the twin: 0.2-0.4 deg with 1, 0.6-1.3 deg with 2).
   int final_stride = 1;
+  // A shaft's bright strip fills a fraction of the band about its axis
+  // (the twin: 0.14-0.18); above this the band is a bright region (kNoShaft).
+  double max_band_fill = 0.6;
   int max_points = 2500;  // random subsample of the bright voxels
   int min_bright_points = 40;
   double cell_size_mm = 8;

@@ -90,6 +90,12 @@ TEST(ShaftSegmentation, BlobAndScatteredSpeckleAreNoShaft) {
   const ShaftSegmentation seg = SegmentShaft(volume, {});
   EXPECT_EQ(seg.status, ShaftStatus::kNoShaft) << seg.reason;
   EXPECT_FALSE(seg.reason.empty());
+  // Everything bright (a threshold far too low): every cell is isotropic,
+  // and the subsample bounds the work.
+  std::fill(volume.data.begin(), volume.data.end(), 200.f);
+  const ShaftSegmentation all = SegmentShaft(volume, {});
+  EXPECT_EQ(all.status, ShaftStatus::kNoShaft) << all.reason;
+  EXPECT_EQ(all.sampled_points, ShaftSegmentationOptions{}.max_points);
 }
 
 TEST(ShaftSegmentation, InvalidVolumeIsNamed) {
