@@ -274,9 +274,23 @@ MarkerShape AddShapeCorrection(const MarkerShape& nominal, const std::vector<Rid
   return MarkerShape(std::move(name), std::move(pieces));
 }
 
+std::string_view ToString(ShapeInterpolation interpolation) {
+  return interpolation == ShapeInterpolation::kInverseDistance ? "eq38" : "affine-trend+eq38";
+}
+
+std::optional<ShapeInterpolation> ShapeInterpolationFromString(std::string_view name) {
+  for (ShapeInterpolation i : {ShapeInterpolation::kInverseDistance, ShapeInterpolation::kAffineTrendPlusInverseDistance}) {
+    if (ToString(i) == name) return i;
+  }
+  return std::nullopt;
+}
+
 ShapeCalibration::ShapeCalibration(MarkerShape nominal, std::vector<LocationCorrection> corrections,
-                                   double mm_per_radian)
-    : nominal_(std::move(nominal)), corrections_(std::move(corrections)), mm_per_radian_(mm_per_radian) {
+                                   double mm_per_radian, ShapeInterpolation interpolation)
+    : nominal_(std::move(nominal)),
+      corrections_(std::move(corrections)),
+      mm_per_radian_(mm_per_radian),
+      interpolation_(interpolation) {
   if (!(mm_per_radian_ > 0) || !std::isfinite(mm_per_radian_)) {
     throw ShapeCalibrationError("the mm-per-radian weight of eq. (38) must be positive and finite");
   }
@@ -324,7 +338,7 @@ ShapeCalibration ShapeCalibration::Fit(const MarkerShape& nominal, const std::ve
   for (std::size_t m = 0; m < recordings.size(); ++m) {
     corrections.push_back(FitLocation(nominal, solver, recordings[m], static_cast<int>(m), options));
   }
-  return ShapeCalibration(nominal, std::move(corrections), options.mm_per_radian);
+  return ShapeCalibration(nominal, std::move(corrections), options.mm_per_radian, options.interpolation);
 }
 
 double ShapeCalibration::Distance(const MarkerLocation& a, const MarkerLocation& b) const {
@@ -365,8 +379,12 @@ LocationCorrection ShapeCalibration::CorrectionAt(const MarkerLocation& where) c
     total += 1 / d;
   }
   omega /= total;
-  const Eigen::Vector4d p(1, where.x - centroid_(0), where.z - centroid_(1), mm_per_radian_ * where.phi - centroid_(2));
-  const Eigen::VectorXd lambda = trend_.transpose() * p + omega - hat_.transpose() * omega;
+  Eigen::VectorXd lambda = omega;
+  if (interpolation_ == ShapeInterpolation::kAffineTrendPlusInverseDistance) {
+    const Eigen::Vector4d p(1, where.x - centroid_(0), where.z - centroid_(1),
+                            mm_per_radian_ * where.phi - centroid_(2));
+    lambda = trend_.transpose() * p + omega - hat_.transpose() * omega;
+  }
   std::vector<double> weight(lambda.data(), lambda.data() + lambda.size());
   LocationCorrection out;
   out.where = where;

@@ -38,8 +38,10 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "libcal/marker/marker_shape.h"
@@ -71,6 +73,22 @@ struct LocationRecording {
   std::vector<RidgeSample> samples;
 };
 
+// How a correction is carried between the calibration locations.
+enum class ShapeInterpolation {
+  // Eq. (38) as the paper writes it: the inverse-distance weighted mean of
+  // the c_m.
+  kInverseDistance,
+  // An affine trend over (x, z, w phi) fitted to the c_m, plus eq. (38) of
+  // what it leaves (CorrectionAt). A weighted mean flattens a smooth
+  // location-dependent shift between the locations; the trend follows it.
+  // On the simulated bench it halves to quarters the held-out error after
+  // correction (README), so it is the default.
+  kAffineTrendPlusInverseDistance,
+};
+// "eq38", "affine-trend+eq38" (the marker-shape document's names).
+std::string_view ToString(ShapeInterpolation interpolation);
+std::optional<ShapeInterpolation> ShapeInterpolationFromString(std::string_view name);
+
 struct ShapeCalibrationOptions {
   int min_order = 1;  // harmonics K tried: min_order .. max_order
   int max_order = 8;
@@ -85,6 +103,7 @@ struct ShapeCalibrationOptions {
   // affine trend the error is flat within 2 % from 1 to 160 mm/rad
   // (shape_calibration_test, README).
   double mm_per_radian = 40;
+  ShapeInterpolation interpolation = ShapeInterpolation::kAffineTrendPlusInverseDistance;
 };
 
 // The fitted correction at one location (or interpolated between them).
@@ -125,7 +144,8 @@ class ShapeCalibration {
                               const ShapeCalibrationOptions& options = {});
 
   // From stored corrections (checked as in Fit for duplicates and span).
-  ShapeCalibration(MarkerShape nominal, std::vector<LocationCorrection> corrections, double mm_per_radian);
+  ShapeCalibration(MarkerShape nominal, std::vector<LocationCorrection> corrections, double mm_per_radian,
+                   ShapeInterpolation interpolation = ShapeInterpolation::kAffineTrendPlusInverseDistance);
 
   // Eq. (38) at any location; exactly c_m at a calibration location.
   LocationCorrection CorrectionAt(const MarkerLocation& where) const;
@@ -140,11 +160,13 @@ class ShapeCalibration {
   const MarkerShape& nominal() const { return nominal_; }
   const std::vector<LocationCorrection>& corrections() const { return corrections_; }
   double mm_per_radian() const { return mm_per_radian_; }
+  ShapeInterpolation interpolation() const { return interpolation_; }
 
  private:
   MarkerShape nominal_;
   std::vector<LocationCorrection> corrections_;
   double mm_per_radian_;
+  ShapeInterpolation interpolation_;
   // The affine trend of CorrectionAt: the locations' centroid in
   // (x, z, w phi), the least-squares weights (4 x M: intercept and
   // gradients from the c_m) and the hat matrix (M x M: the trend at each

@@ -52,6 +52,7 @@ CalibrationDocument ShapeCalibrationToDocument(const ShapeCalibration& calibrati
   for (const LocationCorrection& c : calibration.corrections()) locations.push_back(WriteLocation(c));
   doc.results = {{"nominal_shape", MarkerShapeToJson(calibration.nominal(), "the nominal (designed) shape")},
                  {"mm_per_radian", calibration.mm_per_radian()},
+                 {"interpolation", std::string(ToString(calibration.interpolation()))},
                  {"locations", std::move(locations)}};
   doc.provenance = std::move(provenance);
   return doc;
@@ -64,12 +65,19 @@ ShapeCalibration ShapeCalibrationFromDocument(const CalibrationDocument& documen
   const JsonNode results = top.At("results");
   MarkerShape nominal = MarkerShapeFromJson(results.At("nominal_shape"));
   const double w = results.At("mm_per_radian").PositiveNumber();
+  // Absent in the first documents, which interpolated by eq. (38) alone.
+  ShapeInterpolation interpolation = ShapeInterpolation::kInverseDistance;
+  if (auto name = results.Find("interpolation")) {
+    const auto known = ShapeInterpolationFromString(name->String());
+    if (!known) name->FailExpected("\"eq38\" or \"affine-trend+eq38\"");
+    interpolation = *known;
+  }
   const JsonNode locations = results.At("locations");
   std::vector<LocationCorrection> corrections;
   for (std::size_t m = 0; m < locations.ArraySize(); ++m) {
     corrections.push_back(ReadLocation(locations.At(m), nominal.ridges()));
   }
-  return ShapeCalibration(std::move(nominal), std::move(corrections), w);
+  return ShapeCalibration(std::move(nominal), std::move(corrections), w, interpolation);
 }
 
 }  // namespace calbench

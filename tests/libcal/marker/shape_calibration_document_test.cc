@@ -21,7 +21,8 @@ Provenance TestProvenance() {
 
 // Four locations with distinct, non-round coefficients (so a lost digit or
 // a swapped member shows).
-ShapeCalibration MakeCalibration(const std::string& shape) {
+ShapeCalibration MakeCalibration(const std::string& shape,
+                                 ShapeInterpolation interpolation = ShapeInterpolation::kAffineTrendPlusInverseDistance) {
   const MarkerShape design = testing::LoadMarker(shape);
   const MarkerLocation where[4] = {{0, 50, 0.5}, {10.25, 50, 0.5}, {0, 61.5, 0.5}, {0, 50, 1.0471975511965976}};
   std::vector<LocationCorrection> corrections;
@@ -37,7 +38,7 @@ ShapeCalibration MakeCalibration(const std::string& shape) {
     c.cv_rms = 0.1 + m / 1000.0, c.theta_cv_rms = 0.07, c.t_cv_rms = 0.05;
     corrections.push_back(c);
   }
-  return ShapeCalibration(design, corrections, 37.5);
+  return ShapeCalibration(design, corrections, 37.5, interpolation);
 }
 
 void ExpectSameCurve(const RidgeCurve& a, const RidgeCurve& b) {
@@ -71,6 +72,31 @@ TEST(ShapeCalibrationDocument, RoundTripsEveryNumberForContinuousAndDiscontinuou
     for (double theta : {0.2, 2.5, 4.9}) {
       EXPECT_EQ(back.CorrectedShape(q).Value(theta), cal.CorrectedShape(q).Value(theta)) << shape;
     }
+  }
+}
+
+// The interpolation is part of the calibration: a tracker must carry the
+// correction between the locations as the calibration did.
+TEST(ShapeCalibrationDocument, KeepsTheInterpolationAndReadsTheFirstDocumentsAsEquation38) {
+  const MarkerLocation q{3, 55, 0.7};
+  for (ShapeInterpolation i : {ShapeInterpolation::kInverseDistance, ShapeInterpolation::kAffineTrendPlusInverseDistance}) {
+    const ShapeCalibration cal = MakeCalibration("stoll2012-example2", i);
+    const CalibrationDocument doc = ShapeCalibrationToDocument(cal, TestProvenance());
+    EXPECT_EQ(doc.results.at("interpolation"), std::string(ToString(i)));
+    const ShapeCalibration back =
+        ShapeCalibrationFromDocument(ParseDocument(SerializeDocument(doc), "cal.json"), "cal.json");
+    EXPECT_EQ(back.interpolation(), i);
+    EXPECT_EQ(back.CorrectionAt(q).ridges[1].cos, cal.CorrectionAt(q).ridges[1].cos);
+  }
+  CalibrationDocument first = ShapeCalibrationToDocument(MakeCalibration("stoll2012-example2"), TestProvenance());
+  first.results.erase("interpolation");
+  EXPECT_EQ(ShapeCalibrationFromDocument(first, "cal.json").interpolation(), ShapeInterpolation::kInverseDistance);
+  first.results["interpolation"] = "kriging";
+  try {
+    ShapeCalibrationFromDocument(first, "cal.json");
+    ADD_FAILURE() << "no error";
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.pointer(), "/results/interpolation");
   }
 }
 

@@ -274,6 +274,31 @@ TEST(ShapeCalibrationDiscontinuous, MethodOneCorrectsAPiecewiseDesignWithJumps) 
   EXPECT_EQ(cal.CorrectedShape(where[0]).Discontinuities().size(), design.Discontinuities().size());
 }
 
+// Eq. (38) as the paper writes it, by hand:
+// c = sum c_m / d_m / sum 1 / d_m, d_m = w |phi - phi_m| + ||(x, z) - (x, z)_m||.
+TEST(ShapeCalibrationInterpolation, InverseDistanceAloneIsEquationThirtyEightAsWritten) {
+  const MarkerShape design = testing::LoadMarker("stoll2012-example2");
+  const MarkerLocation where[5] = {{0, 50, 0.5}, {10, 50, 0.5}, {0, 60, 0.5}, {0, 50, 1.0}, {10, 60, 1.0}};
+  std::vector<LocationCorrection> corrections;
+  for (int m = 0; m < 5; ++m) {
+    LocationCorrection c;
+    c.where = where[m];
+    for (int i = 0; i < 3; ++i) c.ridges.push_back(RidgeCurve{{0.01 * (m + 1) * (i - 1) + 0.02 * (m == 4)}, {}, {}});
+    corrections.push_back(c);
+  }
+  const double w = 7;
+  const ShapeCalibration cal(design, corrections, w, ShapeInterpolation::kInverseDistance);
+  const MarkerLocation q{3, 54, 0.6};
+  double num = 0, den = 0;
+  for (int m = 0; m < 5; ++m) {
+    const double d = w * std::abs(q.phi - where[m].phi) + std::hypot(q.x - where[m].x, q.z - where[m].z);
+    num += corrections[m].ridges[2].poly[0] / d;
+    den += 1 / d;
+  }
+  EXPECT_NEAR(cal.CorrectionAt(q).ridges[2].poly[0], num / den, 1e-15);
+  EXPECT_EQ(cal.CorrectionAt(where[3]).ridges[2].poly, corrections[3].ridges[2].poly);
+}
+
 TEST(ShapeCalibrationInterpolation, EquationThirtyEightIsExactAtACalibrationLocationAndWeightsByInverseDistance) {
   const auto Affine = [](const MarkerLocation& p) { return 0.01 * (p.x / 10 + 2 * (p.z - 50) / 10 + 3 * (p.phi - 0.5) / 0.5); };
   const MarkerShape design = testing::LoadMarker("stoll2012-example2");
