@@ -2,6 +2,6 @@
 # theta/t solve and the marker shape calibration. The support library holds
 # everything but main(), for the app's tests and the session stage.
 calbench_module(cal_marker_app_support
-  SOURCES app_common.cc analyze.cc solve.cc ${PROJECT_SOURCE_DIR}/apps/cal-intrinsics/outputs.cc
+  SOURCES app_common.cc analyze.cc solve.cc calibrate.cc ${PROJECT_SOURCE_DIR}/apps/cal-intrinsics/outputs.cc
   DEPS cal_marker cal_io cal_report rigs_display fmt::fmt)
 calbench_app(cal-marker SOURCES main.cc DEPS cal_marker_app_support)

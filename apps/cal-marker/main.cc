@@ -34,6 +34,7 @@
 #include "apps/cal-intrinsics/outputs.h"
 #include "apps/cal-marker/analyze.h"
 #include "apps/cal-marker/app_common.h"
+#include "apps/cal-marker/calibrate.h"
 #include "apps/cal-marker/solve.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/provenance.h"
@@ -190,6 +191,11 @@ int main(int argc, char** argv) {
   solve->add_option("l", so.l, "the n ridge positions (mm)")->excludes(input);
   AddCommon(solve, common, false);
 
+  CalibrateArgs ca;
+  CLI::App* calibrate = AddCalibrateCommand(app, ca);
+  AddCommon(calibrate, common, true);
+  calibrate->add_option("--operator", common.operator_name, "operator name (default $USER)");
+
   try {
     app.parse(argc, argv);
     if (*solve) {
@@ -197,6 +203,7 @@ int main(int argc, char** argv) {
       if (!so.calibration.empty() && so.location.empty()) throw CLI::RequiredError("--location (with --calibration)");
       if (so.input.empty() && so.l.empty()) throw CLI::RequiredError("the ridge positions l1 l2 ... or --input");
     }
+    if (*calibrate) CheckCalibrateArgs(ca);
   } catch (const CLI::ParseError& err) {
     return app.exit(err) == 0 ? 0 : 2;
   }
@@ -205,7 +212,8 @@ int main(int argc, char** argv) {
   if (*e) an.options.limits.e = an.e;
   try {
     if (*analyze) return Analyze(an, common);
-    return Solve(so, common);
+    if (*solve) return Solve(so, common);
+    return RunCalibrate(ca, common, kFixtures);
   } catch (const UsageError& err) {
     std::fprintf(stderr, "cal-marker: %s\n", err.what());
     return 2;

@@ -1,5 +1,6 @@
-// Runs the cal-intrinsics binary as a process, as an engineer would, and
-// captures what it printed: shared by the app's process-level tests.
+// Runs a tool's binary as a process, as an engineer would, and captures
+// what it printed: shared by the apps' process-level tests (RunApp is
+// cal-intrinsics; RunProgram any built binary).
 #pragma once
 
 #include <sys/wait.h>
@@ -36,12 +37,18 @@ inline std::string Slurp(const std::filesystem::path& p) {
   return s.str();
 }
 
-// Runs cal-intrinsics with args; its output goes through dir/log.txt.
-inline AppResult RunApp(const std::string& args, const std::filesystem::path& dir) {
+// Runs binary with args (a shell command line's rest); its output goes
+// through dir/log.txt.
+inline AppResult RunProgram(const std::string& binary, const std::string& args, const std::filesystem::path& dir) {
   const std::filesystem::path log = dir / "log.txt";
-  const std::string cmd = kCalIntrinsicsApp + " " + args + " > " + log.string() + " 2>&1";
+  const std::string cmd = binary + " " + args + " > " + log.string() + " 2>&1";
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, Slurp(log)};
+}
+
+// Runs cal-intrinsics with args; its output goes through dir/log.txt.
+inline AppResult RunApp(const std::string& args, const std::filesystem::path& dir) {
+  return RunProgram(kCalIntrinsicsApp, args, dir);
 }
 
 }  // namespace calbench::apptest

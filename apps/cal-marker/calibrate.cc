@@ -1,0 +1,368 @@
+#include "apps/cal-marker/calibrate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "apps/cal-intrinsics/outputs.h"
+#include "apps/cal-marker/analyze.h"
+#include "libcal/io/calibration_document.h"
+#include "libcal/io/provenance.h"
+#include "libcal/marker/design_analysis.h"
+#include "libcal/marker/shape_calibration_document.h"
+#include "libcal/report/figures.h"
+
+namespace calbench::markerapp {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kTwoPi = 2 * std::numbers::pi;
+constexpr double kDeg = std::numbers::pi / 180;
+constexpr int kCurveSamples = 361;  // theta samples of the drawn curves
+
+std::string Where(const MarkerLocation& w) {
+  return "(" + Num(w.x, 1) + ", " + Num(w.z, 1) + " mm, " + Num(w.phi / kDeg, 1) + " deg)";
+}
+
+struct SquaredSums {
+  double theta_nominal = 0, theta_corrected = 0, t_nominal = 0, t_corrected = 0;
+};
+
+// RMS of t errors after removing their mean (the location's unknown shaft offset).
+double CentredRms(const std::vector<double>& e) {
+  if (e.empty()) return 0;
+  double mean = 0, sum = 0;
+  for (double v : e) mean += v / double(e.size());
+  for (double v : e) sum += (v - mean) * (v - mean);
+  return std::sqrt(sum / double(e.size()));
+}
+
+double Rms(const std::vector<double>& e) {
+  double sum = 0;
+  for (double v : e) sum += v * v;
+  return e.empty() ? 0 : std::sqrt(sum / double(e.size()));
+}
+
+bool InsideSpan(const std::vector<LocationCorrection>& corrections, const MarkerLocation& w) {
+  constexpr double kSlack = 1e-9;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (const LocationCorrection& c : corrections) {
+    const double v[3] = {c.where.x, c.where.z, c.where.phi};
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], v[k]), hi[k] = std::max(hi[k], v[k]);
+  }
+  const double v[3] = {w.x, w.z, w.phi};
+  for (int k = 0; k < 3; ++k)
+    if (v[k] < lo[k] - kSlack || v[k] > hi[k] + kSlack) return false;
+  return true;
+}
+
+// Shapes at the calibration locations and the nominal, sampled for the plots.
+std::vector<double> Thetas() {
+  std::vector<double> t;
+  for (int k = 0; k < kCurveSamples; ++k) t.push_back(kTwoPi * k / (kCurveSamples - 1) * (1 - 1e-9));
+  return t;
+}
+
+std::vector<double> RidgeCurveOf(const MarkerShape& shape, int ridge, const std::vector<double>& theta) {
+  std::vector<double> y;
+  for (double t : theta) y.push_back(shape.Value(t)(ridge));
+  return y;
+}
+
+const report::Rgb kRidgeColours[6] = {{30, 90, 200}, {200, 40, 40}, {40, 150, 60},
+                                      {150, 60, 170}, {230, 140, 20}, {20, 160, 170}};
+
+report::Rgb RidgeColour(int i) { return kRidgeColours[i % 6]; }
+
+void AddShapeFigures(report::HtmlReport& page, const ShapeCalibration& cal) {
+  const MarkerShape& nominal = cal.nominal();
+  const std::vector<double> theta = Thetas();
+  const int n = nominal.ridges();
+  // A jump of the design is far larger than the correction (0.3 mm).
+  constexpr double kJump = 1.0;
+  report::PlotSpec shapes;
+  shapes.title = "Marker shape f*(theta) at the " + std::to_string(cal.corrections().size()) +
+                 " calibration locations against the nominal " + nominal.name();
+  shapes.x = {"theta (rad)", 0.0, kTwoPi};
+  shapes.y = {"ridge position along the shaft l - t (mm)", std::nullopt, std::nullopt};
+  report::PlotSpec corrections;
+  corrections.title = "Shape correction f* - f (method 1) at the calibration locations";
+  corrections.x = {"theta (rad)", 0.0, kTwoPi};
+  corrections.y = {"correction (mm)", std::nullopt, std::nullopt};
+  for (int i = 0; i < n; ++i) {
+    const std::vector<double> f = RidgeCurveOf(nominal, i, theta);
+    bool named = false;
+    for (const LocationCorrection& c : cal.corrections()) {
+      const MarkerShape measured = AddShapeCorrection(nominal, c.ridges, "measured");
+      const std::vector<double> fm = RidgeCurveOf(measured, i, theta);
+      std::vector<double> delta(fm.size());
+      for (std::size_t k = 0; k < fm.size(); ++k) delta[k] = fm[k] - f[k];
+      const std::string name = named ? "" : "ridge " + std::to_string(i + 1) + ", measured";
+      for (report::Series& s : SplitSeries(name, theta, fm, kJump, RidgeColour(i), 1e300, 1))
+        shapes.series.push_back(std::move(s));
+      for (report::Series& s : SplitSeries(named ? "" : "ridge " + std::to_string(i + 1), theta, delta, kJump,
+                                           RidgeColour(i), 1e300, 1))
+        corrections.series.push_back(std::move(s));
+      named = true;
+    }
+    for (report::Series& s : SplitSeries(i == 0 ? "nominal" : "", theta, f, kJump, {0, 0, 0}, 1e300, 2.5))
+      shapes.series.push_back(std::move(s));
+  }
+  page.AddFigure("shape_at_locations.png", "f*(theta) at every calibration location (thin, per ridge) and the "
+                 "nominal shape (black), as Fig. 18 of the paper",
+                 [shapes](const fs::path& png) { report::WritePlotPng(png, shapes); });
+  page.AddFigure("shape_correction.png", "the fitted correction f* - f per ridge, one line per calibration location",
+                 [corrections](const fs::path& png) { report::WritePlotPng(png, corrections); });
+}
+
+void AddHeldOut(report::HtmlReport& page, const ShapeCalibration& cal, const RidgeRecording& recording,
+                const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+  page.AddSection("Held-out locations: errors before and after the correction");
+  const NoiseFloor floor = PredictedNoiseFloor(cal.nominal(), recording.ridge_noise_mm);
+  const HeldOutSummary in = Summarise(held_out, true), out = Summarise(held_out, false);
+  std::string text = "The solve's theta error against the encoder and its t error (after removing the mean over "
+                     "the location, the location's unknown shaft offset), with the nominal shape and corrected by "
+                     "method " + std::to_string(int(method)) + " (eq. 38 between the calibration locations). ";
+  if (in.locations > 0)
+    text += "Inside the region the calibration locations span (" + std::to_string(in.locations) +
+            " locations): RMS theta " + Num(in.theta_rms_nominal, 4) + " -> " + Num(in.theta_rms_corrected, 4) +
+            " rad, RMS t " + Num(in.t_rms_nominal, 4) + " -> " + Num(in.t_rms_corrected, 4) + " mm. ";
+  if (recording.ridge_noise_mm > 0)
+    text += "The noise floor of eqs. (20)-(21) for the stated ridge noise " + Num(recording.ridge_noise_mm, 3) +
+            " mm is " + Num(floor.theta, 4) + " rad and " + Num(floor.t, 4) + " mm. ";
+  if (out.locations > 0 && in.locations > 0)
+    text += "Outside that region (" + std::to_string(out.locations) + " locations) the corrected errors are RMS theta " +
+            Num(out.theta_rms_corrected, 4) + " rad and t " + Num(out.t_rms_corrected, 4) + " mm, " +
+            Num(out.theta_rms_corrected / std::max(in.theta_rms_corrected, 1e-12), 2) + "x and " +
+            Num(out.t_rms_corrected / std::max(in.t_rms_corrected, 1e-12), 2) + "x those inside. ";
+  text += "Eq. (38) is a weighted mean of the calibration locations' corrections: it cannot follow a trend "
+          "beyond them, so the interpolation error grows with the distance outside the region they span "
+          "(calibrate where the instrument will be tracked).";
+  page.AddParagraph(text);
+  report::Table table{"Per held-out location (RMS over its frames)",
+                      {"x (mm)", "z (mm)", "phi (deg)", "inside", "d to nearest (mm)", "frames", "theta nominal (rad)",
+                       "theta corrected (rad)", "t nominal (mm)", "t corrected (mm)"},
+                      {}};
+  report::Series nominal_theta{"nominal shape", {}, {}, {}, report::Mark::kPoints, report::Rgb{200, 40, 40}, 8};
+  report::Series corrected_theta{"corrected (method " + std::to_string(int(method)) + ")", {}, {}, {},
+                                 report::Mark::kPoints, report::Rgb{30, 90, 200}, 8};
+  for (const HeldOutLocation& h : held_out) {
+    table.rows.push_back({Num(h.where.x, 1), Num(h.where.z, 1), Num(h.where.phi / kDeg, 1), h.inside ? "yes" : "no",
+                          Num(h.distance, 1), std::to_string(h.frames), Num(h.theta_rms_nominal, 4),
+                          Num(h.theta_rms_corrected, 4), Num(h.t_rms_nominal, 4), Num(h.t_rms_corrected, 4)});
+    nominal_theta.x.push_back(h.distance), nominal_theta.y.push_back(h.theta_rms_nominal);
+    corrected_theta.x.push_back(h.distance), corrected_theta.y.push_back(h.theta_rms_corrected);
+  }
+  page.AddTable(table);
+  report::PlotSpec plot;
+  plot.title = "Held-out RMS theta error against the distance to the nearest calibration location";
+  plot.x = {"d_m of eq. (38) to the nearest calibration location (mm, " + Num(cal.mm_per_radian(), 0) + " mm/rad)",
+            0.0, std::nullopt};
+  plot.y = {"RMS theta error (rad)", 0.0, std::nullopt};
+  plot.series = {nominal_theta, corrected_theta};
+  if (recording.ridge_noise_mm > 0) plot.bands.push_back({"noise floor eps_theta delta l", 0, floor.theta, std::nullopt});
+  page.AddFigure("held_out_errors.png", "RMS theta error per held-out location, nominal and corrected",
+                 [plot](const fs::path& png) { report::WritePlotPng(png, plot); });
+}
+
+MarkerShape NominalShape(const CalibrateArgs& a, const RidgeRecording& r, const fs::path& fixtures) {
+  if (a.shape.empty() && r.shape_id.empty())
+    throw RidgeRecordingError("recording " + a.recording + " does not name its marker shape; give it with --shape");
+  MarkerShape shape = LoadShapeArgument(a.shape.empty() ? r.shape_id : a.shape, fixtures);
+  if (shape.ridges() != r.ridges)
+    throw RidgeRecordingError("recording " + a.recording + " has " + std::to_string(r.ridges) + " ridges, the shape " +
+                              shape.name() + " has " + std::to_string(shape.ridges()));
+  return shape;
+}
+
+nlohmann::json HeldOutJson(const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+  nlohmann::json out = nlohmann::json::object();
+  out["method"] = int(method);
+  for (const bool inside : {true, false}) {
+    const HeldOutSummary s = Summarise(held_out, inside);
+    if (s.locations == 0) continue;
+    out[inside ? "inside_span" : "outside_span"] = {
+        {"locations", s.locations},           {"frames", s.frames},
+        {"theta_rms_nominal_rad", s.theta_rms_nominal}, {"theta_rms_corrected_rad", s.theta_rms_corrected},
+        {"t_rms_nominal_mm", s.t_rms_nominal},          {"t_rms_corrected_mm", s.t_rms_corrected}};
+  }
+  return out;
+}
+
+}  // namespace
+
+CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
+  CLI::App* sub = app.add_subcommand("calibrate", "marker shape calibration from a ridge recording (Section IV-B)");
+  sub->add_option("--recording", a.recording, "ridge recording (JSON or CSV, libcal/marker/ridge_recording.h)");
+  sub->add_option("--shape", a.shape, "the nominal shape: fixture id or file (default: the recording's shape_id)");
+  sub->add_option("-o,--output", a.output, "the marker-shape calibration document to write")->required();
+  sub->add_option("--method", a.method, "the correction the held-out errors are given for: 1 shape, 2 error curves")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1, 2}));
+  sub->add_option("--mm-per-radian", a.fit.mm_per_radian, "w of eq. (38): mm of image distance per radian of pitch")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--max-order", a.fit.max_order, "highest Fourier order cross-validation may choose")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 32));
+  return sub;
+}
+
+void CheckCalibrateArgs(const CalibrateArgs& a) {
+  if (a.recording.empty() && a.bench.empty()) throw CLI::RequiredError("--recording or --bench");
+  if (!a.bench.empty() && a.run_dir.empty()) throw CLI::RequiredError("--run-dir (with --bench)");
+  if (a.fit.max_order < a.fit.min_order)
+    throw CLI::ValidationError("--max-order", "must be at least " + std::to_string(a.fit.min_order));
+}
+
+std::vector<HeldOutLocation> EvaluateHeldOut(const ShapeCalibration& cal, const std::vector<LocationRecording>& validation,
+                                             CorrectionMethod method) {
+  const PoseSolver nominal(cal.nominal());
+  std::vector<HeldOutLocation> out;
+  for (const LocationRecording& r : validation) {
+    const MarkerSolver corrected(cal, r.where, method);
+    HeldOutLocation h;
+    h.where = r.where;
+    h.inside = InsideSpan(cal.corrections(), r.where);
+    h.distance = std::numeric_limits<double>::infinity();
+    for (const LocationCorrection& c : cal.corrections()) h.distance = std::min(h.distance, cal.Distance(r.where, c.where));
+    std::vector<double> theta_nominal, theta_corrected, t_nominal, t_corrected;
+    for (const RidgeSample& s : r.samples) {
+      if (s.l.size() != cal.nominal().ridges() || !s.l.allFinite()) continue;  // a tracker cannot solve it either
+      const PoseSolution a = nominal.Solve(s.l), b = corrected.Solve(s.l);
+      theta_nominal.push_back(AngleDifference(a.theta, s.theta));
+      theta_corrected.push_back(AngleDifference(b.theta, s.theta));
+      t_nominal.push_back(a.t - s.t);
+      t_corrected.push_back(b.t - s.t);
+    }
+    h.frames = int(theta_nominal.size());
+    h.theta_rms_nominal = Rms(theta_nominal);
+    h.theta_rms_corrected = Rms(theta_corrected);
+    h.t_rms_nominal = CentredRms(t_nominal);
+    h.t_rms_corrected = CentredRms(t_corrected);
+    out.push_back(h);
+  }
+  return out;
+}
+
+HeldOutSummary Summarise(const std::vector<HeldOutLocation>& held_out, bool inside) {
+  HeldOutSummary s;
+  SquaredSums sum;
+  for (const HeldOutLocation& h : held_out) {
+    if (h.inside != inside || h.frames == 0) continue;
+    ++s.locations;
+    s.frames += h.frames;
+    sum.theta_nominal += h.frames * h.theta_rms_nominal * h.theta_rms_nominal;
+    sum.theta_corrected += h.frames * h.theta_rms_corrected * h.theta_rms_corrected;
+    sum.t_nominal += h.frames * h.t_rms_nominal * h.t_rms_nominal;
+    sum.t_corrected += h.frames * h.t_rms_corrected * h.t_rms_corrected;
+  }
+  if (s.frames == 0) return s;
+  s.theta_rms_nominal = std::sqrt(sum.theta_nominal / s.frames);
+  s.theta_rms_corrected = std::sqrt(sum.theta_corrected / s.frames);
+  s.t_rms_nominal = std::sqrt(sum.t_nominal / s.frames);
+  s.t_rms_corrected = std::sqrt(sum.t_corrected / s.frames);
+  return s;
+}
+
+NoiseFloor PredictedNoiseFloor(const MarkerShape& shape, double delta_l) {
+  const ErrorFactorCurve c = SampleErrorFactors(shape, 1024);
+  double theta = 0, t = 0;
+  for (std::size_t k = 0; k < c.theta.size(); ++k) theta += c.eps_theta[k] * c.eps_theta[k], t += c.eps_t[k] * c.eps_t[k];
+  return {delta_l * std::sqrt(theta / double(c.theta.size())), delta_l * std::sqrt(t / double(c.theta.size()))};
+}
+
+report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRecording& recording,
+                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+  report::HtmlReport page("Marker shape calibration: " + cal.nominal().name());
+  page.AddSection("Summary");
+  int frames = 0;
+  for (const LocationRecording& r : recording.calibration) frames += int(r.samples.size());
+  page.AddParagraph(std::to_string(recording.calibration.size()) + " calibration locations (" +
+                    std::to_string(frames) + " frames), " + std::to_string(recording.validation.size()) +
+                    " held-out locations; method 1 (per-ridge Fourier correction of the shape) and method 2 (error "
+                    "curves of theta and t) fitted at each (Section IV-B), interpolated by eq. (38) with w = " +
+                    Num(cal.mm_per_radian(), 1) + " mm/rad. Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
+  page.AddSection("Measured shape at the calibration locations (Fig. 18)");
+  AddShapeFigures(page, cal);
+  report::Table orders{"Fourier order chosen by cross-validation per location, and its CV RMS",
+                       {"#", "x (mm)", "z (mm)", "phi (deg)", "order (shape)", "CV RMS (mm)", "order (theta)",
+                        "CV RMS (rad)", "order (t)", "CV RMS (mm)"},
+                       {}};
+  for (std::size_t m = 0; m < cal.corrections().size(); ++m) {
+    const LocationCorrection& c = cal.corrections()[m];
+    orders.rows.push_back({std::to_string(m), Num(c.where.x, 1), Num(c.where.z, 1), Num(c.where.phi / kDeg, 1),
+                           std::to_string(c.order), Num(c.cv_rms, 4), std::to_string(c.theta_order),
+                           Num(c.theta_cv_rms, 4), std::to_string(c.t_order), Num(c.t_cv_rms, 4)});
+  }
+  page.AddTable(orders);
+  if (!held_out.empty()) AddHeldOut(page, cal, recording, held_out, method);
+  return page;
+}
+
+int RunCalibrate(const CalibrateArgs& a, const CommonOptions& c, const fs::path& fixtures) {
+  try {
+    CheckOutputPaths({{"-o", a.output}}, c.force);
+  } catch (const OutputPathError& e) {
+    throw UsageError(e.what());
+  }
+  auto display = PrepareReport(c);
+  const RidgeRecording recording = ReadRidgeRecording(a.recording);
+  const MarkerShape nominal = NominalShape(a, recording, fixtures);
+  Say("recording " + a.recording + ": " + std::to_string(recording.calibration.size()) + " calibration and " +
+      std::to_string(recording.validation.size()) + " held-out locations, shape " + nominal.name());
+  RequireUniqueSolution(nominal);  // MarkerDesignError names the angles
+  Say("fitting the shape correction at each calibration location (cross-validated order 1.." +
+      std::to_string(a.fit.max_order) + ")");
+  std::optional<ShapeCalibration> fitted;
+  try {
+    fitted.emplace(ShapeCalibration::Fit(nominal, recording.calibration, a.fit));
+  } catch (const ShapeCalibrationError& e) {
+    throw ShapeCalibrationError("recording " + a.recording + ": " + e.what());
+  }
+  const ShapeCalibration& cal = *fitted;
+  for (std::size_t m = 0; m < cal.corrections().size(); ++m) {
+    const LocationCorrection& l = cal.corrections()[m];
+    Say("  location " + std::to_string(m) + " " + Where(l.where) + ": order " + std::to_string(l.order) + " (CV RMS " +
+        Num(l.cv_rms, 4) + " mm), theta/t error orders " + std::to_string(l.theta_order) + "/" +
+        std::to_string(l.t_order));
+  }
+  const CorrectionMethod method = CorrectionMethod(a.method);
+  std::vector<HeldOutLocation> held_out;
+  if (!recording.validation.empty()) {
+    Say("solving the " + std::to_string(recording.validation.size()) + " held-out locations, nominal and corrected");
+    held_out = EvaluateHeldOut(cal, recording.validation, method);
+    for (const bool inside : {true, false}) {
+      const HeldOutSummary s = Summarise(held_out, inside);
+      if (s.locations == 0) continue;
+      Say(std::string("  ") + (inside ? "inside" : "outside") + " the calibrated region, " +
+          std::to_string(s.locations) + " locations: RMS theta " + Num(s.theta_rms_nominal, 4) + " -> " +
+          Num(s.theta_rms_corrected, 4) + " rad, RMS t " + Num(s.t_rms_nominal, 4) + " -> " +
+          Num(s.t_rms_corrected, 4) + " mm (method " + std::to_string(a.method) + ")");
+    }
+    if (recording.ridge_noise_mm > 0) {
+      const NoiseFloor floor = PredictedNoiseFloor(nominal, recording.ridge_noise_mm);
+      Say("  noise floor (eqs. 20-21, ridge noise " + Num(recording.ridge_noise_mm, 3) + " mm): theta " +
+          Num(floor.theta, 4) + " rad, t " + Num(floor.t, 4) + " mm");
+    }
+  }
+  ProvenanceRequest req;
+  req.tool = "cal-marker";
+  req.operator_name = c.operator_name;
+  req.inputs.push_back(a.recording);
+  req.fixture_ids = {nominal.name()};
+  req.command_line = c.command_line;
+  CalibrationDocument doc = ShapeCalibrationToDocument(cal, MakeProvenance(req));
+  doc.results["method"] = a.method;
+  if (!held_out.empty()) doc.results["held_out"] = HeldOutJson(held_out, method);
+  const WriteResult w = WriteDocument(a.output, doc, {.force = c.force});
+  Say("marker-shape: " + w.path.string());
+  if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");
+  if (display && !WriteReportFolder(CalibrationReport(cal, recording, held_out, method), c,
+                                    "the document " + a.output + " is written"))
+    return 3;
+  return 0;
+}
+
+}  // namespace calbench::markerapp

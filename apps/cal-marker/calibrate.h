@@ -1,0 +1,72 @@
+// cal-marker calibrate: the marker shape calibration (Section IV-B, eq. 38)
+// from a ridge recording (libcal/marker/ridge_recording.h): the fit at the
+// calibration locations, the errors at the recording's held-out locations
+// before and after the correction, the marker-shape calibration document
+// and its report page (f* against the nominal shape as Fig. 18, the CV
+// orders, the held-out errors).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "apps/cal-marker/app_common.h"
+#include "apps/cal-marker/solve.h"
+#include "libcal/marker/ridge_recording.h"
+#include "libcal/marker/shape_calibration.h"
+#include "libcal/report/html_report.h"
+
+namespace calbench::markerapp {
+
+struct CalibrateArgs {
+  std::string recording;        // --recording FILE
+  std::string bench, run_dir;   // --bench BENCH --run-dir DIR: record first
+  std::string shape;            // --shape: the nominal shape (default: the recording's)
+  std::string output;           // -o: the marker-shape document
+  int method = 1;               // the correction the held-out errors are given for
+  ShapeCalibrationOptions fit;  // --mm-per-radian, --max-order
+};
+
+// The subcommand and its options (--report, --force are added by the caller).
+CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& args);
+// Throws CLI::ParseError for a combination the options cannot express.
+void CheckCalibrateArgs(const CalibrateArgs& args);
+int RunCalibrate(const CalibrateArgs& args, const CommonOptions& common, const std::filesystem::path& fixtures);
+
+// The errors of the solve at one held-out location against the encoder
+// (theta) and the recorded shaft displacement (t, after removing the mean
+// over the location: the location's own offset along the shaft is unknown
+// to the recording, as in the calibration).
+struct HeldOutLocation {
+  MarkerLocation where;
+  bool inside = true;   // inside the box the calibration locations span in (x, z, phi)
+  double distance = 0;  // d_m of eq. (38) to the nearest calibration location, mm
+  int frames = 0;       // frames with every ridge detected (the others are skipped)
+  double theta_rms_nominal = 0, theta_rms_corrected = 0;  // rad
+  double t_rms_nominal = 0, t_rms_corrected = 0;          // mm
+};
+
+struct HeldOutSummary {
+  int locations = 0, frames = 0;
+  double theta_rms_nominal = 0, theta_rms_corrected = 0;  // RMS over all frames
+  double t_rms_nominal = 0, t_rms_corrected = 0;
+};
+
+std::vector<HeldOutLocation> EvaluateHeldOut(const ShapeCalibration& calibration,
+                                             const std::vector<LocationRecording>& validation, CorrectionMethod method);
+HeldOutSummary Summarise(const std::vector<HeldOutLocation>& held_out, bool inside);
+
+// The noise floor of eqs. (20)-(21) for ridge noise delta_l: RMS over the
+// turn of eps_theta delta_l (rad) and eps_t delta_l (mm) of the shape.
+struct NoiseFloor {
+  double theta = 0, t = 0;
+};
+NoiseFloor PredictedNoiseFloor(const MarkerShape& shape, double delta_l);
+
+// The report page of a calibration (with the held-out errors when there are any).
+report::HtmlReport CalibrationReport(const ShapeCalibration& calibration, const RidgeRecording& recording,
+                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method);
+
+}  // namespace calbench::markerapp
