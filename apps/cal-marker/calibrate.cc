@@ -12,6 +12,8 @@
 #include "libcal/marker/design_analysis.h"
 #include "libcal/marker/shape_calibration_document.h"
 #include "libcal/report/figures.h"
+#include "rigs/protocol/bench.h"
+#include "rigs/protocol/marker_protocol.h"
 
 namespace calbench::markerapp {
 namespace {
@@ -194,7 +196,22 @@ nlohmann::json HeldOutJson(const std::vector<HeldOutLocation>& held_out, Correct
 
 CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
   CLI::App* sub = app.add_subcommand("calibrate", "marker shape calibration from a ridge recording (Section IV-B)");
-  sub->add_option("--recording", a.recording, "ridge recording (JSON or CSV, libcal/marker/ridge_recording.h)");
+  auto* recording =
+      sub->add_option("--recording", a.recording, "ridge recording (JSON or CSV, libcal/marker/ridge_recording.h)");
+  auto* bench = sub->add_option("--bench", a.bench, "record on this marker bench (file or id) first, then calibrate")
+                    ->excludes(recording);
+  sub->add_option("--run-dir", a.run_dir, "with --bench: the run folder to record into")->needs(bench);
+  sub->add_flag("--resume", a.resume, "with --bench: continue the run in --run-dir")->needs(bench);
+  sub->add_option("--turns", a.turns, "with --bench: turns per calibration location (default: the bench's)")
+      ->needs(bench)
+      ->check(CLI::Range(2.0, 100.0));
+  sub->add_option("--frames-per-turn", a.frames_per_turn, "with --bench: frames per turn (default: the bench's)")
+      ->needs(bench)
+      ->check(CLI::Range(8, 100000));
+  sub->add_option("--validation-locations", a.validation_locations,
+                  "with --bench: held-out locations (default: the bench's)")
+      ->needs(bench)
+      ->check(CLI::Range(0, 1000));
   sub->add_option("--shape", a.shape, "the nominal shape: fixture id or file (default: the recording's shape_id)");
   sub->add_option("-o,--output", a.output, "the marker-shape calibration document to write")->required();
   sub->add_option("--method", a.method, "the correction the held-out errors are given for: 1 shape, 2 error curves")
@@ -212,6 +229,9 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
 void CheckCalibrateArgs(const CalibrateArgs& a) {
   if (a.recording.empty() && a.bench.empty()) throw CLI::RequiredError("--recording or --bench");
   if (!a.bench.empty() && a.run_dir.empty()) throw CLI::RequiredError("--run-dir (with --bench)");
+  if (a.resume && (a.turns > 0 || a.frames_per_turn > 0 || a.validation_locations >= 0))
+    throw CLI::ValidationError("--resume", "the run in --run-dir fixes the protocol; drop --turns, --frames-per-turn "
+                                           "and --validation-locations");
   if (a.fit.max_order < a.fit.min_order)
     throw CLI::ValidationError("--max-order", "must be at least " + std::to_string(a.fit.min_order));
 }
@@ -301,13 +321,45 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
   return page;
 }
 
-int RunCalibrate(const CalibrateArgs& a, const CommonOptions& c, const fs::path& fixtures) {
+namespace {
+
+// Records on the bench into a.run_dir; returns the run's recording file.
+// Throws RidgeRecordingError when the run does not complete (the locations
+// recorded are kept for --resume).
+fs::path Acquire(const CalibrateArgs& a, const CommonOptions& c, const fs::path& fixtures) {
+  const fs::path bench_file = rigs::ResolveBenchFile(a.bench, fixtures);
+  rigs::MarkerRig rig = rigs::LoadMarkerRig(bench_file, fixtures);
+  rigs::MarkerParams params = a.resume ? rigs::MarkerParamsFromRun(a.run_dir) : rig.acquisition;
+  if (a.turns > 0) params.turns = a.turns;
+  if (a.frames_per_turn > 0) params.frames_per_turn = a.frames_per_turn;
+  if (a.validation_locations >= 0) params.validation_locations = a.validation_locations;
+  const rigs::RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, c.operator_name, bench_file,
+                           rig.bench.sha256};
+  rigs::RunControl control;
+  Say("recording on " + rig.bench.name + " into " + a.run_dir + (a.resume ? " (resumed)" : "") + ": 15 calibration " +
+      "locations x " + Num(params.turns, 1) + " turns, " + std::to_string(params.validation_locations) +
+      " held-out locations, " + std::to_string(params.frames_per_turn) + " frames a turn");
+  const auto progress = [](const std::string& line) { Say("  " + line); };
+  const rigs::RunResult r = a.resume ? rigs::ResumeMarkerRun(rig, params, a.run_dir, info, control, progress)
+                                     : rigs::StartMarkerRun(rig, params, a.run_dir, info, control, progress);
+  if (r.status != rigs::RunStatus::completed)
+    throw RidgeRecordingError("recording " + std::string(rigs::ToString(r.status)) + " at step " +
+                              std::to_string(r.next_step) + ": " + r.message + "; the locations recorded are kept in " +
+                              a.run_dir + " (fix the device, then continue with --resume)");
+  return rigs::MarkerRunRecording(a.run_dir);
+}
+
+}  // namespace
+
+int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::path& fixtures) {
+  CalibrateArgs a = args;
   try {
     CheckOutputPaths({{"-o", a.output}}, c.force);
   } catch (const OutputPathError& e) {
     throw UsageError(e.what());
   }
   auto display = PrepareReport(c);
+  if (!a.bench.empty()) a.recording = Acquire(a, c, fixtures).string();
   const RidgeRecording recording = ReadRidgeRecording(a.recording);
   const MarkerShape nominal = NominalShape(a, recording, fixtures);
   Say("recording " + a.recording + ": " + std::to_string(recording.calibration.size()) + " calibration and " +

@@ -23,6 +23,10 @@ namespace calbench::markerapp {
 struct CalibrateArgs {
   std::string recording;        // --recording FILE
   std::string bench, run_dir;   // --bench BENCH --run-dir DIR: record first
+  bool resume = false;          // --resume: continue the run in --run-dir
+  // With --bench: override the bench's protocol parameters (0: the bench's).
+  double turns = 0;
+  int frames_per_turn = 0, validation_locations = -1;
   std::string shape;            // --shape: the nominal shape (default: the recording's)
   std::string output;           // -o: the marker-shape document
   int method = 1;               // the correction the held-out errors are given for
