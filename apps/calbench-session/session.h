@@ -77,6 +77,7 @@ StageResult RunCameraSessionStage(const Context& ctx);
 StageResult RunMirrorStage(const Context& ctx);
 StageResult RunWedgeStage(const Context& ctx);
 StageResult RunAxisStage(const Context& ctx);
+StageResult RunMarkerStage(const Context& ctx);
 
 // The camera model the mirror stage calibrates with: stage 1's
 // camera-intrinsics.json in this session's folder (which is new for every

@@ -38,6 +38,7 @@ std::vector<Stage> AllStages() {
       {"image-to-transducer", "ultrasound image-to-transducer calibration with the multi-wedge phantom",
        RunWedgeStage},
       {"axis-tests", "ISO 230-2 positioning tests of the bench's linear stages", RunAxisStage},
+      {"marker-shape", "marker shape calibration at the 15 locations, held out against the twin", RunMarkerStage},
   };
 }
 
