@@ -99,6 +99,12 @@ TEST(CalMarkerAnalyze, ErrorFactorsOfExamples1And2AsPublishedAndAsTheLibrary) {
       }
     }
     EXPECT_TRUE(found);
+    // The curves are not replaced without --force; with it the old ones are kept.
+    const std::string again = "analyze " + c.id + " --curves " + (dir / "curves").string();
+    EXPECT_EQ(RunMarker(again, dir).status, 2);
+    const AppResult forced = RunMarker(again + " --force", dir);
+    EXPECT_EQ(forced.status, 0) << forced.output;
+    EXPECT_THAT(forced.output, HasSubstr("(the previous file is kept as " + (dir / "curves").string() + "/error_factors.csv.bak-"));
   }
 }
 
@@ -220,7 +226,7 @@ TEST(CalMarkerSolve, RefusesAShapeThatBreaksUniqueness) {
 // manufacturing error (harmonics 1-3, peak 0.3 mm) and a shift smooth over
 // (x, z, phi) (peak 0.2 mm), ridge noise 0.01 mm (small so that the test
 // sees the systematic error; the floor eps_theta delta l is 0.0074 rad
-// against a nominal error of ~0.1 rad), 2 turns of 90 frames at the
+// against a nominal error of ~0.1 rad), 2 turns of 72 frames at the
 // paper's 15 locations; 3 held-out locations inside their span, 1 outside.
 class SimulatedRecording {
  public:
@@ -246,7 +252,7 @@ class SimulatedRecording {
     return f;
   }
 
-  LocationRecording Record(const MarkerLocation& w, std::mt19937& rng, double turns = 2, int per_turn = 90) const {
+  LocationRecording Record(const MarkerLocation& w, std::mt19937& rng, double turns = 2, int per_turn = 72) const {
     std::normal_distribution<double> noise(0, kNoise);
     const double offset = std::uniform_real_distribution<double>(-5, 5)(rng);
     LocationRecording r{w, {}};
@@ -367,14 +373,10 @@ TEST(CalMarkerCalibrate, DocumentLoadsBackCorrectsAsTheLibraryAndBeatsTheNominal
   EXPECT_THAT(s.output, HasSubstr(theta));
   EXPECT_NEAR(want.theta, 1.0, 0.02);  // the corrected shape is close to the true one
 
-  // The document is not replaced without --force; with it the old one is kept.
-  const std::string again = "calibrate --recording " + file.string() + " -o " + doc_file.string();
-  AppResult second = RunMarker(again, dir);
+  // The document is not replaced without --force (checked before the work).
+  const AppResult second = RunMarker("calibrate --recording " + file.string() + " -o " + doc_file.string(), dir);
   EXPECT_EQ(second.status, 2);
-  EXPECT_THAT(second.output, HasSubstr("--force"));
-  second = RunMarker(again + " --force", dir);
-  ASSERT_EQ(second.status, 0) << second.output;
-  EXPECT_THAT(second.output, HasSubstr("the previous document is kept as"));
+  EXPECT_THAT(second.output, HasSubstr(doc_file.string() + ": exists; pass --force"));
 }
 
 TEST(CalMarkerCalibrate, BadRecordingsAreRefusedByNameAndNothingIsWritten) {
@@ -391,7 +393,7 @@ TEST(CalMarkerCalibrate, BadRecordingsAreRefusedByNameAndNothingIsWritten) {
     EXPECT_FALSE(fs::exists(out)) << name;
   };
   RidgeRecording short_turn = good;
-  short_turn.calibration[4].samples.resize(60);  // 2/3 of a turn
+  short_turn.calibration[4].samples.resize(48);  // 2/3 of a turn
   expect_refused(short_turn, "short.json", "location 4");
   RidgeRecording missing = good;
   for (RidgeSample& s : missing.calibration[7].samples) s.l(1) = std::numeric_limits<double>::quiet_NaN();
@@ -406,6 +408,30 @@ TEST(CalMarkerCalibrate, BadRecordingsAreRefusedByNameAndNothingIsWritten) {
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.output, HasSubstr("back-and-forth: breaks constraint 3"));
   EXPECT_FALSE(fs::exists(out));
+}
+
+// --bench records on the marker bench first (a short protocol: 2 turns of
+// 60 frames, 2 held-out locations), then calibrates from the run's recording.
+TEST(CalMarkerCalibrate, RecordsOnTheBenchThenCalibrates) {
+  const fs::path dir = FreshDir("cal-marker-test", "calibrate-bench");
+  const fs::path out = dir / "marker-shape.json";
+  AppResult r = RunMarker("calibrate --bench marker-simm --run-dir " + (dir / "run").string() + " -o " + out.string(), dir);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("marker-simm"));
+  r = RunMarker("calibrate --bench marker-sim --run-dir " + (dir / "run").string() +
+                    " --turns 2 --frames-per-turn 60 --validation-locations 2 -o " + out.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("calibration location 15/15"));
+  const RidgeRecording recorded = ReadRidgeRecording(dir / "run" / "ridges.json");
+  EXPECT_EQ(recorded.calibration.size(), 15u);
+  EXPECT_EQ(recorded.validation.size(), 2u);
+  const CalibrationDocument doc = ReadDocument(out);
+  const ShapeCalibration loaded = ShapeCalibrationFromDocument(doc, out.string());
+  const ShapeCalibration lib = ShapeCalibration::Fit(Fixture("stoll2012-example2"), recorded.calibration);
+  const MarkerLocation& w = recorded.validation[0].where;
+  for (double theta = 0; theta < 2 * kPi; theta += 0.1)
+    EXPECT_LT((loaded.CorrectedShape(w).Value(theta) - lib.CorrectedShape(w).Value(theta)).norm(), 1e-12);
+  EXPECT_EQ(doc.results.at("held_out").at("inside_span").at("locations"), 2);
 }
 
 }  // namespace

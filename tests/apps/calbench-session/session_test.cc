@@ -109,6 +109,26 @@ TEST(CalbenchSession, WedgeStageCalibratesTheTwinAgainstItsTruth) {
   fs::remove_all(dir);
 }
 
+// The marker stage runs cal-marker calibrate --bench on the seeded marker
+// bench (15 locations x 3 turns, 20 held-out; a few seconds) and holds it to
+// the issue's acceptance against the twin.
+TEST(CalbenchSession, MarkerStageCalibratesTheTwinsShapeAgainstItsTruth) {
+  const fs::path dir = TempDir("marker");
+  const AppRun r = RunApp("--only marker-shape --seed 2 --out " + (dir / "session").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  const nlohmann::json j = ReadJsonFile((dir / "session/report.json").string());
+  ASSERT_EQ(j.at("stages").size(), 1u);
+  const auto& stage = j.at("stages")[0];
+  EXPECT_EQ(stage.at("name"), "marker-shape");
+  EXPECT_EQ(stage.at("ok"), true) << stage.dump();
+  ASSERT_EQ(stage.at("goals").size(), 3u);
+  EXPECT_LT(stage.at("goals")[0].at("measured").get<double>(), 0.2);
+  EXPECT_EQ(stage.at("seeds").at("bench"), "marker-sim.json");
+  EXPECT_TRUE(fs::exists(dir / "session/marker-shape/marker-shape.json"));
+  EXPECT_TRUE(fs::exists(dir / "session/marker-shape/report/index.html"));
+  fs::remove_all(dir);
+}
+
 TEST(StageResult, VerdictFollowsTheGoals) {
   StageResult r;
   EXPECT_FALSE(r.ok());  // measured nothing
@@ -183,7 +203,7 @@ TEST(WriteReport, GivesEveryStageItsVerdictGoalsAndFigures) {
 // Issue 9: --seed changed only the camera stage. The mirror and axis benches
 // are run from copies whose every seed follows it; seed 1 is the shipped bench.
 TEST(ReseedBench, EverySeedOfTheShippedBenchesFollowsTheSessionSeed) {
-  for (const char* name : {"mirror-sim.json", "sim-default.json", "wedge-sim.json"}) {
+  for (const char* name : {"mirror-sim.json", "sim-default.json", "wedge-sim.json", "marker-sim.json"}) {
     const nlohmann::json shipped = ReadJsonFile((kFixtures / "benches" / name).string());
     nlohmann::json seeds1, seeds3;
     EXPECT_EQ(ReseedBench(shipped, 1, &seeds1), shipped) << name;
