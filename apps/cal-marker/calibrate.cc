@@ -138,9 +138,10 @@ void AddHeldOut(report::HtmlReport& page, const ShapeCalibration& cal, const Rid
             Num(out.theta_rms_corrected, 4) + " rad and t " + Num(out.t_rms_corrected, 4) + " mm, " +
             Num(out.theta_rms_corrected / std::max(in.theta_rms_corrected, 1e-12), 2) + "x and " +
             Num(out.t_rms_corrected / std::max(in.t_rms_corrected, 1e-12), 2) + "x those inside. ";
-  text += "Eq. (38) is a weighted mean of the calibration locations' corrections: it cannot follow a trend "
-          "beyond them, so the interpolation error grows with the distance outside the region they span "
-          "(calibrate where the instrument will be tracked).";
+  text += "Between the calibration locations the correction is eq. (38), a weighted mean, applied to what an "
+          "affine trend over (x, z, w phi) fitted to them leaves: the trend extrapolates, the remainder does "
+          "not, so the interpolation error grows with the distance outside the region they span (calibrate "
+          "where the instrument will be tracked).";
   page.AddParagraph(text);
   report::Table table{"Per held-out location (RMS over its frames)",
                       {"x (mm)", "z (mm)", "phi (deg)", "inside", "d to nearest (mm)", "frames", "theta nominal (rad)",
