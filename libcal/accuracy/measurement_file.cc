@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "libcal/io/document_error.h"
+#include "libcal/io/text_fields.h"
 
 namespace calbench::accuracy {
 namespace {
@@ -20,23 +21,10 @@ constexpr std::uintmax_t kMaxFileBytes = 64u << 20;
 
 [[noreturn]] void Fail(const std::string& message) { throw MeasurementFileError(message); }
 
-std::string Lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = char(std::tolower((unsigned char)c));
-  return out;
-}
-
-std::string_view Trim(std::string_view s) {
-  const char* ws = " \t\r\n\"'";
-  const size_t b = s.find_first_not_of(ws);
-  if (b == std::string_view::npos) return {};
-  return s.substr(b, s.find_last_not_of(ws) - b + 1);
-}
-
 // Words separated by single spaces ("Target_Position" -> "target position").
 std::string Words(std::string_view s) {
   std::string out;
-  for (char c : Lower(Trim(s))) {
+  for (char c : AsciiLower(TrimField(s))) {
     const bool sep = c == '_' || c == '-' || c == ' ' || c == '.';
     if (sep && (out.empty() || out.back() == ' ')) continue;
     out += sep ? ' ' : c;
@@ -66,7 +54,7 @@ std::optional<bool> ParseDirection(std::string_view text) {
   static const std::set<std::string> down = {"-",    "-1",         "down",    "backward", "backwards",
                                              "back", "bwd",        "reverse", "rev",      "negative",
                                              "neg",  "decreasing", "dec",     "\u2193"};
-  const std::string t = Lower(Trim(text));
+  const std::string t = AsciiLower(TrimField(text));
   if (up.count(t)) return true;
   if (down.count(t)) return false;
   return std::nullopt;
@@ -76,7 +64,7 @@ const char* kDirectionWords = "+ or -, up or down, forward or backward, 1 or -1"
 
 // A finite number; decimal_comma accepts "1,25" for 1.25.
 std::optional<double> ParseNumber(std::string_view text, bool decimal_comma) {
-  std::string t(Trim(text));
+  std::string t(TrimField(text));
   if (decimal_comma && t.find('.') == std::string::npos && std::count(t.begin(), t.end(), ',') == 1)
     std::replace(t.begin(), t.end(), ',', '.');
   if (!t.empty() && t[0] == '+') t.erase(0, 1);
@@ -89,7 +77,7 @@ std::optional<double> ParseNumber(std::string_view text, bool decimal_comma) {
 
 // A run label: integers compare by value ("01" is run 1).
 std::string RunLabel(std::string_view text) {
-  const std::string t(Trim(text));
+  const std::string t(TrimField(text));
   long long v = 0;
   const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
   if (!t.empty() && ec == std::errc() && end == t.data() + t.size()) return std::to_string(v);
@@ -99,7 +87,7 @@ std::string RunLabel(std::string_view text) {
 const char* kUnitWords = "nm, um (µm, micron), mm, cm, m, in (inch), mil (thou)";
 
 std::string CheckedUnit(std::string_view unit, const std::string& place, const char* what) {
-  const std::string u(Trim(unit));
+  const std::string u(TrimField(unit));
   if (!MillimetresPer(u))
     Fail(place + ": unknown " + what + " unit \"" + u + "\" (known: " + kUnitWords + ")");
   return u;
@@ -142,7 +130,7 @@ void ParseUnitsStatement(std::string_view text, const std::string& place, Units&
                                                    "length"};
     static const std::set<std::string> deviation = {"deviation", "deviations", "error", "errors"};
     if (eq == std::string::npos || (!position.count(key) && !deviation.count(key)))
-      Fail(place + ": cannot read the units statement \"" + std::string(Trim(text)) +
+      Fail(place + ": cannot read the units statement \"" + std::string(TrimField(text)) +
            "\": write it as \"units: position=mm deviation=um\" (or \"units: mm\" for both)");
     const bool is_position = position.count(key) > 0;
     const std::string u = CheckedUnit(p.substr(eq + 1), place, is_position ? "position" : "deviation");
@@ -156,12 +144,12 @@ void ParseUnitsStatement(std::string_view text, const std::string& place, Units&
 // A header line "key: value" (or key=value, key,value, key;value): units
 // and axis statements are read, everything else in the header is ignored.
 void ParseHeaderLine(std::string_view line, const std::string& place, Units& units, std::string& axis) {
-  std::string_view t = Trim(line);
-  if (!t.empty() && t[0] == '#') t = Trim(t.substr(1));
+  std::string_view t = TrimField(line);
+  if (!t.empty() && t[0] == '#') t = TrimField(t.substr(1));
   const size_t colon = t.find_first_of(":=,;\t");
   if (colon == std::string_view::npos) return;
   const std::string key = Words(t.substr(0, colon));
-  const std::string_view value = Trim(t.substr(colon + 1));
+  const std::string_view value = TrimField(t.substr(colon + 1));
   if (key == "units" || key == "unit") ParseUnitsStatement(value, place, units);
   if ((key == "axis" || key == "axis name") && axis.empty()) axis = std::string(value);
 }
@@ -205,16 +193,16 @@ struct Column {
 };
 
 Column ParseColumnName(std::string_view name) {
-  std::string n(Trim(name));
+  std::string n(TrimField(name));
   std::string unit;
   if (!n.empty() && (n.back() == ')' || n.back() == ']')) {
     const size_t open = n.find_last_of(n.back() == ')' ? '(' : '[');
     if (open != std::string::npos) {
-      unit = std::string(Trim(std::string_view(n).substr(open + 1, n.size() - open - 2)));
+      unit = std::string(TrimField(std::string_view(n).substr(open + 1, n.size() - open - 2)));
       n = n.substr(0, open);
     }
   } else if (const size_t slash = n.rfind('/'); slash != std::string::npos) {
-    unit = std::string(Trim(std::string_view(n).substr(slash + 1)));
+    unit = std::string(TrimField(std::string_view(n).substr(slash + 1)));
     n = n.substr(0, slash);
   } else if (const size_t sep = n.find_last_of("_ ");
              sep != std::string::npos && MillimetresPer(n.substr(sep + 1))) {
@@ -287,7 +275,7 @@ Record ParseRow(std::string_view line, const Layout& l, const std::string& place
     const std::string& text = f[l.column[r]];
     const auto v = ParseNumber(text, decimal_comma);
     if (!v)
-      Fail(place + ": " + kRoleNames[r] + " \"" + std::string(Trim(text)) +
+      Fail(place + ": " + kRoleNames[r] + " \"" + std::string(TrimField(text)) +
            "\" is not a finite number: correct or remove the line");
     return *v;
   };
@@ -299,7 +287,7 @@ Record ParseRow(std::string_view line, const Layout& l, const std::string& place
   if (r.run.empty()) Fail(place + ": the run is empty: give each line its run number");
   const auto up = ParseDirection(f[l.column[kDirection]]);
   if (!up)
-    Fail(place + ": direction \"" + std::string(Trim(f[l.column[kDirection]])) + "\" is not one of " +
+    Fail(place + ": direction \"" + std::string(TrimField(f[l.column[kDirection]])) + "\" is not one of " +
          kDirectionWords);
   r.up = *up;
   return r;
@@ -405,9 +393,9 @@ std::optional<double> MillimetresPer(std::string_view unit) {
       {"nm", 1e-6},      {"um", 1e-3},     {"\u00b5m", 1e-3}, {"\u03bcm", 1e-3}, {"micron", 1e-3},
       {"microns", 1e-3}, {"mm", 1},        {"cm", 10},        {"m", 1000},       {"in", 25.4},
       {"inch", 25.4},    {"inches", 25.4}, {"mil", 0.0254},   {"thou", 0.0254}};
-  const std::string u(Trim(unit));
+  const std::string u(TrimField(unit));
   // Only ASCII letters are lower-cased, so "µm"/"μm" match as written.
-  auto it = mm.find(Lower(u));
+  auto it = mm.find(AsciiLower(u));
   if (it == mm.end()) return std::nullopt;
   return it->second;
 }
@@ -426,7 +414,7 @@ Iso230Measurements ParseIso230Csv(std::string_view text, const std::string& sour
     ++number;
     if (number == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
     const std::string place = source + ": line " + std::to_string(number);
-    const std::string_view t = Trim(line);
+    const std::string_view t = TrimField(line);
     if (t.empty()) continue;
     if (t[0] == '#' || !layout) {
       ParseHeaderLine(t, place, units, axis);

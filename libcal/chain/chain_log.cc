@@ -11,6 +11,7 @@
 
 #include "libcal/accuracy/measurement_file.h"  // MillimetresPer
 #include "libcal/io/document_error.h"
+#include "libcal/io/text_fields.h"
 
 namespace calbench::chain {
 namespace {
@@ -20,21 +21,8 @@ constexpr const char* kFormat = "calbench-chain-log";
 
 [[noreturn]] void Fail(const std::string& message) { throw ChainLogError(message); }
 
-std::string Lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = char(std::tolower((unsigned char)c));
-  return out;
-}
-
-std::string_view Trim(std::string_view s) {
-  const char* ws = " \t\r\n\"";
-  const size_t b = s.find_first_not_of(ws);
-  if (b == std::string_view::npos) return {};
-  return s.substr(b, s.find_last_not_of(ws) - b + 1);
-}
-
 std::optional<double> ParseNumber(std::string_view text) {
-  std::string t(Trim(text));
+  std::string t(TrimField(text));
   if (!t.empty() && t[0] == '+') t.erase(0, 1);
   double v = 0;
   const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
@@ -73,18 +61,18 @@ std::vector<double> NumberList(std::string_view text, const std::string& place, 
 }
 
 void ParseHeaderLine(std::string_view line, const std::string& place, Header& h) {
-  std::string_view t = Trim(line.substr(1));
+  std::string_view t = TrimField(line.substr(1));
   const size_t colon = t.find(':');
   if (colon == std::string_view::npos) return;  // a comment
-  const std::string key = Lower(Trim(t.substr(0, colon)));
-  const std::string_view value = Trim(t.substr(colon + 1));
+  const std::string key = AsciiLower(TrimField(t.substr(0, colon)));
+  const std::string_view value = TrimField(t.substr(colon + 1));
   if (key == "protocol") {
     h.protocol = std::string(value), h.protocol_place = place;
   } else if (key == "units") {
     std::istringstream in{std::string(value)};
     for (std::string item; in >> item;) {
       const size_t eq = item.find('=');
-      const std::string k = Lower(item.substr(0, eq == std::string::npos ? 0 : eq));
+      const std::string k = AsciiLower(item.substr(0, eq == std::string::npos ? 0 : eq));
       if (eq == std::string::npos || (k != "length" && k != "angle"))
         Fail(place + ": cannot read the units \"" + std::string(value) +
              "\": write them as \"units: length=mm angle=rad\"");
@@ -96,7 +84,7 @@ void ParseHeaderLine(std::string_view line, const std::string& place, Header& h)
       const size_t eq = item.find('=');
       if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
         Fail(place + ": cannot read the frame \"" + item + "\": write role=name, e.g. robot=ur5_base");
-      h.frames[Lower(item.substr(0, eq))] = item.substr(eq + 1);
+      h.frames[AsciiLower(item.substr(0, eq))] = item.substr(eq + 1);
     }
   } else if (key.starts_with("condition.")) {
     h.conditions[key.substr(10)] = std::string(value);
@@ -129,7 +117,7 @@ double LengthScale(const Header& h, const std::string& source, const std::string
 
 double AngleScale(const Header& h, const std::string& source, const std::string& where) {
   if (h.angle_unit.empty()) Fail(source + ": no angle unit stated: " + where + " (e.g. angle=rad)");
-  const std::string a = Lower(h.angle_unit);
+  const std::string a = AsciiLower(h.angle_unit);
   if (a == "rad" || a == "radian" || a == "radians") return 1;
   if (a == "deg" || a == "degree" || a == "degrees") return M_PI / 180;
   Fail(source + ": unknown angle unit \"" + h.angle_unit + "\" (known: rad, deg)");
@@ -145,7 +133,7 @@ RigidTransform PoseOf(const std::vector<double>& v, const Scales& s) {
 }
 
 std::optional<RigidTransform> HeaderPose(const Header& h, const std::string& key, const Scales& s) {
-  const auto it = h.numbers.find(Lower(key));
+  const auto it = h.numbers.find(AsciiLower(key));
   if (it == h.numbers.end()) return std::nullopt;
   if (it->second.first.size() != 6)
     Fail(it->second.second + ": " + key + " has " + std::to_string(it->second.first.size()) +
@@ -197,7 +185,7 @@ ChainLog Assemble(const Header& h, const std::vector<Row>& rows, const std::stri
   log.source = source;
   if (h.protocol.empty())
     Fail(source + ": no protocol stated: " + where_units + " (robot-chain, pivot, stage-steps or grid)");
-  const auto protocol = ParseChainProtocol(Lower(h.protocol));
+  const auto protocol = ParseChainProtocol(AsciiLower(h.protocol));
   if (!protocol)
     Fail(h.protocol_place + ": unknown protocol \"" + h.protocol + "\": robot-chain, pivot, stage-steps or grid");
   log.protocol = *protocol;
@@ -415,7 +403,7 @@ ChainLog ParseChainLogCsv(std::string_view text, const std::string& source) {
     ++number;
     if (number == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);
     const std::string place = source + ": line " + std::to_string(number);
-    const std::string_view t = Trim(line);
+    const std::string_view t = TrimField(line);
     if (t.empty()) continue;
     if (t[0] == '#') {
       if (columns.empty()) ParseHeaderLine(t, place, h);
@@ -423,7 +411,7 @@ ChainLog ParseChainLogCsv(std::string_view text, const std::string& source) {
     }
     const std::vector<std::string> fields = SplitCsv(t);
     if (columns.empty()) {
-      for (const std::string& f : fields) columns.push_back(Lower(Trim(f)));
+      for (const std::string& f : fields) columns.push_back(AsciiLower(TrimField(f)));
       columns_place = place;
       if (std::find(columns.begin(), columns.end(), "sample") == columns.end())
         Fail(place + ": the column names have no \"sample\" column (expected e.g. \"sample,time_s,...\")");
@@ -434,7 +422,7 @@ ChainLog ParseChainLogCsv(std::string_view text, const std::string& source) {
            " have " + std::to_string(columns.size()) + ": complete or remove the line");
     Row row{place, {}, {}};
     for (size_t i = 0; i < fields.size(); ++i) {
-      const std::string_view f = Trim(fields[i]);
+      const std::string_view f = TrimField(fields[i]);
       if (f.empty()) {
         row.empty.insert(columns[i]);
         continue;
@@ -463,7 +451,7 @@ ChainLog ParseChainLogJson(const nlohmann::json& json, const std::string& source
   }
   if (const auto fr = root.Find("frames")) {
     fr->RequireObject();
-    for (const auto& [role, name] : fr->value().items()) h.frames[Lower(role)] = fr->At(role).NonEmptyString();
+    for (const auto& [role, name] : fr->value().items()) h.frames[AsciiLower(role)] = fr->At(role).NonEmptyString();
   }
   if (const auto c = root.Find("conditions")) {
     c->RequireObject();
@@ -472,7 +460,7 @@ ChainLog ParseChainLogJson(const nlohmann::json& json, const std::string& source
   const auto numbers = [&](const JsonNode& n, const std::string& key) {
     std::vector<double> v;
     for (size_t i = 0; i < n.ArraySize(); ++i) v.push_back(n.At(i).Number());
-    h.numbers[Lower(key)] = {v, source + ": " + n.pointer()};
+    h.numbers[AsciiLower(key)] = {v, source + ": " + n.pointer()};
   };
   for (const char* key : {"T_wrist_marker", "T_camera_plate"})
     if (const auto p = root.Find(key)) numbers(*p, key);
@@ -490,11 +478,11 @@ ChainLog ParseChainLogJson(const nlohmann::json& json, const std::string& source
     for (const auto& [key, value] : s.value().items()) {
       const JsonNode n = s.At(key);
       if (value.is_null())
-        row.empty.insert(Lower(key));
+        row.empty.insert(AsciiLower(key));
       else if (value.is_boolean())
-        row.values[Lower(key)] = n.Bool() ? 1 : 0;
+        row.values[AsciiLower(key)] = n.Bool() ? 1 : 0;
       else
-        row.values[Lower(key)] = n.Number();
+        row.values[AsciiLower(key)] = n.Number();
     }
     rows.push_back(std::move(row));
   }

@@ -19,7 +19,7 @@ calbench_module(cal_io
   SOURCES document_error.cc lens_model.cc schema_validation.cc
           calibration_document.cc atomic_file.cc sha256.cc provenance.cc
           utc_time.cc fixtures.cc json_format.cc json_geometry.cc
-          camera_model_reader.cc python_literal.cc yaml_text.cc metaimage.cc
+          camera_model_reader.cc python_literal.cc yaml_text.cc metaimage.cc text_fields.cc
           ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_schema.cc
   DEPS cal_geometry nlohmann_json::nlohmann_json OpenSSL::Crypto)
 # zlib: CompressedData in MetaImage volumes (metaimage.cc).

@@ -9,6 +9,7 @@
 
 #include "libcal/io/document_error.h"
 #include "libcal/io/json_format.h"
+#include "libcal/io/text_fields.h"
 
 namespace calbench {
 namespace {
@@ -91,24 +92,12 @@ std::vector<LocationRecording> LocationsFromJson(const JsonNode& node, int n, co
 
 // --- CSV -------------------------------------------------------------------
 
-std::string_view Trim(std::string_view s) {
-  const std::size_t b = s.find_first_not_of(" \t\r\"");
-  if (b == std::string_view::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t\r\"") - b + 1);
-}
-
-std::string Lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
-
 std::vector<std::string_view> SplitCommas(std::string_view line) {
   std::vector<std::string_view> out;
   std::size_t begin = 0;
   while (true) {
     const std::size_t comma = line.find(',', begin);
-    out.push_back(Trim(line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin)));
+    out.push_back(TrimField(line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin)));
     if (comma == std::string_view::npos) return out;
     begin = comma + 1;
   }
@@ -125,7 +114,7 @@ class CsvReader {
     bool have_columns = false;
     while (std::getline(lines, line)) {
       ++number;
-      const std::string_view s = Trim(line);
+      const std::string_view s = TrimField(line);
       if (s.empty()) continue;
       if (s.front() == '#') {
         Header(s.substr(1), number);
@@ -152,8 +141,8 @@ class CsvReader {
   void Header(std::string_view s, int line) {
     const std::size_t colon = s.find(':');
     if (colon == std::string_view::npos) return;  // a plain comment
-    const std::string key = Lower(Trim(s.substr(0, colon)));
-    const std::string_view value = Trim(s.substr(colon + 1));
+    const std::string key = AsciiLower(TrimField(s.substr(0, colon)));
+    const std::string_view value = TrimField(s.substr(colon + 1));
     if (key == "shape") recording_.shape_id = std::string(value);
     if (key == "ridge_noise_mm") {
       const double v = Number(value, line, "ridge_noise_mm");
@@ -169,7 +158,7 @@ class CsvReader {
     if (names.size() < 8) Fail(line, expected + " (n >= 2 ridges), got \"" + std::string(s) + "\"");
     for (std::size_t c = 0; c < names.size(); ++c) {
       const std::string want = c < 6 ? kFixed[c] : "l" + std::to_string(c - 5);
-      if (Lower(names[c]) != want) {
+      if (AsciiLower(names[c]) != want) {
         Fail(line, expected + ": column " + std::to_string(c + 1) + " is \"" + std::string(names[c]) +
                        "\", expected \"" + want + "\"");
       }
@@ -203,7 +192,7 @@ class CsvReader {
     RidgeSample sample{Number(f[4], line, "theta_rad"), Number(f[5], line, "t_mm"), Eigen::VectorXd(n)};
     for (int i = 0; i < n; ++i) {
       const std::string_view v = f[static_cast<std::size_t>(i) + 6];
-      const std::string lower = Lower(v);
+      const std::string lower = AsciiLower(v);
       sample.l(i) = v.empty() || lower == "nan" || lower == "null"
                         ? std::numeric_limits<double>::quiet_NaN()
                         : Number(v, line, "l" + std::to_string(i + 1));

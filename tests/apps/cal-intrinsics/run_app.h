@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -44,6 +45,20 @@ inline AppResult RunProgram(const std::string& binary, const std::string& args, 
   const std::string cmd = binary + " " + args + " > " + log.string() + " 2>&1";
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, Slurp(log)};
+}
+
+// Runs binary with args (a shell command line's rest), reading its stdout
+// and stderr through a pipe (no file).
+inline AppResult RunPiped(const std::string& binary, const std::string& args) {
+  const std::string cmd = binary + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) return {};
+  AppResult r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe)) r.output += buf;
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
 }
 
 // Runs cal-intrinsics with args; its output goes through dir/log.txt.

@@ -21,6 +21,7 @@
 #include "libcal/mirror/refinement.h"
 #include "libcal/mirror/simulation.h"
 #include "tests/libcal/report/report_checks.h"
+#include "tests/apps/cal-intrinsics/run_app.h"
 
 namespace calbench {
 namespace {
@@ -30,21 +31,9 @@ namespace fs = std::filesystem;
 const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
 const fs::path kApp = fs::path(CALBENCH_BINARY_DIR) / "apps/cal-mirror/cal-mirror";
 
-struct Result {
-  int code = 0;
-  std::string output;
-};
+using Result = apptest::AppResult;
 
-Result RunApp(const std::string& args) {
-  const std::string cmd = kApp.string() + " " + args + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  Result r;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), int(buf.size()), pipe.get())) r.output += buf.data();
-  const int status = pclose(pipe.release());
-  r.code = WEXITSTATUS(status);
-  return r;
-}
+Result RunApp(const std::string& args) { return apptest::RunPiped(kApp.string(), args); }
 
 class CalMirrorApp : public ::testing::Test {
  protected:
@@ -56,7 +45,7 @@ class CalMirrorApp : public ::testing::Test {
     // Renders the bench once; its images are the good set.
     const Result r = RunApp("--bench mirror-sim -o " + (*dir_ / "bench.json").string() +
                             " --save-images " + (*dir_ / "good").string());
-    ASSERT_EQ(r.code, 0) << r.output;
+    ASSERT_EQ(r.status, 0) << r.output;
     bench_output_ = new std::string(r.output);
     BuildRig();
   }
@@ -151,7 +140,7 @@ RigidTransform CalMirrorApp::truth_, CalMirrorApp::T_transducer_board_;
 TEST_F(CalMirrorApp, CalibratesFromAnImageFolderAndRefusesToOverwrite) {
   const fs::path out = *dir_ / "images.json";
   const Result r = RunApp(ImageArgs(*dir_ / "good", out));
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("[10/10]"), std::string::npos) << r.output;
   const CalibrationDocument doc = ReadDocument(out);
   EXPECT_EQ(doc.kind, DocumentKind::kCameraToTransducer);
@@ -168,7 +157,7 @@ TEST_F(CalMirrorApp, CalibratesFromAnImageFolderAndRefusesToOverwrite) {
   EXPECT_FALSE(doc.provenance.inputs.empty());
 
   const Result again = RunApp(ImageArgs(*dir_ / "good", out));
-  EXPECT_EQ(again.code, 1);
+  EXPECT_EQ(again.status, 1);
   EXPECT_NE(again.output.find("exists"), std::string::npos) << again.output;
 }
 
@@ -193,7 +182,7 @@ TEST_F(CalMirrorApp, CameraInEveryFormatGivesTheSameResult) {
                   "transducer-sim-linear --camera " + camera.string() + " -o " + (*dir_ / out).string());
   };
   const Result reference = run(*dir_ / "camera.json", "formats-document.json");
-  ASSERT_EQ(reference.code, 0) << reference.output;
+  ASSERT_EQ(reference.status, 0) << reference.output;
   const CalibrationDocument reference_doc = ReadDocument(*dir_ / "formats-document.json");
   const RigidTransform T = reference_doc.FindTransform("T_camera_transducerboard")->transform;
   // Every frame's axes are in the document, the transducer's from its fixture.
@@ -206,7 +195,7 @@ TEST_F(CalMirrorApp, CameraInEveryFormatGivesTheSameResult) {
     std::ofstream(*dir_ / name) << text;
     EXPECT_EQ(LoadCameraModel(*dir_ / name).intrinsics(), lens.intrinsics()) << name;
     const Result r = run(*dir_ / name, "formats-" + name + ".json");
-    ASSERT_EQ(r.code, 0) << name << ":\n" << r.output;
+    ASSERT_EQ(r.status, 0) << name << ":\n" << r.output;
     const NamedTransform* t = ReadDocument(*dir_ / ("formats-" + name + ".json")).FindTransform("T_camera_transducerboard");
     ASSERT_TRUE(t);
     // The same camera, images and solver: the same numbers.
@@ -214,7 +203,7 @@ TEST_F(CalMirrorApp, CameraInEveryFormatGivesTheSameResult) {
     EXPECT_LT(CompareTransforms(t->transform, T).rotation_rad, 1e-12) << name;
   }
   const Result bad = run(*dir_ / "good" / "pose-0.png", "formats-bad.json");
-  EXPECT_EQ(bad.code, 2) << bad.output;  // an input file error, as for a bad fixture
+  EXPECT_EQ(bad.status, 2) << bad.output;  // an input file error, as for a bad fixture
   EXPECT_NE(bad.output.find((*dir_ / "good" / "pose-0.png").string() + ": <root>: is not UTF-8 text, so not a camera model"),
             std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(*dir_ / "formats-bad.json"));
@@ -225,7 +214,7 @@ TEST_F(CalMirrorApp, RefusesAnImageWithoutTheMirrorBoard) {
   WriteImage((f / "blank.png").string(), ImageU8(1288, 964, 90));
   const fs::path out = *dir_ / "no-mirror-board.json";
   const Result r = RunApp(ImageArgs(f, out));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("REFUSED blank.png: mirror board not found"), std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("nothing written"), std::string::npos);
@@ -237,7 +226,7 @@ TEST_F(CalMirrorApp, RefusesAnImageWithoutTheTransducerBoard) {
   RenderInto(f / "empty-mirror.png", GoodPose(), {.transducer_board = false});
   const fs::path out = *dir_ / "no-transducer-board.json";
   const Result r = RunApp(ImageArgs(f, out));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("REFUSED empty-mirror.png: transducer board not found"),
             std::string::npos)
       << r.output;
@@ -254,7 +243,7 @@ TEST_F(CalMirrorApp, RefusesAMirrorNearlyParallelToTheImagePlane) {
   RenderInto(f / "parallel.png", RigidTransform(R, Eigen::Vector3d(20, 0, 150)), {});
   const fs::path out = *dir_ / "parallel.json";
   const Result r = RunApp(ImageArgs(f, out));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("REFUSED parallel.png: mirror nearly parallel"), std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(out));
@@ -263,7 +252,7 @@ TEST_F(CalMirrorApp, RefusesAMirrorNearlyParallelToTheImagePlane) {
 TEST_F(CalMirrorApp, RefusesTooFewImages) {
   const fs::path out = *dir_ / "few.json";
   const Result r = RunApp(ImageArgs(Folder("few", 2), out));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("need at least 3 usable images, got 2"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
 }
@@ -280,7 +269,7 @@ TEST_F(CalMirrorApp, RefusesATransducerLabellingThePriorCannotResolve) {
   std::ofstream(fixture) << j.dump(2);
   const fs::path out = *dir_ / "turned.json";
   const Result r = RunApp(ImageArgs(Folder("turned", 3), out, fixture.string()));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("labelling prior"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
 }
@@ -294,14 +283,14 @@ TEST_F(CalMirrorApp, SavesImagesUnderTheirOwnNames) {
   const fs::path f = Folder("save", 3);
   const fs::path saved = *dir_ / "saved";
   const Result r = RunApp(ImageArgs(f, *dir_ / "save.json") + " --save-images " + saved.string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   for (int i = 0; i < 3; ++i) {
     const std::string name = "pose-" + std::to_string(i) + ".png";
     EXPECT_TRUE(fs::exists(saved / name)) << name;
     EXPECT_FALSE(fs::exists(saved / (name + ".png"))) << name;
   }
   const Result over = RunApp(ImageArgs(f, *dir_ / "save-over.json") + " --save-images " + f.string());
-  EXPECT_EQ(over.code, 2) << over.output;
+  EXPECT_EQ(over.status, 2) << over.output;
   EXPECT_NE(over.output.find("would overwrite the input"), std::string::npos) << over.output;
   EXPECT_FALSE(fs::exists(*dir_ / "save-over.json"));
 }
@@ -317,7 +306,7 @@ TEST_F(CalMirrorApp, MinTiltOverridesTheNearlyParallelRefusal) {
   R << x, z.cross(x), z;
   RenderInto(f / "flat.png", RigidTransform(R, Eigen::Vector3d(20, 0, 150)), {});
   const Result strict = RunApp(ImageArgs(f, *dir_ / "strict.json"));
-  EXPECT_EQ(strict.code, 1) << strict.output;
+  EXPECT_EQ(strict.status, 1) << strict.output;
   EXPECT_NE(strict.output.find("REFUSED flat.png: mirror nearly parallel to the image plane (total "
                                "tilt: normal "),
             std::string::npos)
@@ -328,7 +317,7 @@ TEST_F(CalMirrorApp, MinTiltOverridesTheNearlyParallelRefusal) {
   const Result relaxed = RunApp(ImageArgs(f, *dir_ / "relaxed.json") + " --min-tilt 2 --skip-bad");
   EXPECT_EQ(relaxed.output.find("nearly parallel"), std::string::npos) << relaxed.output;
   const Result range = RunApp(ImageArgs(f, *dir_ / "x.json") + " --min-tilt 60");
-  EXPECT_NE(range.code, 0);
+  EXPECT_NE(range.status, 0);
   EXPECT_NE(range.output.find("--min-tilt"), std::string::npos) << range.output;
 }
 
@@ -343,7 +332,7 @@ TEST_F(CalMirrorApp, BoardPriorFromTheCommandLineResolvesTheLabelling) {
   std::ofstream(fixture) << j.dump(2);
   const fs::path f = Folder("board-prior", 3);
   const Result none = RunApp(ImageArgs(f, *dir_ / "no-prior-out.json", fixture.string()));
-  EXPECT_EQ(none.code, 1) << none.output;
+  EXPECT_EQ(none.status, 1) << none.output;
   EXPECT_NE(none.output.find("no labelling prior"), std::string::npos) << none.output;
   // The true board x axis in the camera frame, rounded as a user would.
   const Eigen::Vector3d x = truth_.rotation().col(0);
@@ -351,7 +340,7 @@ TEST_F(CalMirrorApp, BoardPriorFromTheCommandLineResolvesTheLabelling) {
   std::snprintf(arg, sizeof arg, "%.1f,%.1f,%.1f", x.x(), x.y(), x.z());
   const fs::path out = *dir_ / "board-prior.json";
   const Result r = RunApp(ImageArgs(f, out, fixture.string()) + " --board-prior " + arg);
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   const CalibrationDocument doc = ReadDocument(out);
   EXPECT_EQ(doc.results.at("labelling_prior").at("source"), "--board-prior");
   EXPECT_LT(CompareTransforms(doc.FindTransform("T_camera_transducerboard")->transform, truth_)
@@ -359,7 +348,7 @@ TEST_F(CalMirrorApp, BoardPriorFromTheCommandLineResolvesTheLabelling) {
             0.2);
   const Result bad = RunApp(ImageArgs(f, *dir_ / "bad-prior.json", fixture.string()) +
                             " --board-prior 1,0");
-  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_EQ(bad.status, 2) << bad.output;
   EXPECT_NE(bad.output.find("--board-prior 1,0: expected"), std::string::npos) << bad.output;
 }
 
@@ -385,13 +374,13 @@ TEST_F(CalMirrorApp, RefusesOddImagesByNameAndSkipsThem) {
   std::ofstream(f / "garbage.png") << "this is not a PNG file";
   const fs::path out = *dir_ / "odd.json";
   const Result r = RunApp(ImageArgs(f, out));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("REFUSED tiny.png:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("REFUSED garbage.png:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("[5/5]"), std::string::npos) << r.output;  // the run went on
   EXPECT_FALSE(fs::exists(out));
   const Result skip = RunApp(ImageArgs(f, out) + " --skip-bad");
-  ASSERT_EQ(skip.code, 0) << skip.output;
+  ASSERT_EQ(skip.status, 0) << skip.output;
   const CalibrationDocument doc = ReadDocument(out);
   for (const auto& input : doc.provenance.inputs) {
     EXPECT_EQ(input.path.find("garbage"), std::string::npos) << input.path;
@@ -409,14 +398,14 @@ TEST_F(CalMirrorApp, NamesTheFileAndMemberOfABadBenchValue) {
   const fs::path bench = *dir_ / "bad-bench.json";
   std::ofstream(bench) << j.dump(2);
   const Result r = RunApp("--bench " + bench.string() + " -o " + (*dir_ / "bad-bench-out.json").string());
-  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find(bench.string() + ": /mirror_layout/reflective_region/2: expected a number"),
             std::string::npos)
       << r.output;
   j["mirror_layout"]["reflective_region"][2] = 70;
   std::ofstream(bench) << j.dump(2);
   const Result count = RunApp("--bench " + bench.string() + " -o " + (*dir_ / "bad-bench-out.json").string());
-  EXPECT_EQ(count.code, 2) << count.output;
+  EXPECT_EQ(count.status, 2) << count.output;
   EXPECT_NE(count.output.find(bench.string() + ": /mirror_poses/count: expected an integer"),
             std::string::npos)
       << count.output;
@@ -461,7 +450,7 @@ void ExpectReport(const fs::path& report, const fs::path& images) {
                              " --mirror mirror-back-silvered-2mm --transducer transducer-sim-linear "
                              "--camera " + (report.parent_path() / "camera.json").string() + " -o " +
                              again.string() + " --report " + report.string());
-  EXPECT_EQ(busy.code, 2) << busy.output;
+  EXPECT_EQ(busy.status, 2) << busy.output;
   EXPECT_NE(busy.output.find(report.string()), std::string::npos) << busy.output;
   EXPECT_EQ(busy.output.find("[1/4]"), std::string::npos) << busy.output;  // refused before the work
   EXPECT_FALSE(fs::exists(again));
@@ -481,12 +470,12 @@ TEST_F(CalMirrorApp, ErrorBudgetNamesEverySourceAndTheCameraAddsItsTerm) {
   const fs::path images = Folder("budget", 4);
   const fs::path plain_out = *dir_ / "budget-plain.json", cov_out = *dir_ / "budget-cov.json";
   const Result plain = RunApp(ImageArgs(images, plain_out));
-  ASSERT_EQ(plain.code, 0) << plain.output;
+  ASSERT_EQ(plain.status, 0) << plain.output;
   const Result r = RunApp("--images " + images.string() +
                           " --mirror mirror-back-silvered-2mm --transducer transducer-sim-linear "
                           "--camera " + (*dir_ / "camera-cov.json").string() + " -o " + cov_out.string() +
                           " --report " + (*dir_ / "report").string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   ExpectReport(*dir_ / "report", images);
   EXPECT_NE(r.output.find("its intrinsics covariance enters the error budget"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("error budget at the probe point"), std::string::npos) << r.output;
@@ -534,7 +523,7 @@ TEST_F(CalMirrorApp, BenchHonoursTheGivenCamera) {
   const fs::path out = *dir_ / "bench-camera.json";
   const Result r = RunApp("--bench " + bench.string() + " --camera " + camera.string() + " -o " +
                           out.string() + " --min-images 4");
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("solved with the bench's true camera"), std::string::npos) << r.output;
   const CalibrationDocument doc = ReadDocument(out);
   EXPECT_DOUBLE_EQ(doc.cameras.at(0).intrinsics.at(0), NeedlePaperCamera().fx() + 5.0);
@@ -554,7 +543,7 @@ TEST_F(CalMirrorApp, BenchHonoursTheGivenCamera) {
   WriteCameraDocument(*dir_ / "camera-vga.json", 0, std::nullopt, {640, 480});
   const Result vga = RunApp("--bench " + bench.string() + " --camera " +
                             (*dir_ / "camera-vga.json").string() + " -o " + (*dir_ / "vga.json").string());
-  EXPECT_EQ(vga.code, 2) << vga.output;
+  EXPECT_EQ(vga.status, 2) << vga.output;
   EXPECT_NE(vga.output.find("is a 640x480 camera; bench mirror-sim renders 1288x964"), std::string::npos)
       << vga.output;
   EXPECT_FALSE(fs::exists(*dir_ / "vga.json"));

@@ -22,6 +22,7 @@
 #include "libcal/ultrasound/wedge_solver.h"
 #include "rigs/protocol/wedge_protocol.h"
 #include "tests/libcal/report/report_checks.h"
+#include "tests/apps/cal-intrinsics/run_app.h"
 
 namespace calbench {
 namespace {
@@ -34,20 +35,9 @@ using ::testing::HasSubstr;
 const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
 const fs::path kApp = fs::path(CALBENCH_BINARY_DIR) / "apps/cal-wedge/cal-wedge";
 
-struct Result {
-  int code = 0;
-  std::string output;
-};
+using Result = apptest::AppResult;
 
-Result RunApp(const std::string& args) {
-  const std::string cmd = kApp.string() + " " + args + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  Result r;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), int(buf.size()), pipe.get())) r.output += buf.data();
-  r.code = WEXITSTATUS(pclose(pipe.release()));
-  return r;
-}
+Result RunApp(const std::string& args) { return apptest::RunPiped(kApp.string(), args); }
 
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
@@ -85,7 +75,7 @@ class CalWedgeApp : public ::testing::Test {
     bench_ = new json(ReadJsonFile((kFixtures / "benches/wedge-sim.json").string()));
     const Result r = RunApp("--bench wedge-sim --positions 4 --run-dir " + Path("good-run") + " -o " +
                             Path("good.json") + " --report " + Path("report"));
-    ASSERT_EQ(r.code, 0) << r.output;
+    ASSERT_EQ(r.status, 0) << r.output;
     good_output_ = new std::string(r.output);
   }
   static void TearDownTestSuite() {
@@ -159,11 +149,11 @@ TEST_F(CalWedgeApp, AWrongSpeedOfSoundIsDetectedAndCorrectedOnRequest) {
   const std::string bench = Bench("slow", {{"wedge", {{"medium", {{"speed_of_sound", 1480}}}}}});
   const Result warned = RunApp("--bench " + bench + " --positions 4 --run-dir " + Path("slow-run") + " -o " +
                                Path("slow-nominal.json"));
-  ASSERT_EQ(warned.code, 0) << warned.output;
+  ASSERT_EQ(warned.status, 0) << warned.output;
   EXPECT_THAT(warned.output, AllOf(HasSubstr("warning: the residuals disagree"),
                                    HasSubstr("--estimate-speed-of-sound")));
   const Result fixed = RunApp("--run " + Path("slow-run") + " --estimate-speed-of-sound -o " + Path("slow.json"));
-  ASSERT_EQ(fixed.code, 0) << fixed.output;
+  ASSERT_EQ(fixed.status, 0) << fixed.output;
   const CalibrationDocument doc = ReadDocument(Path("slow.json"));
   const json& c = doc.results.at("speed_of_sound");
   EXPECT_TRUE(c.at("estimated"));
@@ -195,7 +185,7 @@ TEST_F(CalWedgeApp, APhantomWithParallelFacesIsRefusedByTheSolver) {
   WriteText(*dir_ / "parallel-5.json", p.dump(2));
   const Result r = RunApp("--bench wedge-sim --positions 3 --phantom " + Path("parallel-5.json") +
                           " --run-dir " + Path("parallel-run") + " -o " + Path("parallel.json"));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("differential solve refused"), HasSubstr("nothing written")));
   EXPECT_FALSE(fs::exists(Path("parallel.json")));
 }
@@ -204,12 +194,12 @@ TEST_F(CalWedgeApp, AFrameWithAMissingFaceIsRefusedByNameOrSkipped) {
   const fs::path run = CopyOfGoodRun("blank-run");
   WriteImage((run / "frames/frame-002.png").string(), ImageU8(640, 480, 10));
   const Result r = RunApp("--run " + run.string() + " -o " + Path("blank.json"));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("frame-002"), HasSubstr("REFUSED"), HasSubstr("nothing written"),
                               HasSubstr("move the probe over the phantom")));
   EXPECT_FALSE(fs::exists(Path("blank.json")));
   const Result skipped = RunApp("--run " + run.string() + " --skip-bad -o " + Path("blank.json"));
-  EXPECT_EQ(skipped.code, 0) << skipped.output;
+  EXPECT_EQ(skipped.status, 0) << skipped.output;
   const CalibrationDocument doc = ReadDocument(Path("blank.json"));
   EXPECT_EQ(doc.results.at("frames").size(), 3u);
 }
@@ -220,7 +210,7 @@ TEST_F(CalWedgeApp, AFrameWithoutPosesIsANamedError) {
   m["frames"][1].erase("tracker");
   WriteText(run / "manifest.json", m.dump(2));
   const Result r = RunApp("--run " + run.string() + " -o " + Path("nopose.json"));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("frame frame-001"), HasSubstr("no tracked pose"), HasSubstr("nothing written")));
   EXPECT_FALSE(fs::exists(Path("nopose.json")));
 }
@@ -229,7 +219,7 @@ TEST_F(CalWedgeApp, AnUnreadableFrameIsANamedError) {
   const fs::path run = CopyOfGoodRun("corrupt-run");
   WriteText(run / "frames/frame-003.png", "not a png");
   const Result r = RunApp("--run " + run.string() + " -o " + Path("corrupt.json"));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("frame frame-003"), HasSubstr("image cannot be read")));
   EXPECT_FALSE(fs::exists(Path("corrupt.json")));
 }
@@ -239,7 +229,7 @@ TEST_F(CalWedgeApp, AStageThatStopsAnsweringEndsTheRunWithNothingWritten) {
       Bench("estop", {{"devices", {{"probe_stage", {{"sim", {{"estop_after_steps", 40000}}}}}}}});
   const Result r = RunApp("--bench " + bench + " --positions 4 --run-dir " + Path("estop-run") + " -o " +
                           Path("estop.json"));
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("acquisition failed"), HasSubstr("probe_stage"), HasSubstr("--resume"),
                               HasSubstr("nothing written")));
   EXPECT_FALSE(fs::exists(Path("estop.json")));
@@ -247,7 +237,7 @@ TEST_F(CalWedgeApp, AStageThatStopsAnsweringEndsTheRunWithNothingWritten) {
       "mute", {{"wedge", {{"tracker", {{"sim", {{"stop_answering_after", 4}}}}}}}});
   const Result t = RunApp("--bench " + tracker + " --positions 4 --run-dir " + Path("mute-run") + " -o " +
                           Path("mute.json"));
-  EXPECT_EQ(t.code, 1) << t.output;
+  EXPECT_EQ(t.status, 1) << t.output;
   EXPECT_THAT(t.output, AllOf(HasSubstr("optical_tracker"), HasSubstr("nothing written")));
   EXPECT_FALSE(fs::exists(Path("mute.json")));
 }
@@ -259,23 +249,23 @@ TEST_F(CalWedgeApp, AStageThatStopsAnsweringEndsTheRunWithNothingWritten) {
 TEST_F(CalWedgeApp, AStoppedRunResumesToTheUninterruptedResult) {
   const std::string mute = Bench("mute2", {{"wedge", {{"tracker", {{"sim", {{"stop_answering_after", 4}}}}}}}});
   ASSERT_EQ(RunApp("--bench " + mute + " --positions 4 --run-dir " + Path("resume-run") + " -o " +
-                   Path("resumed.json")).code, 1);
+                   Path("resumed.json")).status, 1);
   // The same bench file (its hash is unchanged, so the resume is allowed):
   // a new process has a fresh tracker, which answers its first four
   // requests, the two frames left.
   const Result r = RunApp("--bench " + mute + " --resume --run-dir " + Path("resume-run") + " -o " +
                           Path("resumed.json"));
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   const UltrasoundCalibration resumed = CalibrationOf(ReadDocument(Path("resumed.json")));
   const UltrasoundCalibration good = CalibrationOf(ReadDocument(Path("good.json")));
   EXPECT_LT(ReconstructionErrorRms(resumed, good, 640, 480), 1e-9);
   EXPECT_EQ(RunApp("--bench wedge-sim --resume --positions 4 --run-dir " + Path("resume-run") + " -o " +
-                   Path("x.json")).code, 2);
+                   Path("x.json")).status, 2);
 }
 
 TEST_F(CalWedgeApp, AnExistingDocumentIsKeptUnlessForced) {
   const Result r = RunApp("--run " + Path("good-run") + " -o " + Path("good.json"));
-  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("--force"));
 }
 

@@ -20,6 +20,7 @@
 #include "libcal/io/provenance.h"
 #include "libcal/needle/needle_pose.h"
 #include "libcal/report/figures.h"
+#include "tests/apps/cal-intrinsics/run_app.h"
 
 namespace calbench {
 namespace {
@@ -28,20 +29,9 @@ namespace fs = std::filesystem;
 
 const fs::path kApp = fs::path(CALBENCH_BINARY_DIR) / "apps/track-needle/track-needle";
 
-struct Result {
-  int code = 0;
-  std::string output;
-};
+using Result = apptest::AppResult;
 
-Result RunApp(const std::string& args) {
-  const std::string cmd = kApp.string() + " " + args + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  Result r;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), int(buf.size()), pipe.get())) r.output += buf.data();
-  r.code = WEXITSTATUS(pclose(pipe.release()));
-  return r;
-}
+Result RunApp(const std::string& args) { return apptest::RunPiped(kApp.string(), args); }
 
 // The first record of a JSON-lines log.
 nlohmann::json FirstLogRecord(const fs::path& log) {
@@ -162,7 +152,7 @@ TEST_F(TrackNeedleApp, PointsGiveTheTrueLineInEveryFrame) {
   const fs::path log = *dir_ / "points.jsonl";
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "points.csv").string() + " --tip-to-first-edge 20 --log " +
                           log.string() + " --force");
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("libcalbench_tracker.so"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("meets the ultrasound image at"), std::string::npos) << r.output;
   const nlohmann::json j = FirstLogRecord(log);
@@ -186,7 +176,7 @@ TEST_F(TrackNeedleApp, RefinementLogsTheCovariance) {
   const fs::path log = *dir_ / "refined.jsonl";
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "points.csv").string() + " --refine --log " +
                           log.string() + " --force");
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   const nlohmann::json j = FirstLogRecord(log);
   EXPECT_TRUE(j.value("refined", false)) << j.dump();
   EXPECT_LT((Vec3(j["camera"]["point"]) - MakeTruth().P1).norm(), 1e-5) << j.dump();
@@ -198,7 +188,7 @@ TEST_F(TrackNeedleApp, CsvLogHasOneRowPerFrame) {
   const fs::path log = *dir_ / "points.csv.log.csv";
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "points.csv").string() + " --log " + log.string() +
                           " --force");
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   std::ifstream in(log);
   std::string header, row, extra;
   ASSERT_TRUE(std::getline(in, header));
@@ -211,32 +201,32 @@ TEST_F(TrackNeedleApp, CsvLogHasOneRowPerFrame) {
 TEST_F(TrackNeedleApp, MissingOrMismatchedCalibrationIsRefusedWithTheReason) {
   const std::string points = " --points " + (*dir_ / "points.csv").string();
   Result r = RunApp(Calibration("absent.json") + points);
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("calibration refused"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("absent.json"), std::string::npos) << r.output;
 
   r = RunApp(Calibration("camera.json", "i2t.json") + points);  // wrong kind
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("image-to-transducer document; give the camera-to-transducer"), std::string::npos)
       << r.output;
 
   r = RunApp(Calibration("other-camera.json") + points);  // the c2t was made with another camera
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("wrong camera"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("other intrinsics"), std::string::npos) << r.output;
 
   r = RunApp(Calibration("small-camera.json") + points);  // 640x480 intrinsics vs 1288x964 c2t
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("1288x964 camera"), std::string::npos) << r.output;
 
   r = RunApp("--camera " + (*dir_ / "camera.json").string() + points);
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("no camera-to-transducer calibration given"), std::string::npos) << r.output;
 
   // An image of the wrong size.
   WriteImage((*dir_ / "small.png").string(), ImageU8(640, 480, 100));
   r = RunApp(Calibration() + " " + (*dir_ / "small.png").string());
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("small.png: is 640x480 but the camera is calibrated at 1288x964"), std::string::npos)
       << r.output;
 }
@@ -246,7 +236,7 @@ TEST_F(TrackNeedleApp, DegeneratePointsAreReportedPerFrame) {
   csv << "a,600,500\na,700,500\n";
   csv.close();
   const Result r = RunApp(Calibration() + " --points " + (*dir_ / "two.csv").string());
-  EXPECT_EQ(r.code, 3) << r.output;  // no frame with a needle
+  EXPECT_EQ(r.status, 3) << r.output;  // no frame with a needle
   EXPECT_NE(r.output.find("too-few-points"), std::string::npos) << r.output;
 }
 
@@ -256,7 +246,7 @@ TEST_F(TrackNeedleApp, DegeneratePointsAreReportedPerFrame) {
 TEST_F(TrackNeedleApp, DeviceFramesAreCheckedAndTracked) {
   WriteImage((*dir_ / "small00.png").string(), ImageU8(640, 480, 90));
   Result r = RunApp(Calibration() + " --backend image_sequence --device " + (*dir_ / "small%02d.png").string());
-  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("is 640x480 but the camera is calibrated at 1288x964"), std::string::npos) << r.output;
 
   ImageU8 plain(1288, 964, 0);
@@ -265,7 +255,7 @@ TEST_F(TrackNeedleApp, DeviceFramesAreCheckedAndTracked) {
   WriteImage((*dir_ / "plain00.png").string(), plain);
   WriteImage((*dir_ / "plain01.png").string(), plain);
   r = RunApp(Calibration() + " --backend image_sequence --frames 2 --device " + (*dir_ / "plain%02d.png").string());
-  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_EQ(r.status, 3) << r.output;
   EXPECT_NE(r.output.find("0 of 2 frame(s) with a needle"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("no needle"), std::string::npos) << r.output;
 }
@@ -274,11 +264,11 @@ TEST_F(TrackNeedleApp, DeviceFramesAreCheckedAndTracked) {
 // transducer calibration needed), and the study runs through that lens.
 TEST_F(TrackNeedleApp, SensitivityUsesTheGivenCamera) {
   Result r = RunApp("--sensitivity --trials 5 --camera " + (*dir_ / "camera.json").string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("camera LENSMODEL_OPENCV5"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("calibration-beta,50,"), std::string::npos) << r.output;
   r = RunApp("--sensitivity --trials 5 --camera " + (*dir_ / "absent.json").string());
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("absent.json"), std::string::npos) << r.output;
 }
 
@@ -309,7 +299,7 @@ TEST_F(TrackNeedleApp, SimulatedFrameIsTrackedAndDrawn) {
        << towards_tip.y();
   const Result r = RunApp(Calibration() + " --simulate 1 --seed 1" + args.str() + " --log " +
                           log.string() + " --report " + report.string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   const nlohmann::json j = FirstLogRecord(log);
   const std::string line = j.dump();
   ASSERT_TRUE(j.value("found", false)) << line;
@@ -328,7 +318,7 @@ TEST_F(TrackNeedleApp, SimulatedFrameIsTrackedAndDrawn) {
 TEST_F(TrackNeedleApp, SensitivityWritesTheCurvesAndTheirPlots) {
   const fs::path out = *dir_ / "sensitivity";
   const Result r = RunApp("--sensitivity --trials 40 --seed 3 --out " + out.string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(r.status, 0) << r.output;
   std::ifstream in(out / "sensitivity.csv");
   std::string line;
   std::map<std::string, int> counts;

@@ -1,6 +1,6 @@
 # One test binary per libcal/io source file.
 foreach(t document_error lens_model schema_validation calibration_document atomic_file
-          sha256 provenance utc_time fixtures json_format json_geometry camera_model_reader)
+          sha256 provenance utc_time fixtures json_format json_geometry text_fields camera_model_reader)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}_test.cc)
     calbench_test(io_${t}_test SOURCES ${t}_test.cc DEPS cal_io)
   endif()
