@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 
 #include "apps/cal-intrinsics/outputs.h"
@@ -221,6 +222,14 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
   sub->add_option("--mm-per-radian", a.fit.mm_per_radian, "w of eq. (38): mm of image distance per radian of pitch")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  sub->add_option("--interpolation", a.fit.interpolation,
+                  "between the locations: affine-trend+eq38 (default: an affine trend over (x, z, w phi) plus eq. (38) "
+                  "of its remainder) or eq38 (eq. (38) alone, as the paper writes it)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, ShapeInterpolation>{
+              {"affine-trend+eq38", ShapeInterpolation::kAffineTrendPlusInverseDistance},
+              {"eq38", ShapeInterpolation::kInverseDistance}},
+          CLI::ignore_case));
   sub->add_option("--max-order", a.fit.max_order, "highest Fourier order cross-validation may choose")
       ->capture_default_str()
       ->check(CLI::Range(1, 32));
@@ -303,8 +312,11 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
   page.AddParagraph(std::to_string(recording.calibration.size()) + " calibration locations (" +
                     std::to_string(frames) + " frames), " + std::to_string(recording.validation.size()) +
                     " held-out locations; method 1 (per-ridge Fourier correction of the shape) and method 2 (error "
-                    "curves of theta and t) fitted at each (Section IV-B), interpolated by eq. (38) with w = " +
-                    Num(cal.mm_per_radian(), 1) + " mm/rad. Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
+                    "curves of theta and t) fitted at each (Section IV-B), interpolated by " +
+                    (cal.interpolation() == ShapeInterpolation::kInverseDistance
+                         ? std::string("eq. (38)")
+                         : std::string("an affine trend over (x, z, w phi) plus eq. (38) of its remainder")) +
+                    " with w = " + Num(cal.mm_per_radian(), 1) + " mm/rad. Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
   page.AddSection("Measured shape at the calibration locations (Fig. 18)");
   AddShapeFigures(page, cal);
   report::Table orders{"Fourier order chosen by cross-validation per location, and its CV RMS",

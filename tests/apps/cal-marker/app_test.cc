@@ -379,6 +379,34 @@ TEST(CalMarkerCalibrate, DocumentLoadsBackCorrectsAsTheLibraryAndBeatsTheNominal
   EXPECT_THAT(second.output, HasSubstr(doc_file.string() + ": exists; pass --force"));
 }
 
+// --interpolation eq38: eq. (38) alone, recorded in the document, so the
+// tracker that loads it interpolates the same way (the library's fit with
+// that option, to rounding).
+TEST(CalMarkerCalibrate, EquationThirtyEightAloneIsAnOptionTheDocumentRecords) {
+  const fs::path dir = FreshDir("cal-marker-test", "calibrate-eq38");
+  const RidgeRecording rec = SimulatedRecording().Make();
+  const fs::path file = WriteRecording(dir, rec);
+  const fs::path doc_file = dir / "marker-shape.json";
+  const AppResult r =
+      RunMarker("calibrate --recording " + file.string() + " --interpolation eq38 -o " + doc_file.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const CalibrationDocument doc = ReadDocument(doc_file);
+  EXPECT_EQ(doc.results.at("interpolation"), "eq38");
+  const ShapeCalibration loaded = ShapeCalibrationFromDocument(doc, doc_file.string());
+  ShapeCalibrationOptions options;
+  options.interpolation = ShapeInterpolation::kInverseDistance;
+  const ShapeCalibration lib =
+      ShapeCalibration::Fit(Fixture("stoll2012-example2"), ReadRidgeRecording(file).calibration, options);
+  const MarkerLocation& w = rec.validation[0].where;
+  for (double theta = 0; theta < 2 * kPi; theta += 0.5) {
+    EXPECT_LT((loaded.CorrectedShape(w).Value(theta) - lib.CorrectedShape(w).Value(theta)).norm(), 1e-12);
+  }
+  const AppResult bad = RunMarker("calibrate --recording " + file.string() + " --interpolation kriging -o " +
+                                      (dir / "x.json").string(), dir);
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_THAT(bad.output, HasSubstr("--interpolation"));
+}
+
 TEST(CalMarkerCalibrate, BadRecordingsAreRefusedByNameAndNothingIsWritten) {
   const fs::path dir = FreshDir("cal-marker-test", "calibrate-bad");
   const SimulatedRecording sim;
