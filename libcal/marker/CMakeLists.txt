@@ -2,4 +2,5 @@
 # the shape model and its fixtures, the design analysis, the theta/t solve and the shape calibration.
 calbench_module(cal_marker
   SOURCES marker_shape.cc design_analysis.cc pose_solve.cc shape_calibration.cc shape_calibration_document.cc
+          pose_filter.cc
   DEPS cal_io Eigen3::Eigen)

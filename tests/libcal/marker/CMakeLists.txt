@@ -3,3 +3,4 @@ calbench_test(marker_design_analysis_test SOURCES design_analysis_test.cc DEPS c
 calbench_test(marker_pose_solve_test SOURCES pose_solve_test.cc DEPS cal_marker)
 calbench_test(marker_shape_calibration_test SOURCES shape_calibration_test.cc DEPS cal_marker)
 calbench_test(marker_shape_calibration_document_test SOURCES shape_calibration_document_test.cc DEPS cal_marker)
+calbench_test(marker_pose_filter_test SOURCES pose_filter_test.cc DEPS cal_marker)
