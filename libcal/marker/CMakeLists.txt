@@ -7,3 +7,5 @@ calbench_module(cal_marker
 # The marker tracker's shaft segmentation and ridge detection in 3-D volumes (issue 13).
 target_sources(cal_marker PRIVATE shaft_segmentation.cc ridge_detection.cc)
 target_link_libraries(cal_marker PUBLIC cal_geometry cal_ultrasound PRIVATE fmt::fmt)
+# The marker tracker: segmentation, detection, solve and the pose filter per volume (issue 13).
+target_sources(cal_marker PRIVATE marker_tracker.cc)
