@@ -77,7 +77,9 @@ MarkerTracker::MarkerTracker(MarkerShape nominal, VolumeGeometry expected, const
 
 MarkerTracker::MarkerTracker(ShapeCalibration calibration, VolumeGeometry expected,
                              const MarkerTrackerOptions& options)
-    : MarkerTracker(PoseSolver(calibration.nominal()), std::move(calibration), std::move(expected), options) {}
+    : MarkerTracker(calibration.nominal(), std::move(expected), options) {
+  calibration_ = std::move(calibration);
+}
 
 MarkerTracker::MarkerTracker(PoseSolver solver, std::optional<ShapeCalibration> calibration, VolumeGeometry expected,
                              const MarkerTrackerOptions& options)
@@ -92,7 +94,8 @@ MarkerTracker::MarkerTracker(PoseSolver solver, std::optional<ShapeCalibration> 
 PoseSolution MarkerTracker::Solve(const Eigen::VectorXd& l, const MarkerLocation& where) const {
   PoseSolution s = solver_.Solve(l);
   if (!calibration_) return s;
-  // Method 1 by fixed point: l - c(theta) = f(theta) + t.
+  // Method 1 by fixed point, l - c(theta) = f(theta) + t, with the nominal
+  // solver's global search (it picks the branch) ...
   const LocationCorrection c = calibration_->CorrectionAt(where);
   for (int k = 0; k < options_.corrected_solve_iterations; ++k) {
     Eigen::VectorXd corrected = l;
@@ -102,6 +105,30 @@ PoseSolution MarkerTracker::Solve(const Eigen::VectorXd& l, const MarkerLocation
     s = next;
     if (converged) break;
   }
+  if (s.at_jump) return s;  // the infimum is the jump's limit: no derivative to polish with
+  // ... then Newton on || (l - f*(theta))_perp ||^2 with the corrected shape
+  // f* itself, which removes the fixed point's bias (the residual times
+  // c', ~0.01 rad at 0.1 mm ridge noise); a step that does not lower the
+  // residual is halved (it would cross a jump or overshoot).
+  const MarkerShape f_star = AddShapeCorrection(shape(), c.ridges, shape().name() + " (corrected)");
+  auto squared = [&](double theta) { return OrthogonalToU(l - f_star.Value(theta)).squaredNorm(); };
+  double theta = s.theta, g = squared(theta);
+  for (int k = 0; k < 10; ++k) {
+    const Eigen::VectorXd r = OrthogonalToU(l - f_star.Value(theta));
+    const Eigen::VectorXd d1 = OrthogonalToU(f_star.Derivative(theta));
+    const Eigen::VectorXd d2 = OrthogonalToU(f_star.SecondDerivative(theta));
+    const double slope = -2 * r.dot(d1), curvature = 2 * (d1.squaredNorm() - r.dot(d2));
+    if (!(curvature > 0)) break;
+    double step = -slope / curvature, next = squared(theta + step);
+    for (int halving = 0; halving < 20 && next > g; ++halving) step /= 2, next = squared(theta + step);
+    if (!(next <= g)) break;
+    theta += step;
+    g = next;
+    if (std::abs(step) < 1e-12) break;
+  }
+  s.theta = WrapAngle(theta);
+  s.t = (l - f_star.Value(s.theta)).mean();
+  s.residual = std::sqrt(g);
   return s;
 }
 
@@ -168,21 +195,19 @@ TrackedVolume MarkerTracker::Track(const Volume& volume, double time_s, const st
   if (!seg.ok() && prediction) seg = SegmentShaft(volume, options_.segmentation, nullptr);  // moved far: search all
   if (keep_images) r.segmentation = seg;
   if (!seg.ok()) return fail(TrackStatus::kNoShaft, std::string("no shaft (") + ShaftStatusName(seg.status) + "): " + seg.reason);
-  const RigidTransform T_im_A = seg.frame.T_im_A;
-  const Eigen::Vector3d z_A = seg.frame.z_axis();
-
   std::optional<RidgePrediction> ridges;
   if (prediction) {
     const PoseVector& p = prediction->pose;
     ridges.emplace();
-    const double t = z_A.dot(p.head<3>() - T_im_A.translation());
+    const double t = seg.frame.z_axis().dot(p.head<3>() - seg.frame.origin());
     ridges->l = shape().Value(p(kPoseTheta)).array() + t;
     // Along the axis the position's and the roll's uncertainty add: dl = dt + f'(theta) dtheta.
     const double slope = shape().Derivative(p(kPoseTheta)).cwiseAbs().maxCoeff();
-    const double var = z_A.dot(prediction->innovation_covariance.topLeftCorner<3, 3>() * z_A) +
+    const Eigen::Vector3d z = seg.frame.z_axis();
+    const double var = z.dot(prediction->innovation_covariance.topLeftCorner<3, 3>() * z) +
                        slope * slope * prediction->innovation_covariance(kPoseTheta, kPoseTheta);
     ridges->sigma_mm = std::max(options_.min_ridge_sigma_mm, std::sqrt(var));
-    ridges->search_margin_mm = std::max(ridges->search_margin_mm, 3 * ridges->sigma_mm);
+    ridges->search_margin_mm = std::max(ridges->search_margin_mm + 6, 3 * ridges->sigma_mm);
   }
   RidgeDetection det = DetectRidges(volume, seg.frame, solver_, options_.detection, ridges ? &*ridges : nullptr);
   if (keep_images) r.detection = det;
@@ -198,6 +223,9 @@ TrackedVolume MarkerTracker::Track(const Volume& volume, double time_s, const st
     return fail(TrackStatus::kShapeMismatch, m.str());
   }
 
+  // The detection refines the axis on the slice: its frame A is the one l is measured in.
+  const RigidTransform T_im_A = det.frame.T_im_A;
+  const Eigen::Vector3d z_A = det.frame.z_axis();
   MarkerMeasurement m;
   m.T_im_A = T_im_A;
   m.l = det.l;

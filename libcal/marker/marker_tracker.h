@@ -12,13 +12,12 @@
 // from it; the filtered pose's frame A is rebuilt from the filtered axis.
 //
 // With a marker-shape calibration (shape_calibration.h) the solve uses the
-// corrected shape f* at the marker's location (method 1 of Section IV-B):
-// l - c(theta) = f(theta) + t, solved by fixed-point iteration with the
-// nominal solver (theta_{k+1} = solve(l - c(theta_k))), which costs a few
-// nominal solves instead of a new solver per location; it differs from the
-// exact minimiser of || (l - f*(theta))_perp || by a term of the order of
-// the residual times c' (micro-radians for ridge noise of 0.1 mm and a
-// correction of 0.3 mm; marker_tracker_test checks it).
+// corrected shape f* = f + c at the marker's location (method 1 of Section
+// IV-B): a fixed-point iteration theta_{k+1} = solve(l - c(theta_k)) with
+// the nominal solver (its global search picks the branch), then Newton on
+// || (l - f*(theta))_perp || with f* itself, which gives the exact
+// minimiser (marker_tracker_test compares it with a solver built for f*)
+// without building a new solver (0.1 s) per location.
 //
 // A volume that cannot be measured is a named per-volume result, never an
 // exception, so that a run goes on: wrong size or spacing against the
