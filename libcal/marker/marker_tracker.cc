@@ -207,7 +207,7 @@ TrackedVolume MarkerTracker::Track(const Volume& volume, double time_s, const st
     const double var = z.dot(prediction->innovation_covariance.topLeftCorner<3, 3>() * z) +
                        slope * slope * prediction->innovation_covariance(kPoseTheta, kPoseTheta);
     ridges->sigma_mm = std::max(options_.min_ridge_sigma_mm, std::sqrt(var));
-    ridges->search_margin_mm = std::max(ridges->search_margin_mm + 6, 3 * ridges->sigma_mm);
+    ridges->search_margin_mm = std::max(options_.ridge_search_margin_mm, 3 * ridges->sigma_mm);
   }
   RidgeDetection det = DetectRidges(volume, seg.frame, solver_, options_.detection, ridges ? &*ridges : nullptr);
   if (keep_images) r.detection = det;

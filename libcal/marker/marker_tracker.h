@@ -72,6 +72,11 @@ struct MarkerTrackerOptions {
   // The predicted ridges' sigma is never taken below this (the detection's
   // distance weight must not forbid a ridge a PSF width away).
   double min_ridge_sigma_mm = 0.5;
+  // How far beyond the predicted ridges the detection looks (mm along the
+  // shaft): a marker length (the paper's 10 mm), so that a jump the
+  // innovation threshold should flag is found and flagged, not coasted
+  // through as "too few ridges" until the track is lost.
+  double ridge_search_margin_mm = 10;
   // A solve residual above this means the ridges found are not the marker
   // (speckle, another instrument): the residual of the true ridges is of
   // the ridge noise (~0.1-0.2 mm) plus the manufacturing error an
