@@ -73,6 +73,8 @@ struct Options {
   std::string shape = "stoll2012-example2", calibration, probe, output, report;
   bool probe_given = false;
   double rate_hz = 0;
+  double surface_radius_mm = 1.7;
+  double min_ridge_height_mm = 0.15;
   bool force = false;
   std::uint64_t seed = 1;
 };
@@ -145,15 +147,18 @@ int RunTool(const Options& o) {
   }
   const double rate = o.rate_hz > 0 ? o.rate_hz : probe.volume_rate_hz;
 
+  MarkerTrackerOptions options;
+  options.detection.surface_radius_mm = o.surface_radius_mm;
+  options.detection.min_height_mm = o.min_ridge_height_mm;
   std::optional<MarkerTracker> tracker;
   if (!o.calibration.empty()) {
     const CalibrationDocument doc = ReadDocument(o.calibration);
-    tracker.emplace(ShapeCalibrationFromDocument(doc, o.calibration), geometry);
+    tracker.emplace(ShapeCalibrationFromDocument(doc, o.calibration), geometry, options);
     Say("marker-shape calibration " + o.calibration + ": shape " + tracker->shape().name() + " corrected at " +
         std::to_string(tracker->calibration()->corrections().size()) + " locations");
   } else {
     const fs::path file = FixtureFile(o.shape, "markers", "--shape");
-    tracker.emplace(ReadMarkerShapeFile(file.string()), geometry);
+    tracker.emplace(ReadMarkerShapeFile(file.string()), geometry, options);
     Say("marker shape " + tracker->shape().name() + " (" + file.string() + "), nominal (no calibration)");
   }
 
@@ -271,6 +276,15 @@ int main(int argc, char** argv) {
   auto* probe = app.add_option("--probe", o.probe,
                                "probe fixture id (fixtures/transducers) or file: the apex, the rate and the grid every "
                                "volume must have (default x4-volume for the apex and rate; the grid of the first volume)");
+  app.add_option("--surface-radius", o.surface_radius_mm,
+                 "radius of the sleeve's surface (mm): the axis is refined to lie this far below its echo "
+                 "(default 1.7: the paper's 3 mm tube with its plastic cover)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--min-ridge-height", o.min_ridge_height_mm,
+                 "a ridge candidate must rise this far above the sleeve's surface contour (mm; default 0.15: the "
+                 "paper's 0.5 mm tubes protrude ~0.4 mm, which the point-spread function blurs to 0.2-0.4 mm; "
+                 "speckle on a bare shaft rises 0.1-0.17 mm)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--rate", o.rate_hz, "volumes per second (default: the probe's)")->check(CLI::PositiveNumber);
   app.add_option("-o,--output", o.output, "poses to write: .jsonl (JSON lines) or .csv")->required();
   app.add_option("--report", o.report, "also write a report folder (absent or empty; replaced only with --force)");

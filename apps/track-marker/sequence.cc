@@ -63,8 +63,8 @@ RigidTransform TrajectoryPose(const Trajectory& tr, int k) {
   const double time = k / tr.rate_hz;
   Eigen::Vector3d p = tr.start_mm + time * tr.velocity_mm_s;
   if (tr.jump_at && k >= *tr.jump_at) p += tr.jump_mm;
-  if (tr.exit_at && k >= *tr.exit_at) p += tr.exit_offset_mm;
   const Eigen::Vector3d z = ShaftDirection(tr.pitch_rad, tr.yaw_rad);
+  if (tr.exit_at && k >= *tr.exit_at) p += tr.exit_advance_mm * z;
   // A frame with z along the shaft whose y points up towards the probe
   // (-depth) as far as the shaft allows, then the roll about z.
   const Eigen::Vector3d towards_probe(0, 0, -1);

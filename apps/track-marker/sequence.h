@@ -42,8 +42,8 @@ struct Trajectory {
   double roll_rate_rad_s = 1.0;
   std::optional<int> jump_at;                 // from this volume on the marker is displaced by jump_mm
   Eigen::Vector3d jump_mm{5, 0, 0};
-  std::optional<int> exit_at;                 // from this volume on the marker is out of the volume
-  Eigen::Vector3d exit_offset_mm{0, 0, 60};   // beyond the 50 mm depth
+  std::optional<int> exit_at;                 // from this volume on the marker is out of the volume:
+  double exit_advance_mm = 30;                // pushed along the shaft past the far boundary (the shaft stays in view)
 };
 
 // T_im_M of volume k. The marker frame's z is the shaft (to the tip).

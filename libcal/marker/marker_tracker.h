@@ -78,10 +78,13 @@ struct MarkerTrackerOptions {
   // through as "too few ridges" until the track is lost.
   double ridge_search_margin_mm = 10;
   // A solve residual above this means the ridges found are not the marker
-  // (speckle, another instrument): the residual of the true ridges is of
-  // the ridge noise (~0.1-0.2 mm) plus the manufacturing error an
-  // uncalibrated shape leaves (up to 0.3 mm).
-  double max_residual_mm = 0.8;
+  // (speckle on the bare shaft, another instrument): on the twin the true
+  // ridges leave 0.03-0.12 mm (ridge noise ~0.1 mm, one degree of freedom
+  // off the curve for n = 3), a marker pushed out of the volume leaves
+  // speckle triples at 0.4-0.6 mm. A marker whose manufacturing error
+  // exceeds this needs its shape calibration (the corrected shape's
+  // residual is back at the noise), or a larger value.
+  double max_residual_mm = 0.3;
   // Fixed-point iterations of the corrected solve (stops at 1e-9 rad).
   int corrected_solve_iterations = 20;
 };
