@@ -28,6 +28,7 @@ json Row(const TrackedVolume& v, const std::optional<VolumeTruthRow>& truth) {
               {"status", ToString(v.status)},
               {"filter", ToString(v.filter)},
               {"lost", v.lost()},
+              {"tentative", v.tentative},
               {"detail", v.detail},
               {"mahalanobis2", Number(v.mahalanobis2)}};
   if (v.T_im_M && v.pose) {
@@ -82,7 +83,7 @@ void AppendTransform(std::ostringstream& s, const std::optional<RigidTransform>&
 
 std::string Csv(const std::vector<TrackedVolume>& volumes, const std::vector<std::optional<VolumeTruthRow>>& truth) {
   std::ostringstream s;
-  s << "index,source,time_s,status,filter,lost,x_mm,y_mm,z_mm,phi_rad,psi_rad,theta_rad,t_mm";
+  s << "index,source,time_s,status,filter,lost,tentative,x_mm,y_mm,z_mm,phi_rad,psi_rad,theta_rad,t_mm";
   for (const char* prefix : {"", "measured_", "truth_"})
     for (const char* e : {"r00", "r01", "r02", "tx", "r10", "r11", "r12", "ty", "r20", "r21", "r22", "tz"})
       s << ',' << prefix << e;
@@ -91,7 +92,7 @@ std::string Csv(const std::vector<TrackedVolume>& volumes, const std::vector<std
     const TrackedVolume& v = volumes[k];
     const std::optional<VolumeTruthRow>& t = k < truth.size() ? truth[k] : std::nullopt;
     s << v.index << ',' << Quoted(v.source) << ',' << Cell(v.time_s) << ',' << ToString(v.status) << ','
-      << ToString(v.filter) << ',' << (v.lost() ? "true" : "false");
+      << ToString(v.filter) << ',' << (v.lost() ? "true" : "false") << ',' << (v.tentative ? "true" : "false");
     const bool posed = v.T_im_M && v.pose;
     for (int i = 0; i < 5; ++i) s << ',' << (posed ? Cell((*v.pose)(i)) : "");
     s << ',' << (posed ? Cell(v.theta) : "") << ',' << (posed ? Cell(v.t) : "");

@@ -240,6 +240,8 @@ TrackedVolume MarkerTracker::Track(const Volume& volume, double time_s, const st
   r.filter = step.status;
   r.mahalanobis2 = step.mahalanobis2;
   r.status = step.status == FilterStatus::kReinitialised ? TrackStatus::kJump : TrackStatus::kOk;
+  confirmed_ = step.status == FilterStatus::kAccepted ? confirmed_ + 1 : 0;
+  r.tentative = confirmed_ < options_.confirm_after;
   if (r.status == TrackStatus::kJump) {
     std::ostringstream d;
     d << source << ": the measurement is " << std::sqrt(step.mahalanobis2)

@@ -85,6 +85,13 @@ struct MarkerTrackerOptions {
   // exceeds this needs its shape calibration (the corrected shape's
   // residual is back at the noise), or a larger value.
   double max_residual_mm = 0.3;
+  // A track is tentative until this many measurements after its start (or
+  // re-initialisation) have passed the gate: right after a start the
+  // velocity is unknown and the gate is wide (a few mm), so a wrong ridge
+  // combination one ridge spacing off (n = 3 markers allow it) can pass
+  // once; two predictions confirmed by measurements narrow it to the
+  // measurement noise.
+  int confirm_after = 2;
   // Fixed-point iterations of the corrected solve (stops at 1e-9 rad).
   int corrected_solve_iterations = 20;
 };
@@ -125,6 +132,9 @@ struct TrackedVolume {
   FilterStatus filter = FilterStatus::kLost;
   bool lost() const { return filter == FilterStatus::kLost; }
   double mahalanobis2 = 0;  // NaN without prediction or measurement
+  // The pose belongs to a track not yet confirmed (confirm_after): use it
+  // with care (the first volumes, and those right after a jump).
+  bool tentative = false;
 
   std::optional<MarkerMeasurement> measured;
   // The filtered pose (kOk, kJump only), as T_im_M and eq. 37's parameters.
@@ -181,6 +191,7 @@ class MarkerTracker {
   MarkerTrackerOptions options_;
   PoseFilter filter_;
   int next_index_ = 0;
+  int confirmed_ = 0;  // measurements accepted since the track's start
 };
 
 // For cal-marker calibrate from volumes: the frames of one calibration

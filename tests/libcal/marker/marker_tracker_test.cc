@@ -75,6 +75,7 @@ TEST(MarkerTracker, SyntheticSequenceAgainstTheTruth) {
     const TrackedVolume r = tracker.Track(Render(shape, m, 10 + k), k * kDt, "synthetic-" + std::to_string(k));
     ASSERT_EQ(r.status, TrackStatus::kOk) << r.detail;
     EXPECT_EQ(r.filter, k == 0 ? FilterStatus::kInitialised : FilterStatus::kAccepted);
+    EXPECT_EQ(r.tentative, k < 2);  // confirmed by two accepted measurements after the start
     ASSERT_TRUE(r.T_im_M && r.measured && r.pose);
     EXPECT_LT((r.measured->T_im_M.translation() - m.Origin()).norm(), 0.5);
     EXPECT_LT(std::abs(AngleDifference(r.measured->solve.theta, m.theta)), 0.2);
@@ -106,6 +107,7 @@ TEST(MarkerTracker, InjectedJumpIsFlagged) {
     EXPECT_EQ(r.status, k == 3 ? TrackStatus::kJump : TrackStatus::kOk) << r.detail;
     EXPECT_EQ(r.filter, k == 0 ? FilterStatus::kInitialised
                                : k == 3 ? FilterStatus::kReinitialised : FilterStatus::kAccepted);
+    EXPECT_EQ(r.tentative, k < 2 || k >= 3);  // a jump starts a new, unconfirmed track
     if (k == 3) {
       EXPECT_GT(r.mahalanobis2, PoseFilterOptions{}.innovation_gate);
       EXPECT_NE(r.detail.find("v3: the measurement is"), std::string::npos) << r.detail;
