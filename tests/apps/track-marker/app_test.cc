@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "libcal/io/calibration_document.h"
+#include "libcal/marker/shape_calibration_document.h"
 #include "tests/apps/cal-intrinsics/run_app.h"
 #include "tests/libcal/report/report_checks.h"
 
@@ -235,6 +237,68 @@ TEST(TrackMarkerApp, RunFailuresAreNamed) {
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
   EXPECT_EQ(Slurp(dir / "exists.jsonl"), "keep\n");
   EXPECT_FALSE(fs::exists(dir / "p.jsonl"));
+}
+
+
+// --calibration: a marker-shape document whose corrections are zero gives
+// the nominal run's theta and t exactly (the corrected solve reduces to the
+// nominal one); one whose corrections shift every ridge by 0.2 sin(theta)
+// (plus a differential part) moves t by that shift; the run names the
+// document.
+void WriteCalibration(const fs::path& file, double amplitude) {
+  const MarkerShape nominal =
+      ReadMarkerShapeFile(std::string(CALBENCH_FIXTURES_DIR) + "/markers/stoll2012-example2.json");
+  std::vector<LocationCorrection> corrections;
+  const MarkerLocation where[5] = {{-10, 25, 0.5}, {10, 25, 0.5}, {0, 35, 0.8}, {0, 30, 1.0}, {-5, 40, 0.2}};
+  for (int m = 0; m < 5; ++m) {
+    LocationCorrection c;
+    c.where = where[m];
+    for (int i = 0; i < 3; ++i) c.ridges.push_back(RidgeCurve{{0}, {amplitude * (i - 1)}, {amplitude}});
+    c.theta_error = RidgeCurve{{0}, {}, {}};
+    c.t_error = RidgeCurve{{0}, {}, {}};
+    corrections.push_back(c);
+  }
+  Provenance p;
+  p.tool = "track_marker_app_test";
+  p.tool_version = "0";
+  p.git_hash = "unknown";
+  p.utc_time = "2026-12-15T05:00:00Z";
+  p.operator_name = "test";
+  p.host = "test";
+  WriteDocument(file, ShapeCalibrationToDocument(ShapeCalibration(nominal, corrections, 40), p));
+}
+
+TEST(TrackMarkerApp, CalibrationDocumentIsUsed) {
+  const fs::path dir = FreshDir("track-marker", "calibration");
+  WriteCalibration(dir / "zero.json", 0);
+  WriteCalibration(dir / "shifted.json", 0.2);
+  const std::string twin = "--twin --twin-volumes 4 -o ";
+  ASSERT_EQ(TrackMarker(twin + (dir / "nominal.jsonl").string(), dir).status, 0);
+  AppRun r = TrackMarker(twin + (dir / "zero.jsonl").string() + " --calibration " + (dir / "zero.json").string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("zero.json: shape stoll2012-example2 corrected at 5 locations"), std::string::npos) << r.output;
+  ASSERT_EQ(TrackMarker(twin + (dir / "shifted.jsonl").string() + " --calibration " + (dir / "shifted.json").string(), dir)
+                .status,
+            0);
+  const std::vector<json> nominal = ReadRows(dir / "nominal.jsonl"), zero = ReadRows(dir / "zero.jsonl"),
+                          shifted = ReadRows(dir / "shifted.jsonl");
+  ASSERT_EQ(nominal.size(), 4u);
+  int compared = 0;
+  for (std::size_t k = 0; k < nominal.size(); ++k) {
+    if (nominal[k]["measured"].is_null()) continue;
+    ASSERT_FALSE(zero[k]["measured"].is_null());
+    EXPECT_NEAR(zero[k]["measured"]["theta_rad"].get<double>(), nominal[k]["measured"]["theta_rad"].get<double>(), 1e-9);
+    EXPECT_NEAR(zero[k]["measured"]["t_mm"].get<double>(), nominal[k]["measured"]["t_mm"].get<double>(), 1e-9);
+    if (!shifted[k]["measured"].is_null()) {
+      // l - c(theta) = f(theta) + t: the corrections' common part 0.2 sin(theta) moves t by -0.2 sin(theta)
+      // (plus mean(f') times the small change of theta).
+      const double theta = shifted[k]["measured"]["theta_rad"].get<double>();
+      const double dt = shifted[k]["measured"]["t_mm"].get<double>() - nominal[k]["measured"]["t_mm"].get<double>();
+      EXPECT_NEAR(dt, -0.2 * std::sin(theta), 0.05) << k;
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 2);
 }
 
 }  // namespace
