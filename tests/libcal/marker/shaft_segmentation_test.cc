@@ -13,11 +13,8 @@ namespace calbench {
 namespace {
 
 using testing::MakeShaftVolume;
+using testing::AngleDeg;
 using testing::SyntheticShaft;
-
-double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180 / std::numbers::pi;
-}
 
 // Synthetic volumes (exact truth, cheap): the behaviour of each rule.
 
@@ -93,6 +90,12 @@ TEST(ShaftSegmentation, BlobAndScatteredSpeckleAreNoShaft) {
   const ShaftSegmentation seg = SegmentShaft(volume, {});
   EXPECT_EQ(seg.status, ShaftStatus::kNoShaft) << seg.reason;
   EXPECT_FALSE(seg.reason.empty());
+  // Everything bright (a threshold far too low): every cell is isotropic,
+  // and the subsample bounds the work.
+  std::fill(volume.data.begin(), volume.data.end(), 200.f);
+  const ShaftSegmentation all = SegmentShaft(volume, {});
+  EXPECT_EQ(all.status, ShaftStatus::kNoShaft) << all.reason;
+  EXPECT_EQ(all.sampled_points, ShaftSegmentationOptions{}.max_points);
 }
 
 TEST(ShaftSegmentation, InvalidVolumeIsNamed) {
