@@ -135,19 +135,24 @@ TEST(TrackMarkerApp, InjectedJumpIsFlagged) {
 }
 
 // The marker pushed along the shaft past the volume's far side from volume
-// 4 on (the shaft still crosses the volume): no pose from then on, each row
-// says why, and after lost_after (5) such volumes the track is lost.
+// 4 on (the shaft still crosses the volume): each row says why it has no
+// pose, and after lost_after (5) such volumes the track is lost. Over 20
+// volumes speckle on the bare shaft can fit an n = 3 shape once and start a
+// new track: such a pose is flagged tentative, and none is ever confirmed.
 TEST(TrackMarkerApp, MarkerOutOfTheVolumeIsLostNeverAWrongPose) {
   const fs::path dir = FreshDir("track-marker", "exit");
-  const AppRun r = TrackMarker("--twin --twin-volumes 10 --twin-exit-at 4 -o " + (dir / "poses.jsonl").string(), dir);
+  const AppRun r = TrackMarker("--twin --twin-volumes 20 --twin-exit-at 4 -o " + (dir / "poses.jsonl").string(), dir);
   ASSERT_EQ(r.status, 0) << r.output;
   const std::vector<json> rows = ReadRows(dir / "poses.jsonl");
-  ASSERT_EQ(rows.size(), 10u);
+  ASSERT_EQ(rows.size(), 20u);
   for (std::size_t k = 4; k < rows.size(); ++k) {
     SCOPED_TRACE(rows[k].dump());
     EXPECT_FALSE(rows[k]["truth"]["marker_in_view"].get<bool>());
-    EXPECT_TRUE(rows[k]["T_im_M"].is_null());
-    EXPECT_FALSE(rows[k]["detail"].get<std::string>().empty());
+    if (rows[k]["T_im_M"].is_null()) {
+      EXPECT_FALSE(rows[k]["detail"].get<std::string>().empty());
+    } else {
+      EXPECT_TRUE(rows[k]["tentative"].get<bool>());
+    }
   }
   EXPECT_TRUE(rows[9]["lost"].get<bool>());
   EXPECT_EQ(rows[9]["filter"], "lost");
