@@ -12,8 +12,10 @@
 //   z_A = (cos phi cos psi, cos phi sin psi, sin phi)   (image frame: x
 //   lateral, y elevation, z depth),
 //
-// i.e. phi is the shaft's pitch towards depth (the phi of the marker-shape
-// calibration, shape_calibration.h) and psi its yaw about the depth axis.
+// i.e. phi is the shaft's pitch towards depth and psi its yaw about the
+// depth axis. (The marker-shape calibration's phi, atan2(d_z, d_y), is
+// the same angle for a shaft in the y-z plane; MarkerTracker's
+// ShaftLocation computes it.)
 // These two, rather than three Euler angles of T_im_M, because the
 // measurement gives them directly and independently: the shaft segmentation
 // gives the axis (phi, psi), the marker solve gives the roll theta relative
