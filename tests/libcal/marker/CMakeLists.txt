@@ -5,5 +5,7 @@ calbench_test(marker_shape_calibration_test SOURCES shape_calibration_test.cc DE
 calbench_test(marker_shape_calibration_document_test SOURCES shape_calibration_document_test.cc DEPS cal_marker rigs_marker)
 calbench_test(marker_ridge_recording_test SOURCES ridge_recording_test.cc DEPS cal_marker)
 calbench_test(marker_shape_calibration_bench_test SOURCES shape_calibration_bench_test.cc DEPS cal_marker rigs_protocol_marker)
+calbench_test(marker_pose_filter_test SOURCES pose_filter_test.cc DEPS cal_marker)
+calbench_test(marker_tracker_test SOURCES marker_tracker_test.cc DEPS cal_marker)
 calbench_test(marker_shaft_segmentation_test SOURCES shaft_segmentation_test.cc DEPS cal_marker rigs_ultrasound)
 calbench_test(marker_ridge_detection_test SOURCES ridge_detection_test.cc DEPS cal_marker rigs_ultrasound)
