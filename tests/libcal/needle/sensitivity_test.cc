@@ -6,7 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
+#include <random>
+
+#include "libcal/needle/needle_pose.h"
 
 namespace calbench {
 namespace {
@@ -80,15 +84,30 @@ TEST_F(SensitivityStudy, BetaRotationErrorDominatesAndGrowsWithDepth) {
 }
 
 // Fig. 12b puts the least error at 65 deg (needle parallel to the camera's
-// image plane). This study does not: with the edge points outside the skin
-// the lever from the first edge to the target grows as depth / cos(tilt),
-// and the closed form's direction error grows as the needle turns parallel
-// to the image plane (the perspective cue to its out-of-plane angle
-// weakens: ~1.4 deg at 40 deg to the optical axis, ~4.5 deg at 90 deg, 3
-// points). The assertion records what the model gives, so that a change of
-// the pose or the geometry that moves the minimum is noticed: the error
-// falls from 15 deg (the intersection is ill-conditioned, 1/sin(tilt)),
-// is least at a moderate tilt, and is largest at 65 deg.
+// image plane). No faithful reading of the set-up gives that; this study
+// (the paper's metric: the intersection with the image plane) is least at
+// 25 deg and largest at 65 deg. Why, in three steps:
+//  1. The pose of a collinear point set with known spacings: within the
+//     plane of the camera centre and the needle, u(s) = f s sin(psi) /
+//     (Z + s cos(psi)) for an edge s along the needle, psi its angle to the
+//     ray, Z the distance. To first order a change of psi is a change of Z
+//     (du/dpsi = f s (Z cos(psi) + s) / D^2, whose f s Z cos(psi) / D^2 part
+//     is du/dZ times -Z cot(psi)); only the second-order term f s^2 / D^2
+//     tells psi apart, at every psi, fronto-parallel included. So the
+//     direction error is sigma Z^2 / (f L^2) and hardly depends on psi:
+//     DirectionErrorHardlyDependsOnTheAngleToTheOpticalAxis below.
+//  2. A camera fixed to the transducer sees the needle swing away as the
+//     tilt grows (the needle pivots about the target): in this geometry the
+//     middle edge is 32 mm from the camera at 15 deg, 40 mm at 45 deg,
+//     61 mm at 65 deg, so the direction error grows 1.0 -> 1.7 -> 3.3 deg,
+//     and the lever from the edges to the target, depth / cos(tilt) + the
+//     edges' height above the skin, grows 41 -> 48 -> 67 mm.
+//  3. The intersection with the image plane is ill-conditioned at small
+//     tilt (1 / sin(tilt)), which makes 15 deg worse than 25 deg.
+// Even with the camera moved along to keep the edges 40 mm away and the
+// lever fixed, the error is flat from 45 to 65 deg (1.52 / 1.52 / 1.57 mm),
+// not least at 65 deg. The assertion records what the model gives, so that
+// a change of the pose or the geometry that moves the minimum is noticed.
 TEST_F(SensitivityStudy, TiltErrorIsLeastAtAModerateTilt) {
   const std::vector<double> tilt = Curve("tilt");  // 15, 25, ..., 65 deg
   ASSERT_EQ(tilt.size(), 6u);
@@ -96,6 +115,40 @@ TEST_F(SensitivityStudy, TiltErrorIsLeastAtAModerateTilt) {
   EXPECT_GE(least, 1u);
   EXPECT_LE(least, 3u);
   EXPECT_EQ(std::max_element(tilt.begin(), tilt.end()) - tilt.begin(), 5);
+  // Not noise: 65 deg is several times the least (5.8 vs 0.7 mm).
+  EXPECT_GT(tilt[5], 3 * tilt[least]);
+}
+
+// RMS direction error (deg) of the closed form for 3 edges 10 mm apart,
+// centred on the optical axis at distance_mm, the needle at angle_deg to
+// the optical axis, sigma 2.5 px: step 1 of the derivation above.
+double DirectionErrorDeg(double distance_mm, double angle_deg, int trials) {
+  const LensModel lens = SensitivityPinholeCamera();
+  const double a = angle_deg * M_PI / 180;
+  const Eigen::Vector3d u(std::sin(a), 0, std::cos(a));
+  std::vector<Eigen::Vector2d> clean;
+  for (double s : {-10.0, 0.0, 10.0}) clean.push_back(lens.Project(Eigen::Vector3d(0, 0, distance_mm) + s * u));
+  std::mt19937_64 rng(2015);
+  std::normal_distribution<double> noise(0, 2.5);
+  double sum_sq = 0;
+  for (int t = 0; t < trials; ++t) {
+    std::vector<Eigen::Vector2d> q = clean;
+    for (Eigen::Vector2d& x : q) x += Eigen::Vector2d(noise(rng), noise(rng));
+    const Eigen::Vector3d d = SolveNeedlePose(lens, q, NeedleMarkings::Equal(3, 10, 0)).Line().direction.normalized();
+    const double angle = std::acos(std::min(1.0, std::abs(d.dot(u))));
+    sum_sq += angle * angle;
+  }
+  return std::sqrt(sum_sq / trials) * 180 / M_PI;
+}
+
+// 2000 trials: each RMS to ~1.6 %. Measured: 1.75 deg at 40 deg, 1.67 deg
+// at 90 deg (40 mm); 3.37 deg at 90 deg, 57 mm (Z^2: (57/40)^2 = 2.03).
+TEST(Sensitivity, DirectionErrorHardlyDependsOnTheAngleToTheOpticalAxis) {
+  const double oblique = DirectionErrorDeg(40, 40, 2000);
+  const double fronto_parallel = DirectionErrorDeg(40, 90, 2000);
+  const double farther = DirectionErrorDeg(57, 90, 2000);
+  EXPECT_NEAR(fronto_parallel / oblique, 1.0, 0.1);
+  EXPECT_NEAR(farther / fronto_parallel, std::pow(57.0 / 40.0, 2), 0.2);
 }
 
 TEST(Sensitivity, SameSeedSameNumbers) {
