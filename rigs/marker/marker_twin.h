@@ -92,6 +92,8 @@ class RidgeSource : public Device {
   using Device::Device;
   virtual RidgeObservation Observe(const MarkerLocation& where, double true_theta, double true_t,
                                    uint64_t key) = 0;
+  // The ridge noise (1 sigma, mm) a recording states for this source.
+  virtual double stated_ridge_noise_mm() const = 0;
 };
 
 struct SimRidgeSourceConfig {
@@ -118,6 +120,7 @@ class SimRidgeSource final : public RidgeSource {
  public:
   SimRidgeSource(std::string name, std::shared_ptr<const MarkerTwin> twin, SimRidgeSourceConfig config);
   RidgeObservation Observe(const MarkerLocation& where, double true_theta, double true_t, uint64_t key) override;
+  double stated_ridge_noise_mm() const override { return config_.ridge_noise_mm; }
   const SimRidgeSourceConfig& config() const { return config_; }
 
  private:

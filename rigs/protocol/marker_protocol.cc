@@ -10,6 +10,7 @@
 #include "libcal/io/document_error.h"
 #include "libcal/io/provenance.h"
 #include "libcal/io/sha256.h"
+#include "rigs/marker/volume_ridge_source.h"
 
 namespace calbench::rigs {
 
@@ -134,9 +135,6 @@ MarkerTwinConfig ReadTwin(const std::optional<JsonNode>& n) {
 
 SimRidgeSourceConfig ReadRidgeSource(const JsonNode& n) {
   SimRidgeSourceConfig c;
-  if (const auto b = n.Find("backend"); b && b->String() != "sim")
-    b->Fail("backend \"" + b->String() + "\" is not available for the ridge source (sim; a volume tracker "
-            "implements rigs/marker/marker_twin.h RidgeSource)");
   if (const auto v = n.Find("ridge_noise_mm")) c.ridge_noise_mm = v->NumberIn(0, 10, "a ridge noise in mm");
   if (const auto v = n.Find("axis_noise_rad")) c.axis_noise_rad = v->NumberIn(0, 0.5, "an axis noise in rad");
   if (const auto v = n.Find("sleeve_radius_mm")) c.sleeve_radius_mm = v->NumberIn(0, 50, "a sleeve radius in mm");
@@ -148,6 +146,46 @@ SimRidgeSourceConfig ReadRidgeSource(const JsonNode& n) {
       c.stop_answering_after = v->IntIn(0, 1 << 30, "a count of frames (0 = never)");
     if (const auto v = sim->Find("dropout")) c.dropout = v->NumberIn(0, 0.99, "a dropout probability");
   }
+  return c;
+}
+
+// "volume_twin": {"probe": "x4-volume", "depth_mm": 90, "elevation_opening_deg": 40,
+//                 "elevation_aperture_mm": 16, "elevation_near_fwhm_mm": 0.5, "roi_voxels": [80, 48, 96],
+//                 "instrument_seed": 1, "scan_seed": 1, "noise": 0.004,
+//                 "stated_ridge_noise_mm": 0.15, "min_ridge_height_mm": 0.15,
+//                 "surface_radius_mm": 1.7}, each optional but the object.
+VolumeRidgeSourceConfig ReadVolumeRidgeSource(const JsonNode& n, const MarkerTwin& twin, const fs::path& fixtures_root) {
+  n.RequireObject();
+  std::string probe_id = "x4-volume";
+  if (const auto v = n.Find("probe")) probe_id = v->NonEmptyString();
+  const fs::path probe_file = fixtures_root / "transducers" / (probe_id + ".json");
+  VolumeRidgeSourceConfig c = [&] {
+    try {
+      return DefaultVolumeRidgeSourceConfig(ReadVolumeProbeFile(probe_file.string()), twin);
+    } catch (const std::exception& e) {
+      n.At("probe").Fail("probe fixture \"" + probe_id + "\" not usable: " + e.what());
+    }
+  }();
+  if (const auto v = n.Find("depth_mm")) c.probe.depth_mm = v->NumberIn(10, 300, "an imaging depth in mm");
+  // The fixture's opening angles and PSF are typical values (its notes); a
+  // bench may state its own.
+  if (const auto v = n.Find("elevation_opening_deg")) c.probe.elevation_opening_deg = v->NumberIn(1, 170, "an angle in deg");
+  if (const auto v = n.Find("elevation_aperture_mm")) c.probe.elevation_aperture_mm = v->NumberIn(1, 100, "an aperture in mm");
+  if (const auto v = n.Find("elevation_near_fwhm_mm"))
+    c.probe.elevation_near_fwhm_mm = v->NumberIn(0.05, 10, "a PSF width in mm");
+  if (const auto v = n.Find("roi_voxels")) {
+    v->ArraySize(3);
+    for (std::size_t a = 0; a < 3; ++a) c.roi_voxels[a] = v->At(a).IntIn(8, 512, "a voxel count");
+  }
+  if (const auto v = n.Find("instrument_seed")) c.instrument.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
+  if (const auto v = n.Find("scan_seed")) c.scan.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
+  if (const auto v = n.Find("noise")) c.scan.noise = v->NumberIn(0, 1, "an electronic noise amplitude");
+  if (const auto v = n.Find("stated_ridge_noise_mm"))
+    c.stated_ridge_noise_mm = v->NumberIn(0, 10, "a ridge noise in mm");
+  if (const auto v = n.Find("min_ridge_height_mm"))
+    c.detection.min_height_mm = v->NumberIn(0, 5, "a ridge height in mm");
+  if (const auto v = n.Find("surface_radius_mm"))
+    c.detection.surface_radius_mm = v->NumberIn(0, 50, "a surface radius in mm");
   return c;
 }
 
@@ -186,7 +224,16 @@ void ReadMarkerSection(MarkerRig& rig, const JsonNode& m, const fs::path& fixtur
   const JsonNode ridges = m.At("ridges");
   ridges.RequireObject();
   const std::string name = ridges.At("name").NonEmptyString();
-  rig.ridges = std::make_shared<SimRidgeSource>(name, rig.twin, ReadRidgeSource(ridges));
+  const std::string backend = ridges.Find("backend") ? ridges.At("backend").String() : "sim";
+  if (backend == "sim") {
+    rig.ridges = std::make_shared<SimRidgeSource>(name, rig.twin, ReadRidgeSource(ridges));
+  } else if (backend == "volume-twin") {
+    rig.ridges = std::make_shared<VolumeRidgeSource>(
+        name, rig.twin, ReadVolumeRidgeSource(ridges.At("volume_twin"), *rig.twin, fixtures_root));
+  } else {
+    ridges.At("backend").Fail("backend \"" + backend + "\" is not available for the ridge source (sim: the "
+                              "ridge-level model; volume-twin: volumes rendered and measured by the tracker)");
+  }
   try {
     rig.ridges->configure();
   } catch (const DeviceError& e) {
@@ -340,8 +387,7 @@ class MarkerTurnDevice final : public PositionReference {
     r.shape_id = rig_.shape_id;
     r.shape_fixture = rig_.shape_file.string();
     r.ridges = rig_.twin->design().ridges();
-    const auto* sim = dynamic_cast<const SimRidgeSource*>(rig_.ridges.get());
-    r.ridge_noise_mm = sim ? sim->config().ridge_noise_mm : 0;
+    r.ridge_noise_mm = rig_.ridges->stated_ridge_noise_mm();
     r.provenance = provenance_;
     return r;
   }

@@ -92,9 +92,15 @@ std::vector<MarkerLocation> HeldOutMarkerLocations(const MarkerParams& params);
 //     "acquisition": {MarkerParams fields, each optional}
 //   }
 //
+// or, measured in volumes (rigs/marker/volume_ridge_source.h; the twin's
+// analytic acoustic shift is then not used, the imaging makes its own):
+//     "ridges": {"name": "ridge_volume", "backend": "volume-twin",
+//                "volume_twin": {"probe": "x4-volume", "depth_mm": 90,
+//                                "roi_voxels": [40, 48, 96], ...}}
+//
 // A device named here that the bench does not have or that is of the
-// wrong type, a backend other than "sim" (no real ultrasound ridge source
-// yet), or a configured but absent device (robot, ridge source) are errors
+// wrong type, a backend other than "sim" or "volume-twin" (no real
+// ultrasound ridge source yet), or a configured but absent device (robot, ridge source) are errors
 // naming the file and JSON path.
 struct MarkerRig {
   Bench bench;

@@ -1,1 +1,3 @@
 calbench_test(rigs_marker_twin_test SOURCES marker_twin_test.cc DEPS rigs_marker)
+calbench_test(rigs_marker_volume_ridge_source_test SOURCES volume_ridge_source_test.cc DEPS rigs_marker)
+calbench_test(rigs_marker_volume_bench_test SOURCES marker_volume_bench_test.cc DEPS rigs_protocol_marker cal_marker)
