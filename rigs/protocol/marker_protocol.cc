@@ -153,7 +153,8 @@ SimRidgeSourceConfig ReadRidgeSource(const JsonNode& n) {
 //                 "elevation_aperture_mm": 16, "elevation_near_fwhm_mm": 0.5, "roi_voxels": [80, 48, 96],
 //                 "instrument_seed": 1, "scan_seed": 1, "noise": 0.004,
 //                 "stated_ridge_noise_mm": 0.15, "min_ridge_height_mm": 0.15,
-//                 "surface_radius_mm": 1.7}, each optional but the object.
+//                 "surface_radius_mm": 1.7, "max_residual_mm": 0.4,
+//                 "prior_sigma_mm": 2}, each optional but the object.
 VolumeRidgeSourceConfig ReadVolumeRidgeSource(const JsonNode& n, const MarkerTwin& twin, const fs::path& fixtures_root) {
   n.RequireObject();
   std::string probe_id = "x4-volume";
@@ -184,6 +185,8 @@ VolumeRidgeSourceConfig ReadVolumeRidgeSource(const JsonNode& n, const MarkerTwi
     c.stated_ridge_noise_mm = v->NumberIn(0, 10, "a ridge noise in mm");
   if (const auto v = n.Find("min_ridge_height_mm"))
     c.detection.min_height_mm = v->NumberIn(0, 5, "a ridge height in mm");
+  if (const auto v = n.Find("max_residual_mm")) c.max_residual_mm = v->NumberIn(0.01, 5, "a residual in mm");
+  if (const auto v = n.Find("prior_sigma_mm")) c.prior_sigma_mm = v->NumberIn(0.1, 50, "a sigma in mm");
   if (const auto v = n.Find("surface_radius_mm"))
     c.detection.surface_radius_mm = v->NumberIn(0, 50, "a surface radius in mm");
   return c;
