@@ -19,7 +19,7 @@
 // centred on the marker at the location (the middle of the design's ridge
 // range along the shaft from the reference point; a scanner's zoom box): the
 // apex, the field of view and the depth-dependent PSF stay the probe's, and
-// a render costs a fifth of the full grid. The shaft's direction toward the
+// a render costs ~40 % of the full grid's. The shaft's direction toward the
 // tip is known on the bench (the robot holds it), and orients z_A.
 //
 // Deterministic per key: the electronic noise is keyed to the frame key, the

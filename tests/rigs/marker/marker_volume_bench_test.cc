@@ -29,13 +29,16 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
+#include "libcal/io/document_error.h"
 #include "libcal/marker/pose_solve.h"
 #include "libcal/marker/ridge_recording.h"
 #include "libcal/marker/shape_calibration.h"
+#include "rigs/marker/volume_ridge_source.h"
 #include "rigs/protocol/marker_protocol.h"
 
 namespace calbench {
@@ -106,6 +109,31 @@ HeldOut RunBench(const std::string& bench_name, const rigs::MarkerParams* params
   const MarkerShape design = ReadMarkerShapeFile(recording.shape_fixture);
   const ShapeCalibration calibration = ShapeCalibration::Fit(design, recording.calibration);
   return Evaluate(recording, calibration, design);
+}
+
+TEST(MarkerVolumeBenchFile, SelectsTheVolumeSourceAndNamesABadProbe) {
+  const fs::path fixtures = CALBENCH_FIXTURES_DIR;
+  const fs::path bench = fixtures / "benches" / "marker-volume-sim.json";
+  const rigs::MarkerRig rig = rigs::LoadMarkerRig(bench, fixtures);
+  const auto* source = dynamic_cast<const rigs::VolumeRidgeSource*>(rig.ridges.get());
+  ASSERT_NE(source, nullptr);
+  EXPECT_EQ(source->config().probe.depth_mm, 90);
+  EXPECT_EQ(source->config().probe.elevation_opening_deg, 40);
+  EXPECT_EQ(source->config().roi_voxels, (std::array<int, 3>{80, 48, 96}));
+  EXPECT_EQ(source->config().detection.min_height_mm, 0.11);
+  EXPECT_EQ(source->stated_ridge_noise_mm(), 0.15);
+  // The instrument carries the twin's true shape (manufacturing error).
+  EXPECT_LT((source->config().instrument.shape.Value(1.0) - rig.twin->TrueShape().Value(1.0)).norm(), 1e-12);
+
+  nlohmann::json j = ReadJsonFile(bench.string());
+  j["marker"]["ridges"]["volume_twin"]["probe"] = "x9-nonexistent";
+  try {
+    rigs::LoadMarkerRigJson(j, "bench.json", fixtures);
+    FAIL() << "an unknown probe was accepted";
+  } catch (const rigs::BenchError& e) {
+    EXPECT_NE(std::string(e.what()).find("/marker/ridges/volume_twin/probe"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("x9-nonexistent"), std::string::npos) << e.what();
+  }
 }
 
 class MarkerVolumeBench : public ::testing::Test {
