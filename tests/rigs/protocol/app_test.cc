@@ -379,7 +379,7 @@ TEST(CalAxisTestApp, BadArgumentsAreNamedWithWhatThereIs) {
   EXPECT_EQ(run({"--bench", (dir / "").string(), "--axis", "phantom_stage"}), 1);
   EXPECT_THAT(Read(dir / "o.txt"), HasSubstr("is a directory, not a bench file"));
   EXPECT_EQ(run({"--bench", "sim-defualt", "--axis", "phantom_stage"}), 1);
-  EXPECT_THAT(Read(dir / "o.txt"), HasSubstr("ids: camera-v4l2, gpiod-stage, mirror-sim, sim-default"));
+  EXPECT_THAT(Read(dir / "o.txt"), HasSubstr("ids: " + calbench::rigs::testing::ShippedBenchIds() + ";"));
   EXPECT_FALSE(std::filesystem::exists(dir / "run.jsonl"));
   // --report evaluates a log alone; a bench given with it would be ignored.
   EXPECT_EQ(Wait(Spawn({"--report", (dir / "run.jsonl").string(), "--bench", "sim-default", "-o",

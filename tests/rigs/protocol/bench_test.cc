@@ -133,7 +133,7 @@ TEST(Bench, BenchArgumentResolvesIdsAndPathsAndListsTheIdsThereAre) {
     FAIL();
   } catch (const BenchError& e) {
     EXPECT_THAT(e.what(), HasSubstr("bench \"sim-defualt\": neither a bench file nor a bench id"));
-    EXPECT_THAT(e.what(), HasSubstr("ids: camera-v4l2, gpiod-stage, mirror-sim, sim-default"));
+    EXPECT_THAT(e.what(), HasSubstr("ids: " + calbench::rigs::testing::ShippedBenchIds() + ";"));
   }
   try {
     ResolveBenchFile((dir / "missing.json").string(), fixtures);

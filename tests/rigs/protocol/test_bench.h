@@ -7,11 +7,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/runner.h"
@@ -66,6 +68,20 @@ inline void RunAndKillAt(const std::function<void(RunControl&)>& run, size_t k) 
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "child did not die at " << k;
+}
+
+// The ids of the shipped benches as an error message lists them: the
+// fixtures/benches file stems, sorted, ", "-separated (read from the folder,
+// so a new bench does not break the tests that check the listing).
+inline std::string ShippedBenchIds() {
+  std::vector<std::string> ids;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(CALBENCH_FIXTURES_DIR) / "benches")) {
+    if (e.path().extension() == ".json") ids.push_back(e.path().stem().string());
+  }
+  std::sort(ids.begin(), ids.end());
+  std::string out;
+  for (const std::string& id : ids) out += (out.empty() ? "" : ", ") + id;
+  return out;
 }
 
 }  // namespace calbench::rigs::testing
