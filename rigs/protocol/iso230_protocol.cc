@@ -63,16 +63,7 @@ Iso230Params Iso230ParamsFromJson(const json& j) {
 }
 
 Iso230Params Iso230ParamsFromRunLog(const std::filesystem::path& runlog) {
-  const json start = ReadStartRecord(runlog);
-  const json& protocol = start.at("protocol");
-  if (protocol.at("name") != "iso230-2")
-    throw RunLogError(RunLogPlace(runlog, 1) + ": protocol " + DescribeValue(protocol.at("name")) +
-                      " is not an ISO 230-2 test (iso230-2)");
-  try {
-    return Iso230ParamsFromJson(protocol.at("parameters"));
-  } catch (const std::invalid_argument& e) {
-    throw RunLogError(RunLogPlace(runlog, 1) + ": " + e.what());
-  }
+  return ParseProtocolParameters(runlog, "iso230-2", "an ISO 230-2 test", Iso230ParamsFromJson);
 }
 
 Protocol MakeIso230Protocol(const Iso230Params& params, const Axis& axis) {

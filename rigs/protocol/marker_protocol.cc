@@ -464,17 +464,8 @@ RunResult ResumeMarkerRun(MarkerRig& rig, const MarkerParams& params, const fs::
 }
 
 MarkerParams MarkerParamsFromRun(const fs::path& run_dir) {
-  const fs::path log = MarkerRunLog(run_dir);
-  const json start = ReadStartRecord(log);
-  const json& protocol = start.at("protocol");
-  if (protocol.at("name") != "marker-shape-calibration")
-    throw RunLogError(RunLogPlace(log, 1) + ": protocol " + DescribeValue(protocol.at("name")) +
-                      " is not a marker shape calibration (marker-shape-calibration)");
-  try {
-    return MarkerParamsFromJson(protocol.at("parameters"));
-  } catch (const std::invalid_argument& e) {
-    throw RunLogError(RunLogPlace(log, 1) + ": " + e.what());
-  }
+  return ParseProtocolParameters(MarkerRunLog(run_dir), "marker-shape-calibration", "a marker shape calibration",
+                                 MarkerParamsFromJson);
 }
 
 RidgeRecording WriteMarkerRecording(const fs::path& run_dir) {

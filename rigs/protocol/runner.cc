@@ -3,6 +3,7 @@
 #include <chrono>
 #include <set>
 
+#include "libcal/io/document_error.h"
 #include "libcal/io/utc_time.h"
 
 namespace calbench::rigs {
@@ -237,6 +238,16 @@ nlohmann::json ReadStartRecord(const std::filesystem::path& runlog) {
     throw RunLogError("run log " + runlog.string() + ": no start record" +
                       (c.records.empty() ? " (the file is empty)" : " on line 1"));
   return c.records.front();
+}
+
+nlohmann::json ReadProtocolParameters(const std::filesystem::path& runlog, std::string_view name,
+                                      std::string_view what) {
+  const json start = ReadStartRecord(runlog);
+  const json& protocol = start.at("protocol");
+  if (protocol.at("name") != name)
+    throw RunLogError(RunLogPlace(runlog, 1) + ": protocol " + DescribeValue(protocol.at("name")) + " is not " +
+                      std::string(what) + " (" + std::string(name) + ")");
+  return protocol.at("parameters");
 }
 
 std::vector<nlohmann::json> ReadSamples(const std::filesystem::path& runlog) {

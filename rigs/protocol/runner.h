@@ -5,7 +5,9 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "rigs/protocol/device_set.h"
 #include "rigs/protocol/protocol.h"
@@ -73,6 +75,24 @@ bool RunCompleted(const RunLogContents& log);
 
 // The start record of a run log (throws RunLogError if there is none).
 nlohmann::json ReadStartRecord(const std::filesystem::path& runlog);
+// The parameters of the protocol a run log was started with. Throws
+// RunLogError naming the log's first line when the log is of another
+// protocol than `name` (described to the user as `what`, e.g. "a wedge
+// acquisition").
+nlohmann::json ReadProtocolParameters(const std::filesystem::path& runlog, std::string_view name,
+                                      std::string_view what);
+// The same, turned into the protocol's parameters by parse; a
+// std::invalid_argument from parse becomes a RunLogError naming that line.
+template <typename Parse>
+auto ParseProtocolParameters(const std::filesystem::path& runlog, std::string_view name, std::string_view what,
+                             Parse parse) {
+  const nlohmann::json parameters = ReadProtocolParameters(runlog, name, what);
+  try {
+    return parse(parameters);
+  } catch (const std::invalid_argument& e) {
+    throw RunLogError(RunLogPlace(runlog, 1) + ": " + e.what());
+  }
+}
 // All sample records of a run log, in step order.
 std::vector<nlohmann::json> ReadSamples(const std::filesystem::path& runlog);
 

@@ -472,17 +472,7 @@ RunResult ResumeWedgeRun(WedgeRig& rig, const WedgeParams& params, const fs::pat
 }
 
 WedgeParams WedgeParamsFromRun(const fs::path& run_dir) {
-  const fs::path log = WedgeRunLog(run_dir);
-  const json start = ReadStartRecord(log);
-  const json& protocol = start.at("protocol");
-  if (protocol.at("name") != "wedge-acquisition")
-    throw RunLogError(RunLogPlace(log, 1) + ": protocol " + DescribeValue(protocol.at("name")) +
-                      " is not a wedge acquisition (wedge-acquisition)");
-  try {
-    return WedgeParamsFromJson(protocol.at("parameters"));
-  } catch (const std::invalid_argument& e) {
-    throw RunLogError(RunLogPlace(log, 1) + ": " + e.what());
-  }
+  return ParseProtocolParameters(WedgeRunLog(run_dir), "wedge-acquisition", "a wedge acquisition", WedgeParamsFromJson);
 }
 
 json WriteWedgeManifest(const fs::path& run_dir) {
