@@ -10,7 +10,7 @@ PACKAGES=(
   # computation
   libeigen3-dev libceres-dev libopencv-dev libopencv-contrib-dev
   libmrcal-dev mrcal libapriltag-dev libvtk9-dev
-  # zlib: the crc32 of a .cameramodel's optimization_inputs archive
+  # zlib: the crc32 of a .cameramodel's optimization_inputs archive; compressed MetaImage volumes
   zlib1g-dev
   # report figures: Debian's VTK renders offscreen through X11/GLX only, so a
   # machine without a display gets a virtual one (rigs/display starts Xvfb)
