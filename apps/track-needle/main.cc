@@ -10,10 +10,10 @@
 #include <iostream>
 #include <optional>
 
-#include "apps/track-needle/calibration.h"
+#include "rigs/tracking/needle_calibration.h"
 #include "apps/track-needle/frames.h"
 #include "apps/track-needle/report.h"
-#include "apps/track-needle/tracking.h"
+#include "rigs/tracking/needle_tracking.h"
 #include "libcal/io/atomic_file.h"
 #include "rigs/display/render_display.h"
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/track-needle/tracking.h"
+#include "rigs/tracking/needle_tracking.h"
 #include "libcal/camera/image.h"
 #include "libcal/needle/sensitivity.h"
 #include "libcal/report/html_report.h"

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/track-needle/calibration.h"
+#include "rigs/tracking/needle_calibration.h"
 #include "libcal/needle/feature_extraction.h"
 #include "libcal/needle/needle_pose.h"
 

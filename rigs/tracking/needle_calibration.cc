@@ -1,4 +1,4 @@
-#include "apps/track-needle/calibration.h"
+#include "rigs/tracking/needle_calibration.h"
 
 #include <dlfcn.h>
 

@@ -1,4 +1,4 @@
-#include "apps/track-needle/tracking.h"
+#include "rigs/tracking/needle_tracking.h"
 
 #include <nlohmann/json.hpp>
 
