@@ -42,7 +42,8 @@ TEST(ErrorBudget, MatchesMonteCarloOfARotatedPoint) {
     sum += (model(a) - model(a0)).squaredNorm();
   }
   EXPECT_NEAR(predicted, std::sqrt(sum / draws), 0.02 * predicted);
-  EXPECT_NEAR(predicted, 50 * sigma, 1e-9);
+  // Central differences with h = sigma / 10 are exact up to h^2 / 6 relative.
+  EXPECT_NEAR(predicted, 50 * sigma, 50 * sigma * 1e-6);
 }
 
 TEST(ErrorBudget, TermsAddInQuadratureAndSizesAreChecked) {
