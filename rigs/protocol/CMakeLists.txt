@@ -12,3 +12,9 @@ calbench_module(rigs_protocol_wedge
 calbench_module(rigs_protocol_marker
   SOURCES marker_protocol.cc
   DEPS rigs_protocol rigs_marker cal_marker cal_io)
+
+# The robot-chain accuracy protocol (robot twin + volume twin + marker
+# tracker -> chain log -> chain evaluation).
+calbench_module(rigs_protocol_robot_chain
+  SOURCES robot_chain_protocol.cc
+  DEPS rigs_protocol rigs_marker rigs_ultrasound cal_marker cal_chain cal_io)
