@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -275,6 +276,11 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
   rig.T_wrist_marker_nominal = ReadPoseNode(m.At("T_wrist_marker_nominal"));
   ReadVolumeSection(rig, m.At("volume_twin"), fixtures_root);
   rig.trajectory = ReadTrajectory(m.Find("trajectory"));
+  if (const auto sim = m.Find("sim")) {
+    sim->RequireObject();
+    if (const auto v = sim->Find("stop_answering_after"))
+      rig.stop_answering_after = v->IntIn(0, 1 << 30, "a count of moves (0 = never)");
+  }
 }
 
 }  // namespace
@@ -371,6 +377,9 @@ class RobotPoseAxis final : public Axis {
     const long k = std::lround(target);
     if (k < 0 || k >= long(targets_.size())) fail("no pose " + std::to_string(k) + " in the trajectory");
     state_ = AxisState::moving;
+    if (rig_.stop_answering_after > 0 && moves_++ >= rig_.stop_answering_after)
+      throw DeviceError(rig_.robot, "stopped answering (simulated fault: after " +
+                                        std::to_string(rig_.stop_answering_after) + " moves)");
     robot().move_cartesian(targets_[std::size_t(k)]);  // throws DeviceError naming the robot
     position_ = double(k);
     state_ = AxisState::idle;
@@ -402,15 +411,26 @@ class RobotPoseAxis final : public Axis {
   RobotChainRig& rig_;
   std::vector<RigidTransform> targets_;
   AxisLimits limits_;
+  int moves_ = 0;
   double position_ = 0;
   AxisState state_ = AxisState::disabled;
 };
 
-// A transform as the chain log's text carries it (translation and
-// rotation vector at 17 digits), so that the in-memory log and the file
-// read back are the same numbers.
+// A transform as the chain log's text carries it: translation and rotation
+// vector, 17 digits, read back through FromRotationVector. The rotation is
+// moved to a fixed point of that round trip (Log(Exp(r)) == r to the bit;
+// one or two steps), so writing a sample read back from the file (a resumed
+// run) reproduces its text exactly.
 RigidTransform AsLogged(const RigidTransform& T) {
-  return RigidTransform::FromRotationVector(T.rotation_vector(), T.translation());
+  Eigen::Vector3d r = T.rotation_vector();
+  RigidTransform out = RigidTransform::FromRotationVector(r, T.translation());
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d next = out.rotation_vector();
+    if (next == r) break;
+    r = next;
+    out = RigidTransform::FromRotationVector(r, T.translation());
+  }
+  return out;
 }
 
 std::string ExcludedKey(int pose) {
@@ -561,14 +581,22 @@ MarkerTracker MakeTracker(const RobotChainRig& rig, const RobotChainParams& para
                        options);
 }
 
+// A chain log's frame name (letters, digits and _, starting with a letter)
+// from a device or fixture id.
+std::string FrameName(const std::string& id) {
+  std::string name = "f_";
+  for (char c : id) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return std::isalpha(static_cast<unsigned char>(id.empty() ? '0' : id[0])) ? name.substr(2) : name;
+}
+
 chain::ChainLog MakeHeader(const RobotChainRig& rig, const RobotChainParams& params, const fs::path& calibration) {
   chain::ChainLog log;
   log.source = "<live run>";
   log.protocol = chain::ChainProtocol::kRobotChain;
-  log.frames = {{"robot", rig.robot + "_base"},
-                {"wrist", rig.robot + "_flange"},
-                {"image", rig.probe.id},
-                {"marker", rig.shape_id}};
+  log.frames = {{"robot", FrameName(rig.robot + "_base")},
+                {"wrist", FrameName(rig.robot + "_flange")},
+                {"image", FrameName(rig.probe.id)},
+                {"marker", FrameName(rig.shape_id)}};
   log.T_wrist_marker_nominal = AsLogged(rig.T_wrist_marker_nominal);
   log.conditions["medium"] = "water tank (volume twin, clear water)";
   log.conditions["bench"] = rig.bench.name;
@@ -732,13 +760,15 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
                               : StartRun(protocol, devices, info, run_log, control);
   result.chain_log_file = chain_file;
   if (request.resume) sampler->EnsureLoaded();
-  result.log = sampler->log();
   if (!fs::exists(chain_file)) {
     // Nothing measured (a run that failed at once): an empty log still
     // states the header.
-    const WriteResult w = WriteFileAtomically(chain_file, chain::ChainLogCsv(result.log), {.force = true});
+    const WriteResult w = WriteFileAtomically(chain_file, chain::ChainLogCsv(sampler->log()), {.force = true});
     if (w.backup) fs::remove(*w.backup);
   }
+  // The file's numbers (17 digits of a rotation vector), not the matrices
+  // they came from: the live figures are then exactly a recorded log's.
+  result.log = chain::ReadChainLog(chain_file);
   std::optional<chain::ChainEvaluation> evaluation;
   try {
     evaluation = chain::EvaluateChainLog(result.log);

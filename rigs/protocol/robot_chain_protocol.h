@@ -51,7 +51,9 @@
 //                     "elevation_aperture_mm", "roi_voxels": [x, y, z],
 //                     "roi_centre_mm": [x, y, z], "instrument_seed", "scan_seed",
 //                     "noise", "min_ridge_height_mm", "surface_radius_mm"},
-//     "trajectory": {RobotChainParams fields, each optional}
+//     "trajectory": {RobotChainParams fields, each optional},
+//     "sim": {"stop_answering_after": 0}        twin fault: the robot stops
+//                                               answering after N moves
 //   }
 #pragma once
 
@@ -127,6 +129,8 @@ struct RobotChainRig {
   double repeatability_mm = 0;
   double encoder_noise_rad = 0;
   RobotChainParams trajectory;  // the bench's default parameters
+  // Twin fault: after this many moves the robot stops answering (0 = never).
+  int stop_answering_after = 0;
 };
 
 // Loads a bench file with a "robot_chain" section (shapes and probes from
