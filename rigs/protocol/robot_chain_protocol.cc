@@ -455,11 +455,13 @@ struct SampleRecord {
 // chain log (written atomically before the runner logs the step).
 class RobotChainSampler final : public PositionReference {
  public:
-  RobotChainSampler(RobotChainRig& rig, std::vector<RobotChainPose> poses, MarkerTracker tracker,
+  RobotChainSampler(RobotChainRig& rig, const Protocol& protocol, std::vector<RobotChainPose> poses,
+                    MarkerTracker tracker,
                     chain::ChainLog header, fs::path chain_log_file, fs::path run_log,
                     std::function<void(const std::string&)> progress)
       : PositionReference(kRobotChainSampler),
         rig_(rig),
+        protocol_(protocol),
         poses_(std::move(poses)),
         fresh_(tracker),
         tracker_(std::move(tracker)),
@@ -518,8 +520,7 @@ class RobotChainSampler final : public PositionReference {
 
  private:
   const RobotChainPose& PoseOfStep(uint64_t step) const {
-    // Steps: home, then (checkpoint, move, acquire) per pose.
-    return poses_.at(std::size_t((step - 1) / 3));
+    return poses_.at(protocol_.steps.at(step).tags.at("pose").get<std::size_t>());
   }
 
   void Say(const std::string& line) const {
@@ -555,6 +556,7 @@ class RobotChainSampler final : public PositionReference {
   }
 
   RobotChainRig& rig_;
+  const Protocol& protocol_;
   std::vector<RobotChainPose> poses_;
   MarkerTracker fresh_;  // a tracker before its first volume: a new track
   MarkerTracker tracker_;
@@ -728,7 +730,7 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
     try {
       return WithOverrides(rig.trajectory, request.parameters);
     } catch (const std::invalid_argument& e) {
-      throw ProtocolError(request.bench_file.string() + ": " + e.what());
+      throw ProtocolError(std::string("robot-chain: ") + e.what());
     }
   }();
   const Protocol protocol = MakeRobotChainProtocol(params, rig);
@@ -744,11 +746,18 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
   for (const RobotChainPose& p : poses) targets.push_back(WristTarget(rig, p.T_image_marker));
   DeviceSet& devices = rig.bench.devices;
   devices.axes[kRobotChainPoseAxis] = std::make_shared<RobotPoseAxis>(rig, targets);
-  auto sampler = std::make_shared<RobotChainSampler>(rig, poses, MakeTracker(rig, params, request.calibrations.marker_shape),
+  auto sampler = std::make_shared<RobotChainSampler>(rig, protocol, poses, MakeTracker(rig, params, request.calibrations.marker_shape),
                                                      MakeHeader(rig, params, request.calibrations.marker_shape),
                                                      chain_file, run_log, request.progress);
   devices.references[kRobotChainSampler] = sampler;
 
+  if (request.progress) {
+    request.progress("robot-chain on " + rig.bench.name + ": " + std::to_string(poses.size()) + " poses (" +
+                     std::to_string(params.poses) + " trajectory, " + std::to_string(params.visit_cycles) +
+                     " cycles of " + std::to_string(params.visits.size()) + " visits), marker shape " +
+                     (request.calibrations.marker_shape.empty() ? rig.shape_id + " nominal (no calibration)"
+                                                                : request.calibrations.marker_shape.string()));
+  }
   RunInfo info;
   info.operator_name = request.operator_name;
   info.bench_file = request.bench_file;
@@ -776,6 +785,11 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
     if (request.progress) request.progress(std::string("no chain evaluation: ") + e.what());
   }
   result.budget = MakeBudget(rig, *sampler, evaluation);
+  if (request.progress && result.budget) {
+    request.progress("chain position error: measured RMS " + Fmt("%.3f", result.budget->measured_rms_mm) +
+                     " mm over " + std::to_string(result.log.size()) + " samples, predicted " +
+                     Fmt("%.3f", result.budget->predicted_rms_mm) + " mm");
+  }
   result.truth = Truth(rig, *sampler);
   devices.references.erase(kRobotChainSampler);
   devices.axes.erase(kRobotChainPoseAxis);

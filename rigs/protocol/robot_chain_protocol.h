@@ -31,12 +31,14 @@
 //
 // Run folder: run.jsonl (the runner's log; one acquire step per pose,
 // tags {pose, visit}, measured = 1 for a sample, 0 for an excluded pose) and
-// chain-log.csv, written atomically after each pose. Resume: the samples
+// chain-log.csv, written atomically after each pose (a sample of a
+// resumed run rewritten from the file may differ from it in the last bit
+// of a rotation vector, Log(Exp(r)) != r). Resume: the samples
 // of chain-log.csv up to the run log's last recorded pose are kept, the
-// rest redone. The volume's noise and the tracker's sampling are keyed to
-// the pose; the robot twin draws its repeatability per move, so a resumed
-// pose lands within the repeatability of where it did. The tracker starts
-// a new track at the first pose after a resume.
+// rest redone. The volume's noise is keyed to the pose; the robot twin
+// draws its repeatability per move, so a resumed pose lands within the
+// repeatability of where it did. The tracker starts a new track at the
+// first pose after a resume.
 //
 // Bench section (beside "devices"; lengths mm, angles rad unless _deg):
 //
