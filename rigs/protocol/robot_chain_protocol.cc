@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <numbers>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 
 #include "libcal/chain/evaluation.h"
@@ -534,12 +533,16 @@ class RobotChainSampler final : public PositionReference {
 
   void LoadEarlierSamples() {
     loaded_ = true;
-    if (!fs::exists(file_)) return;
     int logged = 0, next_pose = 0;
     for (const json& s : ReadSamples(run_log_)) {
       if (s.at("device") != kRobotChainSampler) continue;
       logged += s.at("measured").get<double>() > 0.5 ? 1 : 0;
       next_pose = std::max(next_pose, s.at("tags").at("pose").get<int>() + 1);
+    }
+    if (!fs::exists(file_)) {
+      if (logged == 0) return;
+      throw DeviceError(name(), file_.string() + " is missing, the run log records " + std::to_string(logged) +
+                                    " samples: the run folder is incomplete; start a new run");
     }
     const chain::ChainLog earlier = chain::ReadChainLog(file_);
     if (static_cast<int>(earlier.size()) < logged)
