@@ -489,7 +489,8 @@ class RobotChainSampler final : public PositionReference {
                              (pose.visit >= 0 ? " (visit " + std::to_string(pose.visit) + ")" : "") + ": ";
     const bool posed = r.measured && (r.status == TrackStatus::kOk || r.status == TrackStatus::kJump);
     if (!posed) {
-      const std::string why = std::string(ToString(r.status)) + (r.detail.empty() ? "" : ": " + r.detail);
+      std::string why = std::string(ToString(r.status)) + (r.detail.empty() ? "" : ": " + r.detail);
+      std::replace(why.begin(), why.end(), '\n', ' ');  // one header line of the chain log
       log_.conditions[ExcludedKey(pose.pose)] = why;
       Write();
       Say(head + "excluded, " + why);
