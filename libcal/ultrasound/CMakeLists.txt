@@ -4,3 +4,6 @@
 calbench_module(cal_ultrasound
   SOURCES phantom.cc face_segmentation.cc wedge_solver.cc volume.cc
   DEPS cal_geometry cal_io Ceres::ceres)
+
+# The needle's point in a B-mode image (issue 15, stage-steps test).
+calbench_module(cal_ultrasound_point SOURCES point_segmentation.cc DEPS cal_camera)

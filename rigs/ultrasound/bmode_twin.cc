@@ -19,6 +19,7 @@ constexpr double kCellMm = 1;           // scatterer cells (hash keys)
 // Hash streams of the medium seed.
 constexpr std::uint64_t kScattererStream = 0x5ca77e12;
 constexpr std::uint64_t kNoiseStream = 0x0e1ec7f0;
+constexpr std::uint64_t kNeedleStream = 0x0eed1e5;
 
 // -6 dB (half amplitude) full width of a Gaussian = 2 sqrt(2 ln 2) sigma.
 const double kFwhmPerSigma = 2 * std::sqrt(2 * std::log(2.0));
@@ -260,8 +261,7 @@ void BModeTwin::AddFaceEchoes(const Phantom& phantom, const RigidTransform& T_ar
 void BModeTwin::AddScatterers(const RigidTransform& T_array_phantom, LineScene& scene) const {
   const double density = medium_.scatterer_density_per_mm3;
   if (density <= 0 || medium_.scatterer_amplitude <= 0) return;
-  const double samples_per_mm = probe_.sampling_frequency_mhz / DepthPerMicrosecond(medium_.speed_of_sound);
-  const double max_depth = (num_samples_ - 1) / samples_per_mm;
+  const double max_depth = MaxDepthMm();
   double max_elevation = 0, max_lateral = 0;
   for (const BeamSigmas& b : beam_) {
     max_elevation = std::max(max_elevation, b.elevation_mm);
@@ -287,7 +287,6 @@ void BModeTwin::AddScatterers(const RigidTransform& T_array_phantom, LineScene& 
   const double cell_reach = kCellMm * std::sqrt(3.0);
   const Eigen::Matrix3d& R = T_array_phantom.rotation();
   const Eigen::Vector3d& t = T_array_phantom.translation();
-  const int taps = 2 * pulse_half_taps_ + 1;
   for (int ix = c_lo.x(); ix <= c_hi.x(); ++ix) {
     for (int iy = c_lo.y(); iy <= c_hi.y(); ++iy) {
       for (int iz = c_lo.z(); iz <= c_hi.z(); ++iz) {
@@ -304,38 +303,107 @@ void BModeTwin::AddScatterers(const RigidTransform& T_array_phantom, LineScene& 
           const Eigen::Vector3d p_phantom =
               origin + kCellMm * Eigen::Vector3d(random.Uniform(), random.Uniform(), random.Uniform());
           const double gaussian = random.GaussianPair().first;  // drawn always: the sequence stays aligned
-          const Eigen::Vector3d p = R * p_phantom + t;
-          const double centre = p.y() * samples_per_mm;
-          if (!(p.y() > 0) || centre >= num_samples_ - 1) continue;
-          const int s_near = int(std::lround(centre));
-          const BeamSigmas& beam = beam_[std::size_t(s_near)];
-          if (std::abs(p.z()) > kBeamSupport * beam.elevation_mm) continue;
-          const double amplitude = medium_.scatterer_amplitude * gaussian *
-                                   std::exp(-p.z() * p.z() / (2 * beam.elevation_mm * beam.elevation_mm)) *
-                                   attenuation_[std::size_t(s_near)];
-          const double reach = kBeamSupport * beam.lateral_mm;
-          const int l_lo = std::max(0, int(std::ceil((p.x() - reach - LineX(0)) / line_pitch_mm_)));
-          const int l_hi = std::min(probe_.scan_lines - 1, int(std::floor((p.x() + reach - LineX(0)) / line_pitch_mm_)));
-          const int s0 = int(std::floor(centre));
-          int phase = int(std::lround((centre - s0) * kPulsePhases));
-          int first = s0 - pulse_half_taps_;
-          if (phase == kPulsePhases) {
-            phase = 0;
-            ++first;
-          }
-          const float* pulse = pulse_table_.data() + std::size_t(phase * taps);
-          const int j_lo = std::max(0, -first), j_hi = std::min(taps - 1, num_samples_ - 1 - first);
-          for (int l = l_lo; l <= l_hi; ++l) {
-            const double dx = p.x() - LineX(l);
-            double a = amplitude * std::exp(-dx * dx / (2 * beam.lateral_mm * beam.lateral_mm));
-            if (p.y() > scene.shadow_depth[std::size_t(l)]) a *= medium_.solid_transmission;
-            const float af = float(a);
-            float* rf = scene.rf.data() + std::size_t(l) * std::size_t(num_samples_);
-            for (int j = j_lo; j <= j_hi; ++j) rf[first + j] += af * pulse[j];
-          }
+          AddPointReflector(R * p_phantom + t, medium_.scatterer_amplitude * gaussian, scene);
         }
       }
     }
+  }
+}
+
+double BModeTwin::MaxDepthMm() const {
+  return (num_samples_ - 1) * DepthPerMicrosecond(medium_.speed_of_sound) / probe_.sampling_frequency_mhz;
+}
+
+void BModeTwin::AddNeedleEcho(const NeedleTarget& needle, const RigidTransform& T_array_phantom,
+                              LineScene& scene) const {
+  const Eigen::Vector3d axis = needle.direction.normalized();  // phantom frame
+  // The cross-section's basis, fixed to the needle (phantom frame).
+  const Eigen::Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+  const Eigen::Vector3d p0 = T_array_phantom * needle.point, d = T_array_phantom.rotation() * axis;
+  double max_elevation = 0, max_lateral = 0;
+  for (const BeamSigmas& b : beam_) {
+    max_elevation = std::max(max_elevation, b.elevation_mm);
+    max_lateral = std::max(max_lateral, b.lateral_mm);
+  }
+  // The part of the needle (s along its axis from `point`) that can reach
+  // the imaged slab: bounded by the slab, the depth and the lines' reach,
+  // so the work is bounded whatever the pose.
+  double lo = -std::numeric_limits<double>::infinity(), hi = -lo;
+  const auto clip = [&](double p, double dp, double a, double b) {
+    if (std::abs(dp) < 1e-12) {
+      if (p < a || p > b) hi = lo;
+      return;
+    }
+    const double s1 = (a - p) / dp, s2 = (b - p) / dp;
+    lo = std::max(lo, std::min(s1, s2));
+    hi = std::min(hi, std::max(s1, s2));
+  };
+  const double r = needle.radius_mm, reach = kBeamSupport * max_lateral + r;
+  clip(p0.z(), d.z(), -kBeamSupport * max_elevation - r, kBeamSupport * max_elevation + r);
+  clip(p0.y(), d.y(), -r, MaxDepthMm() + r);
+  clip(p0.x(), d.x(), LineX(0) - reach, LineX(probe_.scan_lines - 1) + reach);
+  if (!(lo < hi)) return;
+  const double rate = needle.reflectors_per_mm;
+  // reflection is the RMS amplitude of one millimetre of needle's echo.
+  const double amplitude = needle.reflection / std::sqrt(rate);
+  const RigidTransform& T = T_array_phantom;
+  for (auto k = std::int64_t(std::floor(lo * rate)); k <= std::int64_t(std::ceil(hi * rate)); ++k) {
+    SplitMix random(needle.seed ^ KeyedStream(kNeedleStream, std::uint64_t(k)));
+    const double s = (double(k) + random.Uniform()) / rate;
+    const double rho = r * std::sqrt(random.Uniform()), phi = 2 * kPi * random.Uniform();
+    const Eigen::Vector3d p = needle.point + s * axis + rho * (std::cos(phi) * e1 + std::sin(phi) * e2);
+    AddPointReflector(T * p, amplitude * random.GaussianPair().first, scene);
+  }
+}
+
+NeedleCrossingTruth BModeTwin::NeedleCrossing(const NeedleTarget& needle,
+                                              const RigidTransform& T_phantom_transducer) const {
+  const RigidTransform T_image_phantom = (T_phantom_transducer * truth_.T_transducer_image).inverse();
+  const Eigen::Vector3d p = T_image_phantom * needle.point;
+  const Eigen::Vector3d d = T_image_phantom.rotation() * needle.direction.normalized();
+  NeedleCrossingTruth t;
+  t.tilt_rad = std::asin(std::min(1.0, std::abs(d.z())));
+  if (std::abs(d.z()) < 1e-9) return t;
+  t.crosses = true;
+  const Eigen::Vector3d c = p - d * (p.z() / d.z());
+  t.image_mm = c.head<2>();
+  t.pixel = t.image_mm.cwiseQuotient(truth_.pixel_spacing_mm);
+  const double u_first = std::max(0.0, ColumnOfLine(0));
+  const double u_last = std::min(scanner_.width - 1.0, ColumnOfLine(probe_.scan_lines - 1));
+  t.in_image = t.pixel.x() >= u_first && t.pixel.x() <= u_last && t.pixel.y() >= 0 &&
+               t.pixel.y() <= scanner_.height - 1.0 && c.y() <= MaxDepthMm();
+  return t;
+}
+
+void BModeTwin::AddPointReflector(const Eigen::Vector3d& p, double base_amplitude, LineScene& scene) const {
+  const double samples_per_mm = probe_.sampling_frequency_mhz / DepthPerMicrosecond(medium_.speed_of_sound);
+  const int taps = 2 * pulse_half_taps_ + 1;
+  const double centre = p.y() * samples_per_mm;
+  if (!(p.y() > 0) || centre >= num_samples_ - 1) return;
+  const int s_near = int(std::lround(centre));
+  const BeamSigmas& beam = beam_[std::size_t(s_near)];
+  if (std::abs(p.z()) > kBeamSupport * beam.elevation_mm) return;
+  const double amplitude = base_amplitude * std::exp(-p.z() * p.z() / (2 * beam.elevation_mm * beam.elevation_mm)) *
+                           attenuation_[std::size_t(s_near)];
+  const double reach = kBeamSupport * beam.lateral_mm;
+  const int l_lo = std::max(0, int(std::ceil((p.x() - reach - LineX(0)) / line_pitch_mm_)));
+  const int l_hi = std::min(probe_.scan_lines - 1, int(std::floor((p.x() + reach - LineX(0)) / line_pitch_mm_)));
+  const int s0 = int(std::floor(centre));
+  int phase = int(std::lround((centre - s0) * kPulsePhases));
+  int first = s0 - pulse_half_taps_;
+  if (phase == kPulsePhases) {
+    phase = 0;
+    ++first;
+  }
+  const float* pulse = pulse_table_.data() + std::size_t(phase * taps);
+  const int j_lo = std::max(0, -first), j_hi = std::min(taps - 1, num_samples_ - 1 - first);
+  for (int l = l_lo; l <= l_hi; ++l) {
+    const double dx = p.x() - LineX(l);
+    double a = amplitude * std::exp(-dx * dx / (2 * beam.lateral_mm * beam.lateral_mm));
+    if (p.y() > scene.shadow_depth[std::size_t(l)]) a *= medium_.solid_transmission;
+    const float af = float(a);
+    float* rf = scene.rf.data() + std::size_t(l) * std::size_t(num_samples_);
+    for (int j = j_lo; j <= j_hi; ++j) rf[first + j] += af * pulse[j];
   }
 }
 
@@ -412,7 +480,15 @@ ImageU8 BModeTwin::ScanConvert(const RfLines& lines) const {
 }
 
 BModeFrame BModeTwin::Render(const Phantom& phantom, const RigidTransform& T_phantom_transducer,
-                             std::uint64_t frame_index) const {
+                             std::uint64_t frame_index, const std::vector<NeedleTarget>& needles) const {
+  for (const NeedleTarget& n : needles) {
+    Require(n.point.allFinite() && n.direction.allFinite() && n.direction.norm() > 1e-9 &&
+                n.point.cwiseAbs().maxCoeff() <= 1e6,
+            "a needle's axis must be finite, within 1e6 mm, with a non-zero direction");
+    Require(n.radius_mm > 0 && n.radius_mm <= 10, "a needle's radius must be in (0, 10] mm");
+    Require(n.reflectors_per_mm > 0 && n.reflectors_per_mm <= 1000 && n.reflection >= 0,
+            "a needle's reflectors must be in (0, 1000] per mm, its reflection >= 0");
+  }
   // Millimetres: a pose beyond a kilometre is a unit slip, and would
   // overflow the scatterer cell indices.
   if (!T_phantom_transducer.matrix().allFinite() || T_phantom_transducer.translation().cwiseAbs().maxCoeff() > 1e6) {
@@ -425,6 +501,7 @@ BModeFrame BModeTwin::Render(const Phantom& phantom, const RigidTransform& T_pha
   scene.shadow_depth.assign(std::size_t(probe_.scan_lines), std::numeric_limits<double>::infinity());
   AddFaceEchoes(phantom, T_array_phantom, scene);
   AddScatterers(T_array_phantom, scene);
+  for (const NeedleTarget& n : needles) AddNeedleEcho(n, T_array_phantom, scene);
 
   BModeFrame frame;
   RfLines& lines = frame.lines;
@@ -441,6 +518,7 @@ BModeFrame BModeTwin::Render(const Phantom& phantom, const RigidTransform& T_pha
   Demodulate(lines);
   frame.image = ScanConvert(lines);
   frame.faces = FaceLines(phantom, T_phantom_transducer);
+  for (const NeedleTarget& n : needles) frame.needles.push_back(NeedleCrossing(n, T_phantom_transducer));
   return frame;
 }
 

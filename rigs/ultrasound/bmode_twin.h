@@ -158,10 +158,45 @@ struct RfLines {
   }
 };
 
+// A needle in the medium (the needle paper's water-bath test, issue 15): a
+// cylinder of radius radius_mm around the axis point + s direction
+// (phantom frame, mm). Its echo is that of reflectors fixed on the needle
+// (a rough steel surface: placed by a counter hash of seed and their index
+// along the needle, so a moved needle carries its own pattern), spread
+// uniformly over its circular cross-section, each imaged like a scatterer
+// (elevation and lateral Gaussian beam at its depth, the pulse, attenuation):
+// where the needle crosses the image plane it appears as a bright blob as
+// wide as the beam there (wider away from the focus), as thick as the
+// elevation beam's slice of the tilted needle, with speckle from the
+// reflectors' interference. Its centre is the axis's crossing on average
+// (the reflectors fill the cross-section); a real solid needle's echo comes
+// from its near wall, up to radius / sin(angle to the beam) shallower.
+// Not modelled: the needle's shadow and reverberation (comet tail), the
+// specular loss of a steep needle.
+struct NeedleTarget {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // on the axis, phantom frame
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // need not be unit
+  double radius_mm = 0.65;        // the needle paper's 1.3 mm needle
+  double reflection = 0.3;        // RMS amplitude of its cross-section's echo (envelope, cf. face_reflection)
+  double reflectors_per_mm = 40;  // along the needle
+  std::uint64_t seed = 1;         // its surface pattern
+};
+
+// Where a needle's axis truly crosses the image plane (z = 0 of the image
+// frame): image-frame mm and pixels at the TRUE spacings.
+struct NeedleCrossingTruth {
+  bool crosses = false;  // the axis is not parallel to the plane (within 1e-9)
+  bool in_image = false;  // ... and the crossing lies inside the scanned image
+  Eigen::Vector2d image_mm = Eigen::Vector2d::Zero();
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // (u, v)
+  double tilt_rad = 0;  // angle between the needle and the image plane
+};
+
 struct BModeFrame {
   RfLines lines;
   ImageU8 image;                     // width x height, log-compressed
   std::vector<FaceLineTruth> faces;  // one per phantom face, in its order
+  std::vector<NeedleCrossingTruth> needles;  // one per needle, in its order
 };
 
 class BModeTwin {
@@ -174,8 +209,15 @@ class BModeTwin {
   // noise; the speckle depends only on the geometry and the medium's seed.
   // Throws std::invalid_argument for a pose that is not finite or is
   // translated beyond 1e6 mm (a unit slip).
+  // needles: needles in the medium (NeedleTarget), imaged with the
+  // phantom; their axes must be finite, directions non-zero, radii in
+  // (0, 10] mm and at most 1000 reflectors per mm (std::invalid_argument).
   BModeFrame Render(const Phantom& phantom, const RigidTransform& T_phantom_transducer,
-                    std::uint64_t frame_index = 0) const;
+                    std::uint64_t frame_index = 0, const std::vector<NeedleTarget>& needles = {}) const;
+
+  // Where a needle's axis crosses the image plane (what Render puts in
+  // BModeFrame::needles).
+  NeedleCrossingTruth NeedleCrossing(const NeedleTarget& needle, const RigidTransform& T_phantom_transducer) const;
 
   // The face lines alone (what Render puts in BModeFrame::faces).
   std::vector<FaceLineTruth> FaceLines(const Phantom& phantom,
@@ -201,6 +243,11 @@ class BModeTwin {
   struct LineScene;
   void AddFaceEchoes(const Phantom& phantom, const RigidTransform& T_array_phantom, LineScene& scene) const;
   void AddScatterers(const RigidTransform& T_array_phantom, LineScene& scene) const;
+  void AddNeedleEcho(const NeedleTarget& needle, const RigidTransform& T_array_phantom, LineScene& scene) const;
+  // One point reflector at p (array frame) of amplitude a before the
+  // elevation beam and attenuation, into every line its lateral beam reaches.
+  void AddPointReflector(const Eigen::Vector3d& p, double amplitude, LineScene& scene) const;
+  double MaxDepthMm() const;  // true depth of the last RF sample
   void Demodulate(RfLines& lines) const;
   ImageU8 ScanConvert(const RfLines& lines) const;
 

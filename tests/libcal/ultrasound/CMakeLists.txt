@@ -5,3 +5,6 @@ endforeach()
 # solvers on frames the rig's twin renders.
 calbench_test(ultrasound_wedge_twin_acceptance_test SOURCES wedge_twin_acceptance_test.cc
               DEPS cal_ultrasound rigs_ultrasound)
+# The needle point segmentation on the B-mode twin's needle echo (issue 15).
+calbench_test(ultrasound_point_segmentation_test SOURCES point_segmentation_test.cc
+              DEPS cal_ultrasound_point rigs_ultrasound)
