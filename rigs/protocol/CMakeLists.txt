@@ -12,3 +12,10 @@ calbench_module(rigs_protocol_wedge
 calbench_module(rigs_protocol_marker
   SOURCES marker_protocol.cc
   DEPS rigs_protocol rigs_marker cal_marker cal_io)
+
+# The needle paper's accuracy protocols (issue 15): the simulated needle
+# bench (camera twin + the needle tracker of rigs/tracking) and the grid and
+# pivot protocols on it. needle_tracker first: see rigs/tracking.
+calbench_module(rigs_protocol_needle
+  SOURCES needle_bench.cc
+  DEPS needle_tracker rigs_protocol rigs_camera cal_needle cal_chain cal_camera cal_io)
