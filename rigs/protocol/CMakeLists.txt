@@ -19,3 +19,10 @@ calbench_module(rigs_protocol_marker
 calbench_module(rigs_protocol_needle
   SOURCES needle_bench.cc
   DEPS needle_tracker rigs_protocol rigs_camera cal_needle cal_chain cal_camera cal_io)
+
+# The needle paper's water-bath test (stage-steps): the needle bench's
+# camera and tracker, the B-mode twin's needle echo and the point
+# segmentation. rigs_protocol_needle first (the tracker package, see above).
+calbench_module(rigs_protocol_stage_steps
+  SOURCES stage_steps_protocol.cc
+  DEPS rigs_protocol_needle rigs_protocol_wedge cal_ultrasound_point cal_chain cal_io)

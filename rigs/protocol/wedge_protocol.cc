@@ -128,6 +128,38 @@ void RequireSim(const JsonNode& n, const char* what) {
             " (sim; a real driver implements rigs/tracking/tracker.h)");
 }
 
+}  // namespace
+
+std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section) {
+  const JsonNode probe = section.At("probe");
+  RequireSim(probe, "probe");
+  LinearProbe lp;
+  if (const auto v = probe.Find("depth_mm")) lp.depth_mm = v->PositiveNumber();
+  if (const auto v = probe.Find("scan_lines")) lp.scan_lines = v->IntIn(2, 4096, "a number of scan lines");
+  lp.T_transducer_array = ReadPose(probe.At("T_transducer_array"));
+  ScannerSettings ss;
+  if (const auto scanner = section.Find("scanner")) {
+    if (const auto v = scanner->Find("width")) ss.width = v->IntIn(8, 8192, "an image width (px)");
+    if (const auto v = scanner->Find("height")) ss.height = v->IntIn(8, 8192, "an image height (px)");
+    if (const auto v = scanner->Find("assumed_speed_of_sound"))
+      ss.assumed_speed_of_sound = v->NumberIn(1000, 2000, "a speed of sound (m/s)");
+  }
+  Medium m;
+  if (const auto medium = section.Find("medium")) {
+    if (const auto v = medium->Find("speed_of_sound")) m.speed_of_sound = v->NumberIn(1000, 2000, "a speed of sound (m/s)");
+    if (const auto v = medium->Find("seed")) m.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
+    if (const auto v = medium->Find("scatterer_density_per_mm3"))
+      m.scatterer_density_per_mm3 = v->NumberIn(0, 2000, "a scatterer density per mm^3");
+  }
+  try {
+    return std::make_shared<BModeTwin>(lp, ss, m);
+  } catch (const std::invalid_argument& e) {
+    probe.Fail(e.what());
+  }
+}
+
+namespace {
+
 SimTrackerConfig ReadTrackerConfig(const JsonNode& n) {
   SimTrackerConfig c;
   if (const auto v = n.Find("noise_mm")) c.noise_mm = v->NonNegativeNumber();
@@ -194,29 +226,8 @@ void ReadWedgeSection(WedgeRig& rig, const JsonNode& w, const fs::path& fixtures
     phantom.Fail("phantom \"" + rig.phantom.id + "\" has no T_phantom_array_nominal (the probe placement it is designed for)");
   rig.geometry.T_tracker_phantom_reference = ReadPose(w.At("T_tracker_phantom"));
 
-  const JsonNode probe = w.At("probe");
-  RequireSim(probe, "probe");
-  LinearProbe lp;
-  if (const auto v = probe.Find("depth_mm")) lp.depth_mm = v->PositiveNumber();
-  if (const auto v = probe.Find("scan_lines")) lp.scan_lines = v->IntIn(2, 4096, "a number of scan lines");
-  lp.T_transducer_array = ReadPose(probe.At("T_transducer_array"));
-  ScannerSettings ss;
-  if (const auto scanner = w.Find("scanner")) {
-    if (const auto v = scanner->Find("width")) ss.width = v->IntIn(8, 8192, "an image width (px)");
-    if (const auto v = scanner->Find("height")) ss.height = v->IntIn(8, 8192, "an image height (px)");
-    if (const auto v = scanner->Find("assumed_speed_of_sound"))
-      ss.assumed_speed_of_sound = v->NumberIn(1000, 2000, "a speed of sound (m/s)");
-  }
-  Medium m;
-  if (const auto medium = w.Find("medium")) {
-    if (const auto v = medium->Find("speed_of_sound")) m.speed_of_sound = v->NumberIn(1000, 2000, "a speed of sound (m/s)");
-    if (const auto v = medium->Find("seed")) m.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
-  }
-  try {
-    rig.twin = std::make_shared<BModeTwin>(lp, ss, m);
-  } catch (const std::invalid_argument& e) {
-    probe.Fail(e.what());
-  }
+  rig.twin = ReadBModeTwinSection(w);
+  const LinearProbe& lp = rig.twin->probe();
   rig.geometry.T_phantom_transducer_reference = *rig.phantom.T_phantom_array_nominal * lp.T_transducer_array.inverse();
 
   rig.acquisition = ReadAcquisition(w.Find("acquisition"), rig.geometry.reference_position);

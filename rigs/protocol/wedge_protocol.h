@@ -44,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "libcal/io/document_error.h"
 #include "libcal/ultrasound/phantom.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/protocol.h"
@@ -127,6 +128,13 @@ WedgeRig LoadWedgeRig(const std::filesystem::path& bench_file,
                       const std::filesystem::path& fixtures_root);
 WedgeRig LoadWedgeRigJson(const nlohmann::json& j, const std::string& source,
                           const std::filesystem::path& fixtures_root);
+
+// The B-mode twin of a bench section's "probe" (backend sim, depth_mm,
+// scan_lines, T_transducer_array), "scanner" (width, height,
+// assumed_speed_of_sound) and "medium" (speed_of_sound, seed,
+// scatterer_density_per_mm3): the wedge's and the stage-steps' format.
+// Throws DocumentError naming the JSON path.
+std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section);
 
 // Name of the acquisition device the protocol's acquire steps address.
 inline constexpr const char* kWedgeFrameDevice = "wedge_frame";

@@ -10,3 +10,5 @@ target_compile_definitions(rigs_protocol_app_test PRIVATE
 
 calbench_test(rigs_protocol_wedge_protocol_test SOURCES wedge_protocol_test.cc DEPS rigs_protocol_wedge cal_io)
 calbench_test(rigs_protocol_marker_protocol_test SOURCES marker_protocol_test.cc DEPS rigs_protocol_marker cal_io)
+calbench_test(rigs_protocol_stage_steps_protocol_test SOURCES stage_steps_protocol_test.cc
+              DEPS rigs_protocol_stage_steps cal_io)
