@@ -17,5 +17,5 @@ calbench_module(rigs_protocol_marker
 # bench (camera twin + the needle tracker of rigs/tracking) and the grid and
 # pivot protocols on it. needle_tracker first: see rigs/tracking.
 calbench_module(rigs_protocol_needle
-  SOURCES needle_bench.cc
+  SOURCES needle_bench.cc grid_protocol.cc pivot_protocol.cc
   DEPS needle_tracker rigs_protocol rigs_camera cal_needle cal_chain cal_camera cal_io)

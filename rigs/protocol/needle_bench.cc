@@ -2,8 +2,11 @@
 
 #include <cmath>
 #include <numbers>
+#include <sstream>
 
+#include "libcal/io/atomic_file.h"
 #include "libcal/io/camera_model_reader.h"
+#include "libcal/io/json_format.h"
 #include "libcal/io/json_geometry.h"
 #include "rigs/protocol/bench.h"
 
@@ -99,7 +102,10 @@ NeedleTrackerSettings TrackerSettingsFor(const Needle& needle, const std::option
   s.track.spacing_mm = edges.size() > 1 ? edges[1] - edges[0] : 10;
   s.track.needle_radius_mm = needle.radius_mm();
   if (!n) return s;
-  RequireMembers(*n, {"min_peak_distance_px", "refine", "edge_sigma_px"});
+  RequireMembers(*n, {"min_peak_distance_px", "min_edge_points", "max_reprojection_px", "refine", "edge_sigma_px"});
+  if (const auto v = n->Find("min_edge_points")) s.extraction.min_edge_points = v->IntIn(3, 50, "3 .. 50 edge points");
+  if (const auto v = n->Find("max_reprojection_px"))
+    s.max_reprojection_px = v->NumberIn(0.01, 100, "a reprojection error in px");
   if (const auto v = n->Find("min_peak_distance_px"))
     s.extraction.min_peak_distance_px = v->NumberIn(2, 2000, "a peak distance in px");
   if (const auto v = n->Find("refine")) s.track.refine = v->Bool();
@@ -171,16 +177,25 @@ track_needle::FrameResult NeedleCameraTracker::Track(const std::string& frame, c
                "view, so the tip cannot be placed (a band off)";
     return r;
   }
-  return track_needle::TrackExtraction(frame, x, calibration_, settings_.track);
+  track_needle::FrameResult r = track_needle::TrackExtraction(frame, x, calibration_, settings_.track);
+  if (r.found && r.pose.reprojection_rms_px > settings_.max_reprojection_px) {
+    std::ostringstream m;
+    m << "the pose reprojects its " << r.edge_points_px.size() << " edge points with " << r.pose.reprojection_rms_px
+      << " px RMS, above " << settings_.max_reprojection_px
+      << " px: the edges found are not the needle's equally spaced markings";
+    r.found = false;
+    r.reason = m.str();
+  }
+  return r;
 }
 
-std::optional<Eigen::Vector3d> NeedleCameraTracker::TipFrom(const LensModel& lens,
+std::optional<NeedleCameraTracker::Tip> NeedleCameraTracker::TipFrom(const LensModel& lens,
                                                             const std::vector<Eigen::Vector2d>& points) const {
   track_needle::TrackerCalibration c = calibration_;
   c.lens = lens;
   const track_needle::FrameResult r = track_needle::TrackPoints("budget", points, c, settings_.track);
   if (!r.found) return std::nullopt;
-  return r.pose.tip_camera;
+  return Tip{r.pose.tip_camera, r.pose.direction_camera};
 }
 
 RigidTransform NeedlePoseFromTip(const Eigen::Vector3d& tip, const Eigen::Vector3d& direction) {
@@ -192,6 +207,110 @@ RigidTransform NeedlePoseFromTip(const Eigen::Vector3d& tip, const Eigen::Vector
   R.col(1) = z.cross(x);
   R.col(2) = z;
   return RigidTransform(R, tip);
+}
+
+// ---------------------------------------------------------------- run folder
+
+fs::path NeedleRunLog(const fs::path& run_dir) { return run_dir / "run.jsonl"; }
+fs::path NeedleChainLogFile(const fs::path& run_dir) { return run_dir / "chain-log.csv"; }
+fs::path NeedleFramesFile(const fs::path& run_dir) { return run_dir / "frames.json"; }
+
+namespace {
+
+// A derived file, rebuilt after every frame: no backup of the last one.
+void Replace(const fs::path& file, const std::string& contents) {
+  const WriteResult w = WriteFileAtomically(file, contents, {.force = true});
+  if (w.backup) fs::remove(*w.backup);
+}
+
+}  // namespace
+
+chain::ChainLog WriteNeedleRunFiles(const fs::path& run_dir, const chain::ChainLog& log, const json& frames,
+                                    const std::string& source) {
+  Replace(NeedleFramesFile(run_dir), FormatJson(frames) + "\n");
+  if (log.size() == 0) return log;  // a chain log holds at least one sample
+  const std::string csv = chain::ChainLogCsv(log);
+  Replace(NeedleChainLogFile(run_dir), csv);
+  chain::ChainLog back = chain::ParseChainLogCsv(csv, source);
+  return back;
+}
+
+json ReadNeedleFrames(const fs::path& run_dir) {
+  if (!fs::exists(NeedleFramesFile(run_dir))) return json::array();
+  return ReadJsonFile(NeedleFramesFile(run_dir).string());
+}
+
+json Vec3Json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Vector3d Vec3Of(const json& a) { return {a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>()}; }
+
+json TrackedJson(const track_needle::FrameResult& r) {
+  json j = {{"found", r.found}};
+  if (!r.found) {
+    j["reason"] = r.reason;
+    return j;
+  }
+  json points = json::array();
+  for (const Eigen::Vector2d& q : r.edge_points_px) points.push_back({q.x(), q.y()});
+  j["edge_points_px"] = points;
+  j["tip"] = Vec3Json(r.pose.tip_camera);
+  j["direction"] = Vec3Json(r.pose.direction_camera);
+  j["reprojection_rms_px"] = r.pose.reprojection_rms_px;
+  return j;
+}
+
+std::vector<Eigen::Vector2d> EdgePointsOf(const json& frame) {
+  std::vector<Eigen::Vector2d> out;
+  for (const json& q : frame.at("tracked").at("edge_points_px")) out.push_back({q.at(0).get<double>(), q.at(1).get<double>()});
+  return out;
+}
+
+RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
+                            const std::string& device_name, std::shared_ptr<PositionReference> device) {
+  const fs::path log = NeedleRunLog(request.run_dir);
+  if (!request.resume && fs::exists(log))
+    throw ProtocolError(request.run_dir.string() +
+                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  if (request.resume && !fs::exists(log))
+    throw ProtocolError(request.run_dir.string() + ": holds no run to resume (no run.jsonl)");
+  fs::create_directories(request.run_dir);
+  RunInfo info;
+  info.operator_name = request.operator_name;
+  info.bench_file = request.bench_file;
+  info.bench_sha256 = bench.sha256;
+  RunControl own;
+  RunControl& control = request.control ? *request.control : own;
+  bench.devices.references[device_name] = std::move(device);
+  RunResult r;
+  try {
+    r = request.resume ? ResumeRun(protocol, bench.devices, info, log, control)
+                       : StartRun(protocol, bench.devices, info, log, control);
+  } catch (...) {
+    bench.devices.references.erase(device_name);
+    throw;
+  }
+  bench.devices.references.erase(device_name);
+  return r;
+}
+
+json MergeParameters(const json& defaults, const std::optional<JsonNode>& acquisition, const json& overrides,
+                     const std::string& protocol) {
+  json p = defaults;
+  std::string keys;
+  for (const auto& [k, v] : defaults.items()) keys += (keys.empty() ? "" : ", ") + k;
+  if (acquisition) {
+    acquisition->RequireObject();
+    for (const auto& [key, value] : acquisition->value().items()) {
+      if (!defaults.contains(key)) acquisition->At(key).Fail("unknown " + protocol + " parameter (" + keys + ")");
+      p[key] = value;
+    }
+  }
+  if (!overrides.is_object()) throw std::invalid_argument(protocol + " parameters: expected an object");
+  for (const auto& [key, value] : overrides.items()) {
+    if (!defaults.contains(key))
+      throw std::invalid_argument(protocol + " parameters: unknown parameter \"" + key + "\" (" + keys + ")");
+    p[key] = value;
+  }
+  return p;
 }
 
 }  // namespace calbench::rigs

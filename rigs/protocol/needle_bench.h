@@ -28,10 +28,16 @@
 //                 "seed": 1},            a cluttered plane normal to the
 //                                        optical axis behind the scene
 //                                        (optional; drapes, gloves)
-//     "tracker": {"min_peak_distance_px": 100, "refine": false,
+//     "tracker": {"min_peak_distance_px": 100, "min_edge_points": 4,
+//                 "max_reprojection_px": 2, "refine": false,
 //                 "edge_sigma_px": 0.3}  the tracker's settings: the
 //                                        extraction's peak distance (Table 1;
 //                                        ~ a marking's length in px), the
+//                                        fewest edges a frame needs (3 give
+//                                        an exact fit, so a wrong edge goes
+//                                        unseen; 4 over-determine it), the
+//                                        largest reprojection RMS of a pose
+//                                        taken as the needle's, the
 //                                        reprojection refinement, and the
 //                                        edge points' noise the error budget
 //                                        propagates (px, 1 sigma)
@@ -64,6 +70,7 @@
 #include "libcal/needle/feature_extraction.h"
 #include "rigs/camera/scene.h"
 #include "rigs/camera/simulated_camera.h"
+#include "rigs/protocol/bench.h"
 #include "rigs/protocol/chain_run.h"
 #include "rigs/tracking/needle_tracking.h"
 
@@ -80,6 +87,7 @@ struct NeedleTrackerSettings {
   NeedleExtractionOptions extraction;
   track_needle::TrackOptions track;  // markings from the needle design
   double edge_sigma_px = 0.3;        // stated edge-point noise (error budget)
+  double max_reprojection_px = 2;    // a pose reprojecting worse is no needle (wrong edges)
 };
 
 struct NeedleCameraBench {
@@ -147,9 +155,12 @@ class NeedleCameraTracker {
   // view: the tip would be a band off).
   track_needle::FrameResult Track(const std::string& frame, const ImageU8& image) const;
 
-  // The same pose from given edge points and another lens (the error
-  // budget's perturbed intrinsics); nullopt when no pose.
-  std::optional<Eigen::Vector3d> TipFrom(const LensModel& lens, const std::vector<Eigen::Vector2d>& points) const;
+  // The tip and direction from given edge points and a lens (the error
+  // budget's perturbed points and intrinsics); nullopt when no pose.
+  struct Tip {
+    Eigen::Vector3d tip, direction;
+  };
+  std::optional<Tip> TipFrom(const LensModel& lens, const std::vector<Eigen::Vector2d>& points) const;
 
   const track_needle::TrackerCalibration& calibration() const { return calibration_; }
   const NeedleTrackerSettings& settings() const { return settings_; }
@@ -167,5 +178,49 @@ class NeedleCameraTracker {
 // the tip; x, y completed deterministically (the needle's roll is not
 // observed, and the tip on the axis does not depend on it).
 RigidTransform NeedlePoseFromTip(const Eigen::Vector3d& tip, const Eigen::Vector3d& direction);
+
+// ---- The run folder the needle protocols share (chain_run.h) ----
+//
+//   <run>/run.jsonl      the runner's log
+//   <run>/chain-log.csv  the samples (chain::ChainLogCsv)
+//   <run>/frames.json    every frame acquired, in step order: its step and
+//                        tags, found or the reason it was skipped, the edge
+//                        points and the tip; on the twin also its truth
+//                        ("truth": true tip, ...). What resume and the error
+//                        budget read.
+// Both derived files are rewritten atomically after every frame, before
+// the runner logs its sample.
+
+std::filesystem::path NeedleRunLog(const std::filesystem::path& run_dir);
+std::filesystem::path NeedleChainLogFile(const std::filesystem::path& run_dir);
+std::filesystem::path NeedleFramesFile(const std::filesystem::path& run_dir);
+
+// Writes both files (the chain log once it has a sample); returns the log as read back from the CSV (so the
+// live figures are those of the file, to the last bit), its source set to
+// source.
+chain::ChainLog WriteNeedleRunFiles(const std::filesystem::path& run_dir, const chain::ChainLog& log,
+                                    const nlohmann::json& frames, const std::string& source);
+// frames.json of a run folder ([] when there is none yet).
+nlohmann::json ReadNeedleFrames(const std::filesystem::path& run_dir);
+
+// A frame's JSON record: the tracker's result (edge points, tip, direction)
+// under "tracked", or found false and the reason.
+nlohmann::json TrackedJson(const track_needle::FrameResult& r);
+std::vector<Eigen::Vector2d> EdgePointsOf(const nlohmann::json& frame);
+Eigen::Vector3d Vec3Of(const nlohmann::json& a);
+nlohmann::json Vec3Json(const Eigen::Vector3d& v);
+
+// Starts (or, request.resume, continues) `protocol` into request.run_dir
+// with `device` as the acquire steps' reference measurement named
+// device_name, on bench.devices. Refuses (ProtocolError) a start into a
+// folder holding a run. The device is removed from the set afterwards.
+RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
+                            const std::string& device_name, std::shared_ptr<PositionReference> device);
+
+// Parameters: the bench section's "acquisition" object with the request's
+// overrides applied, each key one of defaults' (else a BenchError /
+// std::invalid_argument naming it).
+nlohmann::json MergeParameters(const nlohmann::json& defaults, const std::optional<JsonNode>& acquisition,
+                               const nlohmann::json& overrides, const std::string& protocol);
 
 }  // namespace calbench::rigs

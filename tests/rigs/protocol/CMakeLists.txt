@@ -10,3 +10,8 @@ target_compile_definitions(rigs_protocol_app_test PRIVATE
 
 calbench_test(rigs_protocol_wedge_protocol_test SOURCES wedge_protocol_test.cc DEPS rigs_protocol_wedge cal_io)
 calbench_test(rigs_protocol_marker_protocol_test SOURCES marker_protocol_test.cc DEPS rigs_protocol_marker cal_io)
+
+# The needle protocols on the simulated needle bench (issue 15).
+foreach(t needle_bench grid_protocol pivot_protocol)
+  calbench_test(rigs_protocol_${t}_test SOURCES ${t}_test.cc DEPS rigs_protocol_needle cal_io)
+endforeach()

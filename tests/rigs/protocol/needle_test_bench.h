@@ -1,0 +1,104 @@
+// The needle protocols' tests: the shipped needle-sim bench (with edits),
+// and the calibration documents the tracker loads, written as the session's
+// cal-camera and cal-mirror stages would (here from the twin's truth, or
+// the truth perturbed by a draw from the stated intrinsics covariance: a
+// Monte Carlo over calibrations).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "libcal/camera/lens_model.h"
+#include "libcal/io/calibration_document.h"
+#include "libcal/io/provenance.h"
+#include "rigs/protocol/chain_run.h"
+
+namespace calbench::rigs::testing {
+
+inline nlohmann::json NeedleSimBench() {
+  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/needle-sim.json");
+  return nlohmann::json::parse(in);
+}
+
+inline RigidTransform TrueMount(const nlohmann::json& bench) {
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = bench["needle_camera"]["T_transducer_camera"][r][c].get<double>();
+  return RigidTransform(m.topLeftCorner<3, 3>(), m.topRightCorner<3, 1>());
+}
+
+inline Provenance NeedleTestProvenance() {
+  ProvenanceRequest req;
+  req.tool = "needle-protocol-test";
+  return MakeProvenance(req);
+}
+
+inline CameraRecord CameraRecordOf(const LensModel& lens, const std::optional<Eigen::MatrixXd>& covariance) {
+  return {"camera", "camera", lens.name(), lens.intrinsics(), {lens.imager().width, lens.imager().height},
+          covariance, 0.1};
+}
+
+// The intrinsics document (with covariance if given) and the
+// camera-to-transducer document made with the same camera.
+inline ChainCalibrations WriteNeedleCalibrations(const std::filesystem::path& dir, const LensModel& lens,
+                                                 const RigidTransform& T_transducer_camera,
+                                                 const std::optional<Eigen::MatrixXd>& covariance = std::nullopt) {
+  std::filesystem::create_directories(dir);
+  ChainCalibrations c;
+  c.camera_intrinsics = dir / "camera.json";
+  c.camera_to_transducer = dir / "camera-to-transducer.json";
+  CalibrationDocument cam;
+  cam.kind = DocumentKind::kCameraIntrinsics;
+  cam.frames = {{"camera", "needle camera"}};
+  cam.cameras.push_back(CameraRecordOf(lens, covariance));
+  cam.provenance = NeedleTestProvenance();
+  WriteDocument(c.camera_intrinsics, cam, {.force = true});
+  CalibrationDocument c2t;
+  c2t.kind = DocumentKind::kCameraToTransducer;
+  c2t.frames = {{"camera", "needle camera"}, {"transducer", "transducer"}};
+  c2t.transforms.push_back({"T_transducer_camera", "transducer", "camera", T_transducer_camera, std::nullopt});
+  c2t.cameras.push_back(CameraRecordOf(lens, covariance));
+  c2t.provenance = NeedleTestProvenance();
+  WriteDocument(c.camera_to_transducer, c2t, {.force = true});
+  return c;
+}
+
+// A calibration of the needle paper's camera with the given 1-sigma
+// errors of (fx, fy, cx, cy) (distortion exact), drawn from seed: the
+// document states the covariance it was drawn from.
+inline LensModel DrawIntrinsics(const LensModel& truth, const Eigen::Vector4d& sigma, unsigned seed,
+                                Eigen::MatrixXd* covariance) {
+  const int n = int(truth.intrinsics().size());
+  *covariance = Eigen::MatrixXd::Zero(n, n);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<double> v = truth.intrinsics();
+  for (int i = 0; i < 4; ++i) {
+    (*covariance)(i, i) = sigma[i] * sigma[i];
+    v[size_t(i)] += sigma[i] * g(rng);
+  }
+  return LensModel(truth.name(), v, truth.imager());
+}
+
+}  // namespace calbench::rigs::testing
+
+namespace calbench::rigs::testing {
+
+// The shipped bench, rendered with one sample per pixel (a quarter of the
+// rays of the shipped 2 x 2; the 0.6 px optical blur keeps the edges
+// smooth): the tests' cheap frames.
+inline nlohmann::json CheapBench() {
+  nlohmann::json bench = NeedleSimBench();
+  bench["needle_camera"]["render"]["samples_per_axis"] = 1;
+  if (std::getenv("BLUR")) bench["needle_camera"]["render"]["blur_sigma_px"] = std::atof(std::getenv("BLUR"));
+  return bench;
+}
+
+}  // namespace calbench::rigs::testing
