@@ -82,7 +82,6 @@ struct StageStepsSetup {
   Eigen::Vector2d segmentation_sigma_mm = Eigen::Vector2d::Zero();
   int min_edge_points = 4;
   double max_reprojection_rms_px = 4;
-  json acquisition = json::object();
   std::set<int> echo_missing_at, camera_blocked_at;
 };
 
@@ -147,10 +146,6 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
   if (const auto v = s.Find("min_edge_points")) r.min_edge_points = v->IntIn(3, 100, "a number of edge points (>= 3)");
   if (const auto v = s.Find("max_reprojection_rms_px"))
     r.max_reprojection_rms_px = v->NumberIn(0.1, 100, "a reprojection RMS in px");
-  if (const auto a = s.Find("acquisition")) {
-    a->RequireObject();
-    r.acquisition = a->value();
-  }
   if (const auto sim = s.Find("sim")) {
     RequireMembers(*sim, {"echo_missing_at", "camera_blocked_at"});
     r.echo_missing_at = ReadIndices(sim->Find("echo_missing_at"));
@@ -162,16 +157,13 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
 
 // The parameters: the defaults, the bench's acquisition, the request's
 // overrides, in that order.
-StageStepsParams Parameters(const StageStepsSetup& setup, const json& overrides, const std::string& source) {
-  json p = ToJson(StageStepsParams{});
-  const auto apply = [&](const json& o, const std::string& where) {
-    if (!o.is_object()) throw std::invalid_argument(where + ": stage-steps parameters must be an object");
-    for (const auto& [key, value] : o.items()) p[key] = value;
-  };
+StageStepsParams Parameters(const json& root, const json& overrides, const std::string& source) {
   try {
-    apply(setup.acquisition, source + " /stage_steps/acquisition");
-    apply(overrides, "the request's parameters");
-    return StageStepsParamsFromJson(p);
+    return StageStepsParamsFromJson(MergeParameters(ToJson(StageStepsParams{}),
+                                                    JsonNode(root, source).At("stage_steps").Find("acquisition"),
+                                                    overrides, "stage-steps"));
+  } catch (const DocumentError& e) {
+    throw BenchError(e.what());
   } catch (const std::invalid_argument& e) {
     throw BenchError(source + ": " + e.what());
   }
@@ -224,10 +216,6 @@ DocumentCovariances ReadCovariances(const ChainCalibrations& c) {
 
 // ---------------------------------------------------------------- run folder
 
-fs::path RunLogOf(const fs::path& run) { return run / "run.jsonl"; }
-fs::path ChainLogOf(const fs::path& run) { return run / "chain-log.csv"; }
-fs::path FramesOf(const fs::path& run) { return run / "frames.json"; }
-
 std::string Figure(double v) {
   std::ostringstream s;
   s.precision(3);
@@ -251,12 +239,6 @@ Eigen::VectorXd VecOf(const json& a) {
   Eigen::VectorXd v(long(a.size()));
   for (std::size_t i = 0; i < a.size(); ++i) v[long(i)] = a[i].get<double>();
   return v;
-}
-
-// A derived file, rebuilt after every sample: no backup of the last one.
-void Replace(const fs::path& file, const std::string& contents) {
-  const WriteResult w = WriteFileAtomically(file, contents, {.force = true});
-  if (w.backup) fs::remove(*w.backup);
 }
 
 chain::ChainLog EmptyLog(const StageStepsSetup& s) {
@@ -409,8 +391,7 @@ class StageStepsDevice final : public PositionReference {
     record["truth"] = Truth(needle, frame, t, g, lateral, depth);
     record["truth"]["edge_point_errors_px"] = EdgePointErrors(tracked, shot.needle);
     frames_.push_back(record);
-    Replace(FramesOf(run_dir_), FormatJson(frames_) + "\n");
-    Replace(ChainLogOf(run_dir_), chain::ChainLogCsv(LogOf(s, frames_)));
+    WriteNeedleRunFiles(run_dir_, LogOf(s, frames_), frames_, NeedleChainLogFile(run_dir_).string());
     if (progress_) {
       std::ostringstream line;
       line.precision(3);
@@ -482,12 +463,12 @@ class StageStepsDevice final : public PositionReference {
 // The frames recorded by samples the run log holds (a later one was never
 // logged: its step runs again).
 json LoggedFrames(const fs::path& run_dir) {
-  if (!fs::exists(FramesOf(run_dir)) || !fs::exists(RunLogOf(run_dir))) return json::array();
+  if (!fs::exists(NeedleRunLog(run_dir))) return json::array();
   std::set<uint64_t> logged;
-  for (const json& r : ReadSamples(RunLogOf(run_dir)))
+  for (const json& r : ReadSamples(NeedleRunLog(run_dir)))
     if (r.at("device") == kSampleDevice) logged.insert(r.at("step").get<uint64_t>());
   json out = json::array();
-  for (const json& f : ReadJsonFile(FramesOf(run_dir).string()))
+  for (const json& f : ReadNeedleFrames(run_dir))
     if (logged.contains(f.at("step").get<uint64_t>())) out.push_back(f);
   return out;
 }
@@ -627,7 +608,7 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
     throw BenchError(e.what());
   }
   rig.bath.id = "water-bath";
-  const StageStepsParams params = Parameters(rig.setup, request.parameters, source);
+  const StageStepsParams params = Parameters(root, request.parameters, source);
   const Protocol protocol = MakeStageStepsProtocol(params, rig.setup);
 
   if (request.calibrations.image_to_transducer.empty())
@@ -636,34 +617,21 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
   const NeedleCameraTracker tracker(request.calibrations, rig.camera_bench.tracker);
   const DocumentCovariances covariances = ReadCovariances(request.calibrations);
 
-  const fs::path log = RunLogOf(request.run_dir);
-  if (!request.resume && fs::exists(log))
+  if (!request.resume && fs::exists(NeedleRunLog(request.run_dir)))
     throw ProtocolError(request.run_dir.string() +
                         ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
-  if (request.resume && !fs::exists(log))
-    throw ProtocolError(request.run_dir.string() + ": holds no run to resume (no run.jsonl)");
   fs::create_directories(request.run_dir / "frames");
-
   const int total = params.lateral_positions * int(params.depths.size());
-  rig.bench.devices.references[kSampleDevice] = std::make_shared<StageStepsDevice>(
-      rig, protocol, tracker, request.run_dir, request.progress, LoggedFrames(request.run_dir), total);
-  RunInfo info;
-  info.tool_version = "calbench";
-  info.operator_name = request.operator_name;
-  info.bench_file = request.bench_file;
-  info.bench_sha256 = rig.bench.sha256;
-  RunControl own;
-  RunControl& control = request.control ? *request.control : own;
-
   ChainRunResult result;
-  result.run = request.resume ? ResumeRun(protocol, rig.bench.devices, info, log, control)
-                              : StartRun(protocol, rig.bench.devices, info, log, control);
-  rig.bench.devices.references.erase(kSampleDevice);
+  result.run = RunNeedleProtocol(request, rig.bench, protocol, kSampleDevice,
+                                 std::make_shared<StageStepsDevice>(rig, protocol, tracker, request.run_dir,
+                                                                    request.progress, LoggedFrames(request.run_dir),
+                                                                    total));
 
   // Everything below from the files the run wrote: a resumed run and an
   // uninterrupted one give the same figures.
   const json frames = LoggedFrames(request.run_dir);
-  result.chain_log_file = ChainLogOf(request.run_dir);
+  result.chain_log_file = NeedleChainLogFile(request.run_dir);
   // Read back from the file (a chain log without samples is not a log the
   // reader accepts: then the empty log itself).
   result.log = LogOf(rig.setup, frames);

@@ -321,12 +321,9 @@ TEST(StageSteps, SamplesWithoutEchoOrNeedleAreNamedAndLeftOut) {
   EXPECT_EQ(r.run.status, RunStatus::failed);
   EXPECT_THAT(r.run.message, AllOf(HasSubstr("only 0 of 2 samples are complete"),
                                    HasSubstr("sample 0: ultrasound: no needle echo found"), HasSubstr("sample 1: camera")));
-  // Never in the chain log: it holds only complete samples (none).
+  // Never in the chain log: it holds only complete samples (none: no log).
   EXPECT_EQ(r.log.size(), 0u);
-  std::ifstream csv(r.chain_log_file);
-  std::string line, last;
-  while (std::getline(csv, line)) last = line;
-  EXPECT_TRUE(last.starts_with("sample,")) << last;  // the header, no sample line
+  EXPECT_FALSE(fs::exists(r.chain_log_file));
   EXPECT_FALSE(r.budget);
 }
 
