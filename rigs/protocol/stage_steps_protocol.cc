@@ -8,10 +8,8 @@
 
 #include "libcal/camera/opencv_api.h"
 #include "libcal/chain/evaluation.h"
-#include "libcal/io/atomic_file.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
-#include "libcal/io/json_format.h"
 #include "libcal/io/sha256.h"
 #include "libcal/ultrasound/point_segmentation.h"
 #include "rigs/protocol/bench.h"

@@ -30,6 +30,11 @@
 //                      "sigma_mm": [u, v]},  the segmentation's settings and
 //                                     its noise for the error budget (1 sigma
 //                                     per image axis, measured on the twin)
+//     "min_edge_points": 4,           a pose from fewer edges is refused (the
+//                                     closed form fits any 3 exactly: a missed
+//                                     or false edge would go unseen)
+//     "max_reprojection_rms_px": 4,   ... and one whose edges do not fit the
+//                                     needle's spacings (an edge missed)
 //     "acquisition": {"lateral_positions": 13, "lateral_step_mm": 2,
 //                     "lateral_first": 38, "depths": [50, 60], "speed": 0,
 //                     "dwell_s": 0.2},  the default parameters
@@ -40,7 +45,8 @@
 //                                     camera's view blocked (a hand)
 //   }
 //
-// The run folder (chain_run.h), beside run.jsonl and chain-log.csv:
+// The run folder (chain_run.h; needle_bench.h's, shared by the needle
+// protocols), beside run.jsonl and chain-log.csv:
 //   frames/bmode-NNN.png, frames/camera-NNN.png  the images of sample NNN
 //   frames.json   every sample in step order: stage positions, the
 //                 tracker's result (edge points, needle line in the image
@@ -49,9 +55,11 @@
 //                 true crossing, the true errors). Written atomically with
 //                 chain-log.csv after every sample, before the run log
 //                 records it; what resume and the error budget read.
-// A refused sample (the camera does not find the needle, no echo in the
-// B-mode frame, the intersection outside the image) is named in frames.json
-// and left out of the chain log; the run goes on. A stage that stops
+// A refused sample (the camera does not find the needle or too few edges,
+// edges that do not fit the needle, an axis parallel to the image plane, no
+// echo in the B-mode frame) is named in frames.json and the run's message
+// and left out of the chain log; the run goes on (fewer than 3 complete
+// samples: failed). A stage that stops
 // answering ends the run (failed, naming the stage), keeping every sample.
 // The run log's sample "measured" is the sample's error in mm (-1: refused).
 #pragma once

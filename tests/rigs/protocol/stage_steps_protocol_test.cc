@@ -259,8 +259,8 @@ TEST(StageSteps, MonteCarloReproducesTheTrueErrorAndTheBudgetPredictsIt) {
   EXPECT_NEAR(rms(predicted), rms(measured), 0.2 * rms(measured));
 }
 
-// Three points at one depth (the cheapest run that evaluates).
-json ThreePoints() { return {{"lateral_positions", 3}, {"lateral_step_mm", 2}, {"depths", {50}}}; }
+// Two points: a run too short to evaluate, enough to resume.
+json TwoPoints() { return {{"lateral_positions", 2}, {"lateral_step_mm", 2}, {"depths", {50}}}; }
 
 json WithoutTimes(json frames) {
   for (json& f : frames) f.erase("time_s");
@@ -273,15 +273,16 @@ TEST(StageSteps, ResumeAfterAKillGivesTheFiguresOfAnUninterruptedRun) {
   const fs::path file = WriteBench(dir / "", bench);
   const ChainCalibrations cal = WriteCalibrations(dir / "cal", bench, 0);
   ChainRunRequest a = Request(file, dir / "a", cal);
-  a.parameters = ThreePoints();
+  a.parameters = TwoPoints();
   const ChainRunResult whole = RunStageStepsProtocol(a);
   // Steps: 0, 1 home, 2 depth move, then per point move, settle, acquire,
-  // checkpoint (3 + 4 i): killed in point 1's settle, then in point 2's move.
+  // checkpoint (3 + 4 i): killed in point 0's settle, then in point 1's
+  // acquisition.
   ChainRunRequest b = Request(file, dir / "b", cal);
-  b.parameters = ThreePoints();
-  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 8);
+  b.parameters = TwoPoints();
+  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 4);
   b.resume = true;
-  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 11);
+  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 9);
   b.control = nullptr;
   const ChainRunResult resumed = RunStageStepsProtocol(b);
   EXPECT_EQ(resumed.run.status, whole.run.status) << resumed.run.message;
@@ -368,6 +369,27 @@ TEST(StageSteps, MissingOrWrongInputIsRefusedBeforeAnythingMoves) {
   bad["stage_steps"]["depth_stage"] = "z_stage";
   EXPECT_THAT([&] { RunStageStepsProtocol(Request(WriteBench(dir / "", bad), dir / "run3", cal)); },
               ::testing::ThrowsMessage<BenchError>(AllOf(HasSubstr("/stage_steps/depth_stage"), HasSubstr("z_stage"))));
+}
+
+// The shipped bench as it is (26 points, the full render, exact
+// calibrations): ~40 s, so not in the suite; run it with
+// --gtest_also_run_disabled_tests for the README's figures.
+TEST(StageSteps, DISABLED_ShippedBenchRunsThe26Points) {
+  TempDir dir;
+  const json bench = ShippedBench();
+  const ChainCalibrations cal = WriteCalibrations(dir / "cal", bench, 0);
+  const ChainRunResult r = RunStageStepsProtocol(Request(WriteBench(dir / "", bench), dir / "run", cal));
+  ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
+  std::printf("%zu of 26 samples: %s\n", r.log.size(), r.run.message.c_str());
+  ASSERT_TRUE(r.budget);
+  const chain::ChainEvaluation e = chain::EvaluateChainLog(r.log);
+  std::printf("error %.3f +- %.3f mm (RMS %.3f, max %.3f); truth: tracker %.3f, segmentation %.3f mm RMS; budget %.3f mm\n",
+              e.stage->error.mean, e.stage->error.std, e.stage->error.rms, e.stage->error.max,
+              r.truth["tracker_error_rms_mm"].get<double>(), r.truth["segmentation_error_rms_mm"].get<double>(),
+              r.budget->predicted_rms_mm);
+  ExpectLiveRunIsItsLogAndItsTruth(r, dir / "run");
+  EXPECT_GE(r.log.size(), 10u);
+  EXPECT_LT(e.stage->error.max, 2.0);  // no gross tracker failure let through
 }
 
 }  // namespace
