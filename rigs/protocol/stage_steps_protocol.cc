@@ -149,7 +149,6 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
     r.echo_missing_at = ReadIndices(sim->Find("echo_missing_at"));
     r.camera_blocked_at = ReadIndices(sim->Find("camera_blocked_at"));
   }
-  r.echo.radius_mm = 0.65;
   return r;
 }
 
@@ -307,6 +306,7 @@ class StageStepsDevice final : public PositionReference {
     const Eigen::Vector3d tip = s.tip + (lateral - s.lateral_reference) * s.lateral_direction +
                                 (depth - s.depth_reference) * s.depth_direction;
     NeedleTarget needle = s.echo;
+    needle.radius_mm = rig_.camera_bench.needle.radius_mm();  // the needle the camera sees
     needle.point = tip;
     needle.direction = s.direction;
 
@@ -620,6 +620,11 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
                         ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
   fs::create_directories(request.run_dir / "frames");
   const int total = params.lateral_positions * int(params.depths.size());
+  if (request.progress)
+    request.progress("stage-steps: " + std::to_string(total) + " points, " + std::to_string(params.lateral_positions) +
+                     " lateral steps of " + Figure(params.lateral_step_mm) + " mm at " +
+                     std::to_string(params.depths.size()) + " depth(s); " +
+                     (request.resume ? "resuming " : "starting ") + request.run_dir.string());
   ChainRunResult result;
   result.run = RunNeedleProtocol(request, rig.bench, protocol, kSampleDevice,
                                  std::make_shared<StageStepsDevice>(rig, protocol, tracker, request.run_dir,

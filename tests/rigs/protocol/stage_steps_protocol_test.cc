@@ -223,8 +223,9 @@ TEST(StageSteps, MonteCarloReproducesTheTrueErrorAndTheBudgetPredictsIt) {
     const ChainRunResult r = RunStageStepsProtocol(req);
     ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
     ASSERT_GE(r.log.size(), 3u) << r.run.message;
-    EXPECT_EQ(progress.size(), 6u);
-    EXPECT_THAT(progress.front(), HasSubstr("sample 1/6: "));
+    ASSERT_EQ(progress.size(), 7u);  // the run, then each sample
+    EXPECT_THAT(progress[0], HasSubstr("stage-steps: 6 points"));
+    EXPECT_THAT(progress[1], HasSubstr("sample 1/6: "));
     ExpectLiveRunIsItsLogAndItsTruth(r, d / "run");
     // The truth's two independent errors, combined as independent.
     const double track = r.truth["tracker_error_rms_mm"].get<double>();
