@@ -376,7 +376,6 @@ class GridFrameDevice final : public PositionReference {
     const NeedleBenchCamera::Shot shot =
         twin_.Render(PlateScene(rig_, false), rig_.camera.NeedleAt(tip, rig_.needle_direction), k);
     const std::string name = HoleName(r, c);
-    if (std::getenv("NEEDLEBENCH_DUMP")) WriteImage(std::string(std::getenv("NEEDLEBENCH_DUMP")) + "/hole" + std::to_string(k) + ".png", shot.image);
     const track_needle::FrameResult tracked = tracker_.Track(name + " (step " + std::to_string(k) + ")", shot.image);
     (*record)["row"] = r;
     (*record)["col"] = c;

@@ -114,7 +114,21 @@ struct PivotRig {
   NeedleCameraBench camera;
   std::string tilt_axis, azimuth_axis;
   RigidTransform T_camera_pivot;  // truth
+  double backdrop_distance_mm = 150, backdrop_albedo = 0.7;
   PivotParams params;
+
+  // The stand's light backboard behind the needle, normal to the optical
+  // axis (the banded needle needs a background its black bands stand out
+  // from, as the grid's base gives).
+  Scene Backdrop() const {
+    Scene scene;
+    ClutterPlane board;
+    board.T_camera_plane = RigidTransform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, backdrop_distance_mm));
+    board.rect = {-300, -300, 300, 300};
+    board.base_albedo = backdrop_albedo;
+    scene.AddClutter(board);
+    return scene;
+  }
 
   // The needle's true direction from the axes' true carriage positions.
   Eigen::Vector3d TrueDirection() const {
@@ -152,7 +166,12 @@ PivotRig LoadPivotRig(const ChainRunRequest& request) {
   rig.camera = ReadNeedleCameraBench(j, request.bench_file.string());
   try {
     const JsonNode s = JsonNode(j, request.bench_file.string()).At("pivot");
-    RequireMembers(s, {"azimuth_axis", "tilt_axis", "T_camera_pivot", "acquisition"});
+    RequireMembers(s, {"azimuth_axis", "tilt_axis", "T_camera_pivot", "backdrop", "acquisition"});
+    if (const auto b = s.Find("backdrop")) {
+      RequireMembers(*b, {"distance_mm", "albedo"});
+      if (const auto v = b->Find("distance_mm")) rig.backdrop_distance_mm = v->NumberIn(1, 1e4, "a distance in mm");
+      if (const auto v = b->Find("albedo")) rig.backdrop_albedo = v->NumberIn(0.02, 0.98, "an albedo");
+    }
     rig.azimuth_axis = ReadRotaryAxis(rig.bench, s.At("azimuth_axis"));
     rig.tilt_axis = ReadRotaryAxis(rig.bench, s.At("tilt_axis"));
     if (rig.azimuth_axis == rig.tilt_axis) s.At("tilt_axis").Fail("the tilt and azimuth axes must be two devices");
@@ -219,7 +238,7 @@ class PivotFrameDevice final : public PositionReference {
                                  HashGaussian(p.wobble_seed, 3, k));
     const Eigen::Vector3d tip = rig_.T_camera_pivot.translation() + p.tip_wobble_mm * wobble;
     const Eigen::Vector3d direction = rig_.TrueDirection();
-    const NeedleBenchCamera::Shot shot = twin_.Render(Scene{}, rig_.camera.NeedleAt(tip, direction), k);
+    const NeedleBenchCamera::Shot shot = twin_.Render(rig_.Backdrop(), rig_.camera.NeedleAt(tip, direction), k);
     const int index = tags.at("index");
     const track_needle::FrameResult tracked =
         tracker_.Track("frame " + std::to_string(index) + " (step " + std::to_string(k) + ")", shot.image);
@@ -344,6 +363,7 @@ json PivotTruth(const PivotRig& rig, const json& frames) {
   json samples = json::array();
   double ss = 0;
   int n = 0;
+  std::vector<Eigen::Vector3d> errors;
   for (const json& f : frames) {
     if (!f.at("tracked").at("found").get<bool>()) continue;
     const Eigen::Vector3d tip = Vec3Of(f.at("tracked").at("tip")), true_tip = Vec3Of(f.at("truth").at("tip"));
@@ -352,11 +372,20 @@ json PivotTruth(const PivotRig& rig, const json& frames) {
                        {"true_direction", f.at("truth").at("direction")},
                        {"tip_error_mm", Vec3Json(tip - true_tip)}});
     ss += (tip - true_tip).squaredNorm();
+    errors.push_back(tip - true_tip);
     ++n;
   }
+  // What a pivot test can see of the tracker's error: its scatter from
+  // frame to frame (the part common to every frame, e.g. a calibration's
+  // bias, moves the pivot, not the residuals).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& e : errors) mean += e / double(errors.size());
+  double scatter = 0;
+  for (const Eigen::Vector3d& e : errors) scatter += (e - mean).squaredNorm();
   return {{"pivot", Vec3Json(rig.T_camera_pivot.translation())},
           {"samples", samples},
-          {"tip_error_rms_mm", n ? std::sqrt(ss / n) : 0.0}};
+          {"tip_error_rms_mm", n ? std::sqrt(ss / n) : 0.0},
+          {"tip_error_scatter_rms_mm", n ? std::sqrt(scatter / n) : 0.0}};
 }
 
 }  // namespace

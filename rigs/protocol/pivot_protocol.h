@@ -18,6 +18,10 @@
 //                                        divot, z the azimuth axis; the
 //                                        needle (tip to hub) is
 //                                        Rz(azimuth) Ry(tilt) z
+//     "backdrop": {"distance_mm": 150, "albedo": 0.7},
+//                                        the stand's light backboard behind
+//                                        the needle, normal to the optical
+//                                        axis (optional; these defaults)
 //     "acquisition": {PivotParams fields, each optional}
 //   }
 //

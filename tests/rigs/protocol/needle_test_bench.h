@@ -93,11 +93,14 @@ namespace calbench::rigs::testing {
 
 // The shipped bench, rendered with one sample per pixel (a quarter of the
 // rays of the shipped 2 x 2; the 0.6 px optical blur keeps the edges
-// smooth): the tests' cheap frames.
+// smooth) and without the clutter plane (a plain background; the
+// extraction's robustness to clutter is libcal/needle's tests' subject, and
+// at one sample per pixel the cluttered frames lose edges): the tests'
+// cheap frames.
 inline nlohmann::json CheapBench() {
   nlohmann::json bench = NeedleSimBench();
   bench["needle_camera"]["render"]["samples_per_axis"] = 1;
-  if (std::getenv("BLUR")) bench["needle_camera"]["render"]["blur_sigma_px"] = std::atof(std::getenv("BLUR"));
+  bench["needle_camera"].erase("clutter");
   return bench;
 }
 

@@ -1,0 +1,190 @@
+// The grid protocol on the simulated needle bench (fixtures/benches/
+// needle-sim.json, rendered at one sample per pixel to keep the frames
+// cheap), scored against the twin's truth.
+#include "rigs/protocol/grid_protocol.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <vector>
+
+#include "libcal/chain/evaluation.h"
+#include "rigs/protocol/needle_bench.h"
+#include "tests/rigs/protocol/needle_test_bench.h"
+#include "tests/rigs/protocol/test_bench.h"
+
+namespace calbench::rigs {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::TempDir;
+
+ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
+                        const ChainCalibrations& calibrations, const json& parameters,
+                        std::vector<std::string>* progress = nullptr) {
+  ChainRunRequest r;
+  r.bench_file = testing::WriteJson(dir / (name + "-bench.json"), bench);
+  r.fixtures_root = CALBENCH_FIXTURES_DIR;
+  r.run_dir = dir / name;
+  r.calibrations = calibrations;
+  r.parameters = parameters;
+  if (progress) r.progress = [progress](const std::string& line) { progress->push_back(line); };
+  return r;
+}
+
+const json kHoles = {{1, 1}, {1, 2}, {2, 1}, {2, 2}};
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / double(v.size());
+}
+double Std(const std::vector<double>& v) {
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
+}
+
+// A Monte Carlo over 3 runs, each with its own calibration (intrinsics
+// drawn from the covariance its document states: fx, fy 2 px, cx, cy 1.5
+// px), placement errors and sensor noise:
+//  - the evaluated tip RMS (against the holes the checkerboard's pose
+//    gives) reproduces the true one (the tracked tips against the TRUE
+//    holes) over the Monte Carlo: the means over the runs agree within 2
+//    standard errors of the evaluated RMS's spread (a single run differs
+//    by its calibration's draw, which moves the located plate and the
+//    tracked tips apart: 0.33 against 0.18 mm in one of these runs);
+//  - the figures of the live run are those of its chain-log.csv, read back;
+//  - the budget's predicted RMS is within 20 % of the measured RMS pooled
+//    over the runs.
+TEST(GridRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
+  TempDir dir;
+  const json bench = testing::CheapBench();
+  std::vector<double> truth, evaluated, measured_sq, predicted;
+  for (int run = 0; run < 3; ++run) {
+    Eigen::MatrixXd covariance;
+    const LensModel drawn = testing::DrawIntrinsics(NeedlePaperCamera(), {2, 2, 1.5, 1.5}, 100 + run, &covariance);
+    const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / ("cal" + std::to_string(run)), drawn,
+                                                                   testing::TrueMount(bench), covariance);
+    json b = bench;
+    b["needle_camera"]["render"]["seed"] = 1 + run;
+    const ChainRunResult r = RunGridProtocol(Request(
+        dir, "run" + std::to_string(run), b, cal, {{"holes", kHoles}, {"placement_seed", 5 + run}}));
+    ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
+    ASSERT_GE(r.log.grid.size(), 3u) << "holes skipped: " << r.log.conditions.dump();
+    const chain::ChainEvaluation live = chain::EvaluateChainLog(r.log);
+    const chain::ChainLog file = chain::ReadChainLog(r.chain_log_file);
+    const chain::ChainEvaluation recorded = chain::EvaluateChainLog(file);
+    EXPECT_EQ(live.grid->error.rms, recorded.grid->error.rms);
+    EXPECT_EQ(live.grid->error.max, recorded.grid->error.max);
+    ASSERT_EQ(file.grid.size(), r.log.grid.size());
+    for (std::size_t i = 0; i < file.grid.size(); ++i) EXPECT_EQ(file.grid[i].tip, r.log.grid[i].tip);
+    truth.push_back(r.truth.at("error_rms_mm").get<double>());
+    evaluated.push_back(live.grid->error.rms);
+    ASSERT_TRUE(r.budget.has_value());
+    EXPECT_EQ(r.budget->measured_rms_mm, live.grid->error.rms);
+    measured_sq.push_back(live.grid->error.rms * live.grid->error.rms);
+    predicted.push_back(r.budget->predicted_rms_mm);
+  }
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    std::cout << "grid run " << i << ": true RMS " << truth[i] << " mm, evaluated " << evaluated[i] << " mm, predicted "
+              << predicted[i] << " mm\n";
+  const double standard_error = Std(evaluated) / std::sqrt(double(evaluated.size()));
+  EXPECT_LT(std::abs(Mean(evaluated) - Mean(truth)), 2 * standard_error)
+      << "evaluated " << Mean(evaluated) << " mm, true " << Mean(truth) << " mm";
+  const double measured = std::sqrt(Mean(measured_sq));
+  EXPECT_NEAR(Mean(predicted), measured, 0.2 * measured) << "predicted " << Mean(predicted) << " mm";
+}
+
+// A needle the tracker cannot find (here it leaves the image upwards after
+// its first band, too few edges) is a named skipped sample, never a number:
+// each hole is named in the progress, frames.json and the chain log stays
+// without samples, and there are no figures to budget.
+TEST(GridRun, ANeedleNotFoundIsASkippedNamedSample) {
+  TempDir dir;
+  json bench = testing::CheapBench();
+  bench["grid"]["needle_azimuth_deg"] = 90;
+  bench["grid"]["needle_angle_deg"] = 80;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  std::vector<std::string> progress;
+  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{0, 1}, {0, 3}}}}, &progress));
+  EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
+  EXPECT_TRUE(r.log.grid.empty());
+  EXPECT_FALSE(r.budget.has_value());
+  ASSERT_EQ(progress.size(), 3u);
+  EXPECT_NE(progress[1].find("hole (0, 1): skipped"), std::string::npos) << progress[1];
+  EXPECT_NE(progress[2].find("hole (0, 3): skipped"), std::string::npos) << progress[2];
+  const json frames = ReadNeedleFrames(dir / "run");
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_FALSE(frames[1]["tracked"]["found"].get<bool>());
+  EXPECT_FALSE(frames[1]["tracked"]["reason"].get<std::string>().empty());
+  EXPECT_FALSE(fs::exists(r.chain_log_file));
+}
+
+// A run killed before the hole's frame and resumed records the
+// tips an uninterrupted run records (the placement and the sensor noise
+// are keyed to the step).
+TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
+  TempDir dir;
+  const json bench = testing::CheapBench();
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  const json holes = {{1, 2}};
+  const ChainRunResult whole = RunGridProtocol(Request(dir, "whole", bench, cal, {{"holes", holes}}));
+  ASSERT_EQ(whole.run.status, RunStatus::completed) << whole.run.message;
+  ChainRunRequest request = Request(dir, "killed", bench, cal, {{"holes", holes}});
+  // Steps: home, lift, plate, then per hole checkpoint, seat, settle, acquire (step 6), lift.
+  testing::RunAndKillAt(
+      [&](RunControl& control) {
+        ChainRunRequest r = request;
+        r.control = &control;
+        RunGridProtocol(r);
+      },
+      6);
+  request.resume = true;
+  const ChainRunResult resumed = RunGridProtocol(request);
+  ASSERT_EQ(resumed.run.status, RunStatus::completed) << resumed.run.message;
+  ASSERT_EQ(resumed.log.grid.size(), whole.log.grid.size());
+  for (std::size_t i = 0; i < whole.log.grid.size(); ++i) {
+    EXPECT_EQ(resumed.log.grid[i].row, whole.log.grid[i].row);
+    EXPECT_LT((resumed.log.grid[i].tip - whole.log.grid[i].tip).norm(), 1e-9) << "sample " << i;
+  }
+  EXPECT_LT((resumed.log.T_camera_plate.matrix() - whole.log.T_camera_plate.matrix()).norm(), 1e-12);
+}
+
+std::string BenchErrorOf(const json& bench, const json& parameters = json::object()) {
+  TempDir dir;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  try {
+    RunGridProtocol(Request(dir, "run", bench, cal, parameters));
+  } catch (const BenchError& e) {
+    return std::string("bench: ") + e.what();
+  } catch (const ProtocolError& e) {
+    return std::string("protocol: ") + e.what();
+  }
+  return "";
+}
+
+// Refused before anything moves, naming the file and path.
+TEST(GridRun, BadBenchesAndParametersAreNamedBeforeAnythingMoves) {
+  json bench = testing::NeedleSimBench();
+  bench.erase("grid");
+  EXPECT_NE(BenchErrorOf(bench).find("grid"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("bench: "), std::string::npos) << BenchErrorOf(bench);
+  bench = testing::NeedleSimBench();
+  bench["grid"]["insertion_axis"] = "no_such_slide";
+  EXPECT_NE(BenchErrorOf(bench).find("no_such_slide"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("/grid/insertion_axis"), std::string::npos) << BenchErrorOf(bench);
+  bench = testing::NeedleSimBench();
+  bench["grid"]["device"] = "grid-9x9";
+  EXPECT_NE(BenchErrorOf(bench).find("grid-9x9"), std::string::npos) << BenchErrorOf(bench);
+  bench = testing::NeedleSimBench();
+  EXPECT_NE(BenchErrorOf(bench, {{"holes", {{4, 0}}}}).find("hole (4, 0) is outside the 4 x 5 grid"), std::string::npos)
+      << BenchErrorOf(bench, {{"holes", {{4, 0}}}});
+  EXPECT_NE(BenchErrorOf(bench, {{"placment_sigma_mm", 0}}).find("placment_sigma_mm"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace calbench::rigs
