@@ -78,8 +78,6 @@ struct StageStepsSetup {
   std::shared_ptr<BModeTwin> twin;
   PointSegmentationOptions segmentation;
   Eigen::Vector2d segmentation_sigma_mm = Eigen::Vector2d::Zero();
-  int min_edge_points = 4;
-  double max_reprojection_rms_px = 4;
   std::set<int> echo_missing_at, camera_blocked_at;
 };
 
@@ -103,7 +101,7 @@ std::set<int> ReadIndices(const std::optional<JsonNode>& n) {
 
 StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
   RequireMembers(s, {"lateral_stage", "depth_stage", "reference_positions", "lateral_direction", "depth_direction",
-                     "needle", "probe", "scanner", "medium", "segmentation", "min_edge_points", "max_reprojection_rms_px", "acquisition", "sim"});
+                     "needle", "probe", "scanner", "medium", "segmentation", "acquisition", "sim"});
   StageStepsSetup r;
   for (const auto& [key, name] : {std::pair{"lateral_stage", &r.lateral_stage}, {"depth_stage", &r.depth_stage}}) {
     const JsonNode n = s.At(key);
@@ -141,9 +139,6 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
   } else {
     s.At("segmentation");  // fails: the budget needs the segmentation noise
   }
-  if (const auto v = s.Find("min_edge_points")) r.min_edge_points = v->IntIn(3, 100, "a number of edge points (>= 3)");
-  if (const auto v = s.Find("max_reprojection_rms_px"))
-    r.max_reprojection_rms_px = v->NumberIn(0.1, 100, "a reprojection RMS in px");
   if (const auto sim = s.Find("sim")) {
     RequireMembers(*sim, {"echo_missing_at", "camera_blocked_at"});
     r.echo_missing_at = ReadIndices(sim->Find("echo_missing_at"));
@@ -353,13 +348,15 @@ class StageStepsDevice final : public PositionReference {
       t["reprojection_rms_px"] = tracked.pose.reprojection_rms_px;
       t["needle_point"] = Vec(tracked.image->point);
       t["needle_direction"] = Vec(tracked.image->direction);
-      if (int(tracked.edge_points_px.size()) < s.min_edge_points)
-        reason = "camera: only " + std::to_string(tracked.edge_points_px.size()) + " marking edges found, " +
-                 std::to_string(s.min_edge_points) +
-                 " needed (the closed form fits any 3 points exactly, so a false or missed edge would go unseen)";
-      else if (tracked.pose.reprojection_rms_px > s.max_reprojection_rms_px)
+      // The needle bench's guards (Track's, which this bypasses only for its
+      // tip check: the tip is under water here and not needed): fewer than
+      // extraction.min_edge_points is no needle already; a pose that
+      // reprojects its edges worse than max_reprojection_px rests on a missed
+      // or false edge (a 3-point pose fits any 3 exactly: hence 4 here).
+      const double max_rms = tracker_.settings().max_reprojection_px;
+      if (tracked.pose.reprojection_rms_px > max_rms)
         reason = "camera: the marking edges do not fit the needle's spacings (reprojection RMS " +
-                 Figure(tracked.pose.reprojection_rms_px) + " px, max " + Figure(s.max_reprojection_rms_px) +
+                 Figure(tracked.pose.reprojection_rms_px) + " px, max " + Figure(max_rms) +
                  " px): an edge missed or a false one";
       else if (std::abs(tracked.image->direction.normalized().z()) < std::sin(2 * M_PI / 180))
         reason = "camera: the tracked needle is parallel to the image plane (within 2 deg): no intersection";

@@ -30,11 +30,6 @@
 //                      "sigma_mm": [u, v]},  the segmentation's settings and
 //                                     its noise for the error budget (1 sigma
 //                                     per image axis, measured on the twin)
-//     "min_edge_points": 4,           a pose from fewer edges is refused (the
-//                                     closed form fits any 3 exactly: a missed
-//                                     or false edge would go unseen)
-//     "max_reprojection_rms_px": 4,   ... and one whose edges do not fit the
-//                                     needle's spacings (an edge missed)
 //     "acquisition": {"lateral_positions": 13, "lateral_step_mm": 2,
 //                     "lateral_first": 38, "depths": [50, 60], "speed": 0,
 //                     "dwell_s": 0.2},  the default parameters
