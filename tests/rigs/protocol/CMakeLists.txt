@@ -12,3 +12,10 @@ calbench_test(rigs_protocol_wedge_protocol_test SOURCES wedge_protocol_test.cc D
 calbench_test(rigs_protocol_marker_protocol_test SOURCES marker_protocol_test.cc DEPS rigs_protocol_marker cal_io)
 calbench_test(rigs_protocol_robot_chain_protocol_test SOURCES robot_chain_protocol_test.cc
   DEPS rigs_protocol_robot_chain cal_chain cal_marker cal_io)
+
+# The needle protocols on the simulated needle bench (issue 15).
+foreach(t needle_bench grid_protocol pivot_protocol)
+  calbench_test(rigs_protocol_${t}_test SOURCES ${t}_test.cc DEPS rigs_protocol_needle cal_io)
+endforeach()
+calbench_test(rigs_protocol_stage_steps_protocol_test SOURCES stage_steps_protocol_test.cc
+              DEPS rigs_protocol_stage_steps cal_io)
