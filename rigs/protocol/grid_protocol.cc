@@ -154,20 +154,9 @@ struct GridRig {
   double seat = 0, lift = 0;
   Eigen::Vector3d needle_direction = Eigen::Vector3d::UnitX();  // camera frame, tip to hub
   double corner_sigma_px = 0.05;
+  double gross_error_mm = 5;
   GridParams params;
 };
-
-RigidTransform ReadPose(const JsonNode& n) {
-  RequireMembers(n, {"rotation_vector", "translation"});
-  Eigen::Vector3d r, t;
-  n.At("rotation_vector").ArraySize(3);
-  n.At("translation").ArraySize(3);
-  for (std::size_t i = 0; i < 3; ++i) {
-    r[long(i)] = n.At("rotation_vector").At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
-    t[long(i)] = n.At("translation").At(i).NumberIn(-1e5, 1e5, "a translation in mm");
-  }
-  return RigidTransform::FromRotationVector(r, t);
-}
 
 GridRig LoadGridRig(const ChainRunRequest& request) {
   GridRig rig;
@@ -178,12 +167,13 @@ GridRig LoadGridRig(const ChainRunRequest& request) {
   try {
     const JsonNode g = JsonNode(j, request.bench_file.string()).At(kGrid);
     RequireMembers(g, {"device", "T_camera_plate", "insertion_axis", "seat_position", "lift_position",
-                       "needle_angle_deg", "needle_azimuth_deg", "corner_sigma_px", "acquisition"});
+                       "needle_angle_deg", "needle_azimuth_deg", "corner_sigma_px", "gross_error_mm",
+                       "acquisition"});
     const JsonNode device = g.At("device");
     const fs::path file = request.fixtures_root / "devices" / (device.NonEmptyString() + ".json");
     if (!fs::exists(file)) device.Fail("no grid device fixture " + file.string());
     rig.device = LoadGridDevice(file);
-    rig.T_camera_plate = ReadPose(g.At("T_camera_plate"));
+    rig.T_camera_plate = ReadPoseJson(g.At("T_camera_plate"));
     const JsonNode axis = g.At("insertion_axis");
     rig.axis = axis.NonEmptyString();
     if (!rig.bench.devices.axes.count(rig.axis) ||
@@ -198,6 +188,7 @@ GridRig LoadGridRig(const ChainRunRequest& request) {
                                          std::numbers::pi + azimuth, 0)
                                .direction_camera;
     if (const auto v = g.Find("corner_sigma_px")) rig.corner_sigma_px = v->NumberIn(0, 5, "a corner noise in px");
+    if (const auto v = g.Find("gross_error_mm")) rig.gross_error_mm = v->NumberIn(0.001, 1000, "a distance in mm");
     rig.params = GridParamsFromJson(MergeParameters(ToJson(GridParams{}), g.Find("acquisition"),
                                                     request.parameters, "grid"));
   } catch (const DocumentError& e) {
@@ -270,6 +261,12 @@ std::optional<std::vector<Eigen::Vector2d>> LabelledCorners(const ImageU8& image
 
 std::string HoleName(int r, int c) { return "hole (" + std::to_string(r) + ", " + std::to_string(c) + ")"; }
 
+// The located plate of the plate frame's record.
+RigidTransform ReadPlate(const json& frame) {
+  return RigidTransform::FromRotationVector(Vec3Of(frame.at("plate").at("rotation_vector")),
+                                            Vec3Of(frame.at("plate").at("translation")));
+}
+
 chain::ChainLog LogFromFrames(const GridRig& rig, const json& frames) {
   chain::ChainLog log;
   log.source = "<live run>";
@@ -280,13 +277,11 @@ chain::ChainLog LogFromFrames(const GridRig& rig, const json& frames) {
   std::string skipped;
   for (const json& f : frames) {
     if (f.at("kind") == "plate") {
-      log.T_camera_plate = RigidTransform::FromRotationVector(Vec3Of(f.at("plate").at("rotation_vector")),
-                                                              Vec3Of(f.at("plate").at("translation")));
+      log.T_camera_plate = ReadPlate(f);
       continue;
     }
     if (!f.at("tracked").at("found").get<bool>()) {
-      skipped += (skipped.empty() ? "" : "; ") + HoleName(f.at("row"), f.at("col")) + " (step " +
-                 std::to_string(f.at("step").get<int>()) + "): " + f.at("tracked").at("reason").get<std::string>();
+      NoteSkipped(f, HoleName(f.at("row"), f.at("col")), &skipped);
       continue;
     }
     chain::GridSample s;
@@ -304,30 +299,19 @@ chain::ChainLog LogFromFrames(const GridRig& rig, const json& frames) {
 // The acquire steps' device: the plate frame (checkerboard -> plate pose),
 // then per hole the twin's operator seats the tip, the frame is rendered and
 // tracked.
-class GridFrameDevice final : public PositionReference {
+class GridFrameDevice final : public NeedleFrameDevice {
  public:
   GridFrameDevice(GridRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                   const ChainRunRequest& request)
-      : PositionReference(kGridFrameDevice),
+      : NeedleFrameDevice(kGridFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
         rig_(rig),
-        protocol_(protocol),
-        tracker_(tracker),
-        request_(request),
-        twin_(rig.camera),
-        frames_(ReadNeedleFrames(request.run_dir)) {
-    for (const json& f : frames_) time_offset_ = std::max(time_offset_, f.at("time_s").get<double>());
-  }
+        protocol_(protocol) {}
 
   double measure(uint64_t k) override {
     require_active("grab a camera frame");
     const json& tags = protocol_.steps.at(k).tags;
-    // A frame of a process that died before the runner logged it: again.
-    json kept = json::array();
-    for (const json& f : frames_)
-      if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
-    frames_ = kept;
-    json record = {{"step", k}, {"kind", tags.at("kind")},
-                   {"time_s", time_offset_ + rig_.bench.devices.clock->now_s()}};
+    json record = BeginFrame(k);
+    record["kind"] = tags.at("kind");
     double measured = 0;
     if (tags.at("kind") == "plate") {
       measured = Plate(k, &record);
@@ -335,11 +319,9 @@ class GridFrameDevice final : public PositionReference {
       measured = Hole(k, tags, &record);
     }
     frames_.push_back(record);
-    log_ = WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
+    WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
     return measured;
   }
-
-  const json& frames() const { return frames_; }
 
  private:
   double Plate(uint64_t k, json* record) {
@@ -376,7 +358,8 @@ class GridFrameDevice final : public PositionReference {
     const NeedleBenchCamera::Shot shot =
         twin_.Render(PlateScene(rig_, false), rig_.camera.NeedleAt(tip, rig_.needle_direction), k);
     const std::string name = HoleName(r, c);
-    const track_needle::FrameResult tracked = tracker_.Track(name + " (step " + std::to_string(k) + ")", shot.image);
+    track_needle::FrameResult tracked = tracker_.Track(name + " (step " + std::to_string(k) + ")", shot.image);
+    RejectGrossError(r, c, &tracked);
     (*record)["row"] = r;
     (*record)["col"] = c;
     (*record)["tracked"] = TrackedJson(tracked);
@@ -394,14 +377,26 @@ class GridFrameDevice final : public PositionReference {
     return tracked.found ? 1 : 0;
   }
 
+  // A tip farther from its hole (as the located plate puts it) than
+  // gross_error_mm is a tracking failure (edges that are not the needle's
+  // markings), not a measurement: skipped and named, never averaged in.
+  void RejectGrossError(int r, int c, track_needle::FrameResult* tracked) const {
+    if (!tracked->found) return;
+    for (const json& f : frames_) {
+      if (f.at("kind") != "plate") continue;
+      const RigidTransform T = ReadPlate(f);
+      const double d = (tracked->pose.tip_camera - T * rig_.device.layout.hole(r, c)).norm();
+      if (d <= rig_.gross_error_mm) return;
+      std::ostringstream m;
+      m << "gross error: the tracked tip is " << d << " mm from the hole (more than gross_error_mm "
+        << rig_.gross_error_mm << "): the edges found are not the needle's markings";
+      tracked->found = false;
+      tracked->reason = m.str();
+    }
+  }
+
   GridRig& rig_;
   const Protocol& protocol_;
-  const NeedleCameraTracker& tracker_;
-  const ChainRunRequest& request_;
-  NeedleBenchCamera twin_;
-  json frames_;
-  double time_offset_ = 0;
-  chain::ChainLog log_;
 };
 
 // ---------------------------------------------------------------- budget

@@ -23,6 +23,11 @@
 //                                          away from the camera
 //     "corner_sigma_px": 0.05,             the detected corners' noise (1
 //                                          sigma), for the error budget
+//     "gross_error_mm": 5,                 a tracked tip farther than this
+//                                          from its hole is a tracking
+//                                          failure: skipped and named (the
+//                                          stated outlier rule; ten times
+//                                          the paper's 0.49 mm RMS)
 //     "acquisition": {GridParams fields, each optional}
 //   }
 //

@@ -292,6 +292,43 @@ RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const 
   return r;
 }
 
+NeedleFrameDevice::NeedleFrameDevice(std::string name, const NeedleCameraBench& camera,
+                                     const NeedleCameraTracker& tracker, const ChainRunRequest& request,
+                                     std::shared_ptr<Clock> clock)
+    : PositionReference(std::move(name)),
+      tracker_(tracker),
+      request_(request),
+      twin_(camera),
+      frames_(ReadNeedleFrames(request.run_dir)),
+      clock_(std::move(clock)) {
+  for (const json& f : frames_) time_offset_ = std::max(time_offset_, f.at("time_s").get<double>());
+}
+
+json NeedleFrameDevice::BeginFrame(uint64_t k) {
+  json kept = json::array();
+  for (const json& f : frames_)
+    if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
+  frames_ = kept;
+  return {{"step", k}, {"time_s", time_offset_ + clock_->now_s()}};
+}
+
+void NoteSkipped(const json& frame, const std::string& what, std::string* skipped) {
+  *skipped += (skipped->empty() ? "" : "; ") + what + " (step " + std::to_string(frame.at("step").get<int>()) +
+              "): " + frame.at("tracked").at("reason").get<std::string>();
+}
+
+RigidTransform ReadPoseJson(const JsonNode& n) {
+  RequireMembers(n, {"rotation_vector", "translation"});
+  Eigen::Vector3d r, t;
+  n.At("rotation_vector").ArraySize(3);
+  n.At("translation").ArraySize(3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    r[long(i)] = n.At("rotation_vector").At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
+    t[long(i)] = n.At("translation").At(i).NumberIn(-1e5, 1e5, "a translation in mm");
+  }
+  return RigidTransform::FromRotationVector(r, t);
+}
+
 json MergeParameters(const json& defaults, const std::optional<JsonNode>& acquisition, const json& overrides,
                      const std::string& protocol) {
   json p = defaults;

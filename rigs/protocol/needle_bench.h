@@ -217,6 +217,34 @@ nlohmann::json Vec3Json(const Eigen::Vector3d& v);
 RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
                             const std::string& device_name, std::shared_ptr<PositionReference> device);
 
+// The acquire steps' device of a needle protocol: keeps frames.json's
+// records (read back on resume) and renders and tracks its frames.
+class NeedleFrameDevice : public PositionReference {
+ protected:
+  NeedleFrameDevice(std::string name, const NeedleCameraBench& camera, const NeedleCameraTracker& tracker,
+                    const ChainRunRequest& request, std::shared_ptr<Clock> clock);
+  // Step k's record {step, time_s} (the bench clock, continued across
+  // resumes), after dropping records from k on: a frame of a process that
+  // died before the runner logged it is acquired again.
+  nlohmann::json BeginFrame(uint64_t k);
+
+  const NeedleCameraTracker& tracker_;
+  const ChainRunRequest& request_;
+  NeedleBenchCamera twin_;
+  nlohmann::json frames_;
+
+ private:
+  std::shared_ptr<Clock> clock_;
+  double time_offset_ = 0;
+};
+
+// "what (step k): reason" for a frame whose needle was not found, joined
+// with "; " to the chain log's condition.skipped.
+void NoteSkipped(const nlohmann::json& frame, const std::string& what, std::string* skipped);
+
+// {"rotation_vector": [3], "translation": [3]} (rad, mm).
+RigidTransform ReadPoseJson(const JsonNode& node);
+
 // Parameters: the bench section's "acquisition" object with the request's
 // overrides applied, each key one of defaults' (else a BenchError /
 // std::invalid_argument naming it).

@@ -138,18 +138,6 @@ struct PivotRig {
   }
 };
 
-RigidTransform ReadPose(const JsonNode& n) {
-  RequireMembers(n, {"rotation_vector", "translation"});
-  Eigen::Vector3d r, t;
-  n.At("rotation_vector").ArraySize(3);
-  n.At("translation").ArraySize(3);
-  for (std::size_t i = 0; i < 3; ++i) {
-    r[long(i)] = n.At("rotation_vector").At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
-    t[long(i)] = n.At("translation").At(i).NumberIn(-1e5, 1e5, "a translation in mm");
-  }
-  return RigidTransform::FromRotationVector(r, t);
-}
-
 std::string ReadRotaryAxis(const Bench& bench, const JsonNode& n) {
   const std::string name = n.NonEmptyString();
   if (!bench.devices.axes.count(name) || !dynamic_cast<const RotaryAxis*>(bench.devices.axes.at(name).get()))
@@ -175,7 +163,7 @@ PivotRig LoadPivotRig(const ChainRunRequest& request) {
     rig.azimuth_axis = ReadRotaryAxis(rig.bench, s.At("azimuth_axis"));
     rig.tilt_axis = ReadRotaryAxis(rig.bench, s.At("tilt_axis"));
     if (rig.azimuth_axis == rig.tilt_axis) s.At("tilt_axis").Fail("the tilt and azimuth axes must be two devices");
-    rig.T_camera_pivot = ReadPose(s.At("T_camera_pivot"));
+    rig.T_camera_pivot = ReadPoseJson(s.At("T_camera_pivot"));
     rig.params = PivotParamsFromJson(
         MergeParameters(ToJson(PivotParams{}), s.Find("acquisition"), request.parameters, "pivot"));
   } catch (const DocumentError& e) {
@@ -197,8 +185,7 @@ chain::ChainLog LogFromFrames(const PivotRig& rig, const json& frames) {
   for (const json& f : frames) {
     const json& t = f.at("tracked");
     if (!t.at("found").get<bool>()) {
-      skipped += (skipped.empty() ? "" : "; ") + std::string("frame ") + std::to_string(f.at("index").get<int>()) +
-                 " (step " + std::to_string(f.at("step").get<int>()) + "): " + t.at("reason").get<std::string>();
+      NoteSkipped(f, "frame " + std::to_string(f.at("index").get<int>()), &skipped);
       continue;
     }
     chain::PivotSample s;
@@ -212,27 +199,18 @@ chain::ChainLog LogFromFrames(const PivotRig& rig, const json& frames) {
   return log;
 }
 
-class PivotFrameDevice final : public PositionReference {
+class PivotFrameDevice final : public NeedleFrameDevice {
  public:
   PivotFrameDevice(PivotRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                    const ChainRunRequest& request)
-      : PositionReference(kPivotFrameDevice),
+      : NeedleFrameDevice(kPivotFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
         rig_(rig),
-        protocol_(protocol),
-        tracker_(tracker),
-        request_(request),
-        twin_(rig.camera),
-        frames_(ReadNeedleFrames(request.run_dir)) {
-    for (const json& f : frames_) time_offset_ = std::max(time_offset_, f.at("time_s").get<double>());
-  }
+        protocol_(protocol) {}
 
   double measure(uint64_t k) override {
     require_active("grab a camera frame");
     const json& tags = protocol_.steps.at(k).tags;
-    json kept = json::array();
-    for (const json& f : frames_)
-      if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
-    frames_ = kept;
+    json record = BeginFrame(k);
     const PivotParams& p = rig_.params;
     const Eigen::Vector3d wobble(HashGaussian(p.wobble_seed, 1, k), HashGaussian(p.wobble_seed, 2, k),
                                  HashGaussian(p.wobble_seed, 3, k));
@@ -242,11 +220,10 @@ class PivotFrameDevice final : public PositionReference {
     const int index = tags.at("index");
     const track_needle::FrameResult tracked =
         tracker_.Track("frame " + std::to_string(index) + " (step " + std::to_string(k) + ")", shot.image);
-    frames_.push_back({{"step", k},
-                       {"index", index},
-                       {"time_s", time_offset_ + rig_.bench.devices.clock->now_s()},
-                       {"tracked", TrackedJson(tracked)},
-                       {"truth", {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}}}});
+    record["index"] = index;
+    record["tracked"] = TrackedJson(tracked);
+    record["truth"] = {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}};
+    frames_.push_back(record);
     WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
     if (request_.progress) {
       std::ostringstream line;
@@ -265,11 +242,6 @@ class PivotFrameDevice final : public PositionReference {
  private:
   PivotRig& rig_;
   const Protocol& protocol_;
-  const NeedleCameraTracker& tracker_;
-  const ChainRunRequest& request_;
-  NeedleBenchCamera twin_;
-  json frames_;
-  double time_offset_ = 0;
 };
 
 // ---------------------------------------------------------------- budget

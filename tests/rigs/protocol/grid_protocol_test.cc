@@ -124,6 +124,21 @@ TEST(GridRun, ANeedleNotFoundIsASkippedNamedSample) {
   EXPECT_FALSE(fs::exists(r.chain_log_file));
 }
 
+// The stated outlier rule: a tip farther from its hole than gross_error_mm
+// (here 0.01 mm, so every honest tip is one) is skipped and named.
+TEST(GridRun, ATipFartherFromItsHoleThanTheGrossErrorIsSkippedAndNamed) {
+  TempDir dir;
+  json bench = testing::CheapBench();
+  bench["grid"]["gross_error_mm"] = 0.01;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  std::vector<std::string> progress;
+  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
+  EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
+  EXPECT_TRUE(r.log.grid.empty());
+  ASSERT_EQ(progress.size(), 2u);
+  EXPECT_NE(progress[1].find("hole (1, 2): skipped: gross error: the tracked tip is"), std::string::npos) << progress[1];
+}
+
 // A run killed before the hole's frame and resumed records the
 // tips an uninterrupted run records (the placement and the sensor noise
 // are keyed to the step).

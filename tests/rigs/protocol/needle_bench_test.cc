@@ -72,14 +72,20 @@ TEST(NeedleBench, TheTrackerFindsTheRenderedNeedleTipAndNoNeedleWithoutIt) {
   const NeedleCameraTracker tracker(cal, b.tracker);
   NeedleBenchCamera twin(b);
   const Eigen::Vector3d tip(-25, 2, 100), direction = Eigen::Vector3d(0.94, 0.05, -0.34).normalized();
-  const NeedleBenchCamera::Shot shot = twin.Render(Scene{}, b.NeedleAt(tip, direction), 1);
+  Scene backboard;  // a light board behind the needle (as the pivot stand's)
+  ClutterPlane board;
+  board.T_camera_plane = RigidTransform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 150));
+  board.rect = {-300, -300, 300, 300};
+  board.base_albedo = 0.7;
+  backboard.AddClutter(board);
+  const NeedleBenchCamera::Shot shot = twin.Render(backboard, b.NeedleAt(tip, direction), 1);
   ASSERT_TRUE(shot.needle.has_value());
   const track_needle::FrameResult r = tracker.Track("frame 1", shot.image);
   ASSERT_TRUE(r.found) << r.reason;
   EXPECT_GE(r.edge_points_px.size(), 4u);
   EXPECT_LT((r.pose.tip_camera - tip).norm(), 0.3) << r.pose.tip_camera.transpose();
   EXPECT_LT(std::acos(std::min(1.0, r.pose.direction_camera.dot(direction))), 0.01);
-  const track_needle::FrameResult none = tracker.Track("frame 2", twin.Render(Scene{}, std::nullopt, 2).image);
+  const track_needle::FrameResult none = tracker.Track("frame 2", twin.Render(backboard, std::nullopt, 2).image);
   EXPECT_FALSE(none.found);
   EXPECT_NE(none.reason.find("no needle"), std::string::npos) << none.reason;
 }
