@@ -69,7 +69,10 @@ void ReadNeedleDesign(const JsonNode& n, Needle* needle) {
 }
 
 void ReadRender(const JsonNode& n, RenderOptions* r) {
-  RequireMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed"});
+  RequireMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed",
+                     "ray_lattice_step_px"});
+  if (const auto v = n.Find("ray_lattice_step_px"))
+    r->ray_lattice_step_px = v->NumberIn(0.25, 16, "an unprojection lattice step of 0.25 .. 16 px");
   if (const auto v = n.Find("samples_per_axis")) r->samples_per_axis = v->IntIn(1, 16, "1 .. 16 samples per axis");
   if (const auto v = n.Find("blur_sigma_px")) r->blur_sigma_px = v->NumberIn(0, 20, "a blur of 0 .. 20 px");
   if (const auto v = n.Find("read_noise_grey")) r->read_noise_sigma = v->NumberIn(0, 100, "a noise in grey levels");

@@ -23,7 +23,9 @@
 //                                        member optional; these are the
 //                                        defaults: 1 cm bands over 20 cm)
 //     "render": {"samples_per_axis": 2, "blur_sigma_px": 0.6,
-//                "read_noise_grey": 2.0, "electrons_per_grey": 4, "seed": 1},
+//                "read_noise_grey": 2.0, "electrons_per_grey": 4, "seed": 1,
+//                "ray_lattice_step_px": 1},   (the twin's unprojection lattice:
+//                                        coarser is cheaper to set up)
 //     "clutter": {"distance_mm": 110, "size_mm": [160, 120], "shapes": 40,
 //                 "seed": 1},            a cluttered plane normal to the
 //                                        optical axis behind the scene

@@ -93,13 +93,16 @@ namespace calbench::rigs::testing {
 
 // The shipped bench, rendered with one sample per pixel (a quarter of the
 // rays of the shipped 2 x 2; the 0.6 px optical blur keeps the edges
-// smooth) and without the clutter plane (a plain background; the
+// smooth), its rays unprojected on a 4 px lattice (1/16 of the one-off
+// mrcal unprojections, ~1.5 s per process otherwise; the lens is smooth)
+// and without the clutter plane (a plain background; the
 // extraction's robustness to clutter is libcal/needle's tests' subject, and
 // at one sample per pixel the cluttered frames lose edges): the tests'
 // cheap frames.
 inline nlohmann::json CheapBench() {
   nlohmann::json bench = NeedleSimBench();
   bench["needle_camera"]["render"]["samples_per_axis"] = 1;
+  bench["needle_camera"]["render"]["ray_lattice_step_px"] = 4;
   bench["needle_camera"].erase("clutter");
   return bench;
 }
