@@ -9,7 +9,6 @@
 #include "libcal/chain/evaluation.h"
 #include "libcal/io/document_error.h"
 #include "libcal/io/json_geometry.h"
-#include "libcal/io/sha256.h"
 #include "rigs/motion/noise.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/needle_bench.h"
@@ -160,10 +159,7 @@ struct GridRig {
 
 GridRig LoadGridRig(const ChainRunRequest& request) {
   GridRig rig;
-  rig.bench = LoadBench(request.bench_file);
-  rig.bench.sha256 = Sha256File(request.bench_file);
-  const json j = ReadJsonFile(request.bench_file.string());
-  rig.camera = ReadNeedleCameraBench(j, request.bench_file.string());
+  const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
   try {
     const JsonNode g = JsonNode(j, request.bench_file.string()).At(kGrid);
     RequireMembers(g, {"device", "T_camera_plate", "insertion_axis", "seat_position", "lift_position",

@@ -8,6 +8,7 @@
 #include "libcal/io/camera_model_reader.h"
 #include "libcal/io/json_format.h"
 #include "libcal/io/json_geometry.h"
+#include "libcal/io/sha256.h"
 #include "rigs/protocol/bench.h"
 
 namespace calbench::rigs {
@@ -135,6 +136,19 @@ NeedleCameraBench ReadNeedleCameraBench(const json& root, const std::string& sou
   } catch (const DocumentError& e) {
     throw BenchError(e.what());
   }
+}
+
+json LoadNeedleBenchFile(const fs::path& file, Bench* bench, NeedleCameraBench* camera) {
+  *bench = LoadBench(file);
+  bench->sha256 = Sha256File(file);
+  json j;
+  try {
+    j = ReadJsonFile(file.string());
+  } catch (const DocumentError& e) {
+    throw BenchError(e.what());
+  }
+  *camera = ReadNeedleCameraBench(j, file.string());
+  return j;
 }
 
 // ---------------------------------------------------------------- the twin

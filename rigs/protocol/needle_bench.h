@@ -114,6 +114,11 @@ struct NeedleCameraBench {
 // path (also when the section is missing).
 NeedleCameraBench ReadNeedleCameraBench(const nlohmann::json& root, const std::string& source);
 
+// A needle protocol's bench file: its devices (LoadBench, with the file's
+// SHA-256 for resume), its "needle_camera" section, and the parsed JSON for
+// the protocol's own section. Throws BenchError naming the file and path.
+nlohmann::json LoadNeedleBenchFile(const std::filesystem::path& file, Bench* bench, NeedleCameraBench* camera);
+
 // Every member of `node` must be one of `allowed` (a typo must not fall
 // back to a default); throws DocumentError naming the first stranger.
 void RequireMembers(const JsonNode& node, std::initializer_list<const char*> allowed);

@@ -6,7 +6,6 @@
 
 #include "libcal/chain/evaluation.h"
 #include "libcal/io/document_error.h"
-#include "libcal/io/sha256.h"
 #include "rigs/motion/noise.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/needle_bench.h"
@@ -148,10 +147,7 @@ std::string ReadRotaryAxis(const Bench& bench, const JsonNode& n) {
 
 PivotRig LoadPivotRig(const ChainRunRequest& request) {
   PivotRig rig;
-  rig.bench = LoadBench(request.bench_file);
-  rig.bench.sha256 = Sha256File(request.bench_file);
-  const json j = ReadJsonFile(request.bench_file.string());
-  rig.camera = ReadNeedleCameraBench(j, request.bench_file.string());
+  const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
   try {
     const JsonNode s = JsonNode(j, request.bench_file.string()).At("pivot");
     RequireMembers(s, {"azimuth_axis", "tilt_axis", "T_camera_pivot", "backdrop", "acquisition"});

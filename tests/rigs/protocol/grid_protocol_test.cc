@@ -24,29 +24,13 @@ using testing::TempDir;
 ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
                         const ChainCalibrations& calibrations, const json& parameters,
                         std::vector<std::string>* progress = nullptr) {
-  ChainRunRequest r;
-  r.bench_file = testing::WriteJson(dir / (name + "-bench.json"), bench);
-  r.fixtures_root = CALBENCH_FIXTURES_DIR;
-  r.run_dir = dir / name;
-  r.calibrations = calibrations;
-  r.parameters = parameters;
-  if (progress) r.progress = [progress](const std::string& line) { progress->push_back(line); };
-  return r;
+  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
 }
 
 const json kHoles = {{1, 1}, {1, 2}, {2, 1}, {2, 2}};
 
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return s / double(v.size());
-}
-double Std(const std::vector<double>& v) {
-  const double m = Mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / double(v.size() - 1));
-}
+using testing::Mean;
+using testing::Std;
 
 // A Monte Carlo over 3 runs, each with its own calibration (intrinsics
 // drawn from the covariance its document states: fx, fy 2 px, cx, cy 1.5

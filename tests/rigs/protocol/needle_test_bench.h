@@ -14,6 +14,8 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <vector>
+#include <cmath>
 
 #include "libcal/camera/lens_model.h"
 #include "libcal/io/calibration_document.h"
@@ -105,6 +107,39 @@ inline nlohmann::json CheapBench() {
   bench["needle_camera"]["render"]["ray_lattice_step_px"] = 4;
   bench["needle_camera"].erase("clutter");
   return bench;
+}
+
+}  // namespace calbench::rigs::testing
+
+namespace calbench::rigs::testing {
+
+// A request for a run named `name` in dir (its bench file written there).
+inline ChainRunRequest NeedleRunRequest(const std::filesystem::path& dir, const std::string& name,
+                                        const nlohmann::json& bench, const ChainCalibrations& calibrations,
+                                        const nlohmann::json& parameters,
+                                        std::vector<std::string>* progress = nullptr) {
+  ChainRunRequest r;
+  r.bench_file = dir / (name + "-bench.json");
+  std::ofstream(r.bench_file) << bench.dump(2);
+  r.fixtures_root = CALBENCH_FIXTURES_DIR;
+  r.run_dir = dir / name;
+  r.calibrations = calibrations;
+  r.parameters = parameters;
+  if (progress) r.progress = [progress](const std::string& line) { progress->push_back(line); };
+  return r;
+}
+
+inline double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / double(v.size());
+}
+// Sample standard deviation (n - 1).
+inline double Std(const std::vector<double>& v) {
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
 }
 
 }  // namespace calbench::rigs::testing

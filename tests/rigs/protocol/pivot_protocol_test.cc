@@ -21,14 +21,9 @@ using nlohmann::json;
 using testing::TempDir;
 
 ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
-                        const ChainCalibrations& calibrations, const json& parameters) {
-  ChainRunRequest r;
-  r.bench_file = testing::WriteJson(dir / (name + "-bench.json"), bench);
-  r.fixtures_root = CALBENCH_FIXTURES_DIR;
-  r.run_dir = dir / name;
-  r.calibrations = calibrations;
-  r.parameters = parameters;
-  return r;
+                        const ChainCalibrations& calibrations, const json& parameters,
+                        std::vector<std::string>* progress = nullptr) {
+  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
 }
 
 // Two tilts x 4 azimuths: 8 frames, rotations about two axes, the needles
@@ -36,17 +31,8 @@ ChainRunRequest Request(const TempDir& dir, const std::string& name, const json&
 // misses a frame or two of 8 (named, skipped); the pivot needs 5.
 const json kFrames = {{"tilts_deg", {8, 15}}, {"azimuths", 4}, {"azimuth_span_deg", 300}};
 
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return s / double(v.size());
-}
-double Std(const std::vector<double>& v) {
-  const double m = Mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / double(v.size() - 1));
-}
+using testing::Mean;
+using testing::Std;
 
 // A Monte Carlo over 3 runs, each with its own calibration (intrinsics
 // drawn from the covariance its document states), tip play and sensor
