@@ -345,6 +345,16 @@ void JsonNode::RequireObject() const {
   if (!value_->is_object()) FailExpected("an object");
 }
 
+void CheckMembers(const JsonNode& node, std::initializer_list<std::string_view> allowed) {
+  node.RequireObject();
+  for (const auto& [key, value] : node.value().items()) {
+    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+    std::string list;
+    for (std::string_view k : allowed) list += (list.empty() ? "" : ", ") + std::string(k);
+    node.At(key).Fail("unexpected member \"" + key + "\" (a typo?); allowed: " + list);
+  }
+}
+
 JsonNode JsonNode::At(std::string_view key) const {
   std::optional<JsonNode> member = Find(key);
   if (!member) Fail("missing required member \"" + std::string(key) + "\"");

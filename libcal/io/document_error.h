@@ -8,6 +8,7 @@
 //   cal.json: /transforms/0/matrix/1/2: expected a number, got "x"
 #pragma once
 
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
@@ -150,5 +151,11 @@ class JsonNode {
   std::string file_;
   std::string pointer_;
 };
+
+// An object whose members are all in `allowed`: every calbench file refuses
+// an unknown member, so that a typo never falls back to a default silently.
+// Fails on the first other member: "unexpected member "x" (a typo?);
+// allowed: a, b, c".
+void CheckMembers(const JsonNode& node, std::initializer_list<std::string_view> allowed);
 
 }  // namespace calbench

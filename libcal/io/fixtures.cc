@@ -18,7 +18,7 @@ using Json = nlohmann::json;
 constexpr std::array<std::string_view, 5> kCommonMembers = {"id", "kind", "units", "description",
                                                             "notes"};
 
-void CheckMembers(const JsonNode& root, const std::set<std::string>& specific) {
+void CheckFixtureMembers(const JsonNode& root, const std::set<std::string>& specific) {
   root.RequireObject();
   for (const auto& [key, value] : root.value().items()) {
     const bool common =
@@ -124,7 +124,7 @@ Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
   // Kind first: loading the wrong file type must say so, not complain
   // about the other type's members.
   RequireKind(root, "chessboard");
-  CheckMembers(root, {"inner_corners", "squares", "square_size", "margin", "thickness", "symmetric",
+  CheckFixtureMembers(root, {"inner_corners", "squares", "square_size", "margin", "thickness", "symmetric",
                       "tolerance_1sigma"});
   CheckCommon(root, file);
   Chessboard b;
@@ -159,7 +159,7 @@ Chessboard ChessboardFrom(const JsonNode& root, const fs::path& file) {
 
 AprilGrid AprilGridFrom(const JsonNode& root, const fs::path& file) {
   RequireKind(root, "aprilgrid");
-  CheckMembers(root, {"tag_cols", "tag_rows", "tag_size", "tag_spacing", "family", "first_tag_id",
+  CheckFixtureMembers(root, {"tag_cols", "tag_rows", "tag_size", "tag_spacing", "family", "first_tag_id",
                       "margin", "thickness"});
   CheckCommon(root, file);
   AprilGrid g;
@@ -197,7 +197,7 @@ MirrorFixture MirrorFrom(const JsonNode& root, const fs::path& file) {
   if (kind != "back-silvered" && kind != "first-surface") {
     root.At("kind").FailExpected("\"back-silvered\" or \"first-surface\"");
   }
-  CheckMembers(root, {"glass_thickness", "refractive_index", "board_thickness", "board_id",
+  CheckFixtureMembers(root, {"glass_thickness", "refractive_index", "board_thickness", "board_id",
                       "tolerance_1sigma"});
   CheckCommon(root, file);
   MirrorFixture m;

@@ -56,4 +56,17 @@ RigidTransform ReadRigidTransform(const JsonNode& node) {
   return RigidTransform(R, m.topRightCorner<3, 1>());
 }
 
+RigidTransform ReadRotationVectorPose(const JsonNode& node) {
+  CheckMembers(node, {"rotation_vector", "translation"});
+  const JsonNode r = node.At("rotation_vector"), t = node.At("translation");
+  r.ArraySize(3);
+  t.ArraySize(3);
+  Eigen::Vector3d rvec, tvec;
+  for (std::size_t i = 0; i < 3; ++i) {
+    rvec[long(i)] = r.At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
+    tvec[long(i)] = t.At(i).NumberIn(-1e5, 1e5, "a translation in mm");
+  }
+  return RigidTransform::FromRotationVector(rvec, tvec);
+}
+
 }  // namespace calbench

@@ -27,4 +27,8 @@ inline constexpr double kRotationTolerance = 1e-6;
 // written (within the tolerance a rotation is one for every use here).
 RigidTransform ReadRigidTransform(const JsonNode& node);
 
+// The bench files' pose: {"rotation_vector": [3 numbers, rad, |r| <= 7],
+// "translation": [3 numbers, mm, within +-1e5]} and nothing else.
+RigidTransform ReadRotationVectorPose(const JsonNode& node);
+
 }  // namespace calbench

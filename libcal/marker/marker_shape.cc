@@ -243,16 +243,6 @@ std::vector<double> MarkerShape::Discontinuities() const {
 
 namespace {
 
-void CheckMembers(const JsonNode& node, const std::set<std::string>& allowed) {
-  node.RequireObject();
-  for (const auto& [key, value] : node.value().items()) {
-    if (allowed.contains(key)) continue;
-    std::string list;
-    for (const auto& k : allowed) list += (list.empty() ? "" : ", ") + k;
-    node.At(key).Fail("unexpected member \"" + key + "\" (a typo?); allowed: " + list);
-  }
-}
-
 std::vector<double> ReadNumbers(const JsonNode& node, std::size_t max_size, const std::string& what) {
   const std::size_t size = node.ArraySize();
   if (size > max_size) node.FailExpected("at most " + std::to_string(max_size) + " " + what);

@@ -32,15 +32,6 @@ constexpr std::array<PhantomTargetKind, 3> kTargetKinds = {
 
 double Radians(double deg) { return deg * std::numbers::pi / 180.0; }
 
-// Unknown members are errors, as in every calbench fixture: a typo must not
-// fall back to a default silently.
-void CheckMembers(const JsonNode& node, const std::set<std::string_view>& allowed) {
-  node.RequireObject();
-  for (const auto& [key, value] : node.value().items()) {
-    if (!allowed.contains(key)) node.At(key).Fail("unexpected member \"" + key + "\" (a typo?)");
-  }
-}
-
 Eigen::Vector3d ReadPoint(const JsonNode& node) {
   node.ArraySize(3);
   Eigen::Vector3d p;

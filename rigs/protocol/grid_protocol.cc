@@ -73,13 +73,13 @@ GridDevice LoadGridDevice(const fs::path& file) {
   try {
     const json j = ReadJsonFile(file.string());
     const JsonNode root(j, file.string());
-    RequireMembers(root, {"id", "kind", "units", "description", "notes", "holes", "marker_board", "plate",
+    CheckMembers(root, {"id", "kind", "units", "description", "notes", "holes", "marker_board", "plate",
                           "tolerance_1sigma"});
     if (root.At("kind").String() != "needle-grid") root.At("kind").FailExpected("\"needle-grid\"");
     GridDevice d;
     d.id = root.At("id").NonEmptyString();
     const JsonNode holes = root.At("holes");
-    RequireMembers(holes, {"rows", "cols", "pitch", "diameter", "origin"});
+    CheckMembers(holes, {"rows", "cols", "pitch", "diameter", "origin"});
     d.layout.rows = holes.At("rows").IntIn(1, 100, "a number of rows");
     d.layout.cols = holes.At("cols").IntIn(1, 100, "a number of columns");
     d.layout.pitch_mm = holes.At("pitch").NumberIn(0.5, 500, "a hole pitch in mm");
@@ -88,20 +88,20 @@ GridDevice LoadGridDevice(const fs::path& file) {
     origin.ArraySize(3);
     for (std::size_t i = 0; i < 3; ++i) d.layout.origin[long(i)] = origin.At(i).NumberIn(-1e3, 1e3, "mm");
     const JsonNode board = root.At("marker_board");
-    RequireMembers(board, {"inner_corners", "square_size", "margin"});
-    RequireMembers(board.At("inner_corners"), {"cols", "rows"});
+    CheckMembers(board, {"inner_corners", "square_size", "margin"});
+    CheckMembers(board.At("inner_corners"), {"cols", "rows"});
     d.board_cols = board.At("inner_corners").At("cols").IntIn(2, 100, "inner corners");
     d.board_rows = board.At("inner_corners").At("rows").IntIn(2, 100, "inner corners");
     d.square_mm = board.At("square_size").NumberIn(0.5, 200, "a square size in mm");
     if (const auto m = board.Find("margin")) d.margin_mm = m->NumberIn(0, 200, "a margin in mm");
     const JsonNode plate = root.At("plate");
-    RequireMembers(plate, {"outline", "albedo", "hole_albedo"});
+    CheckMembers(plate, {"outline", "albedo", "hole_albedo"});
     plate.At("outline").ArraySize(4);
     for (std::size_t i = 0; i < 4; ++i) d.outline[i] = plate.At("outline").At(i).NumberIn(-1e3, 1e3, "mm");
     if (const auto v = plate.Find("albedo")) d.plate_albedo = v->NumberIn(0.02, 0.98, "an albedo");
     if (const auto v = plate.Find("hole_albedo")) d.hole_albedo = v->NumberIn(0.02, 0.98, "an albedo");
     if (const auto t = root.Find("tolerance_1sigma")) {
-      RequireMembers(*t, {"hole_position"});
+      CheckMembers(*t, {"hole_position"});
       if (const auto v = t->Find("hole_position")) d.hole_position_sigma_mm = v->NumberIn(0, 5, "mm");
     }
     return d;
@@ -162,14 +162,14 @@ GridRig LoadGridRig(const ChainRunRequest& request) {
   const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
   try {
     const JsonNode g = JsonNode(j, request.bench_file.string()).At(kGrid);
-    RequireMembers(g, {"device", "T_camera_plate", "insertion_axis", "seat_position", "lift_position",
+    CheckMembers(g, {"device", "T_camera_plate", "insertion_axis", "seat_position", "lift_position",
                        "needle_angle_deg", "needle_azimuth_deg", "corner_sigma_px", "gross_error_mm",
                        "acquisition"});
     const JsonNode device = g.At("device");
     const fs::path file = request.fixtures_root / "devices" / (device.NonEmptyString() + ".json");
     if (!fs::exists(file)) device.Fail("no grid device fixture " + file.string());
     rig.device = LoadGridDevice(file);
-    rig.T_camera_plate = ReadPoseJson(g.At("T_camera_plate"));
+    rig.T_camera_plate = ReadRotationVectorPose(g.At("T_camera_plate"));
     const JsonNode axis = g.At("insertion_axis");
     rig.axis = axis.NonEmptyString();
     if (!rig.bench.devices.axes.count(rig.axis) ||

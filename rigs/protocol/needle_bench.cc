@@ -16,19 +16,6 @@ namespace calbench::rigs {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-void RequireMembers(const JsonNode& node, std::initializer_list<const char*> allowed) {
-  node.RequireObject();
-  for (const auto& [key, value] : node.value().items()) {
-    bool known = false;
-    std::string list;
-    for (const char* a : allowed) {
-      known = known || key == a;
-      list += std::string(list.empty() ? "" : ", ") + a;
-    }
-    if (!known) node.At(key).Fail("unknown member (expected one of: " + list + ")");
-  }
-}
-
 Needle NeedleCameraBench::NeedleAt(const Eigen::Vector3d& tip_camera, const Eigen::Vector3d& direction_camera) const {
   Needle n = needle;
   n.direction_camera = direction_camera.normalized();
@@ -58,7 +45,7 @@ LensModel ReadTrueLens(const JsonNode& node, const std::string& source, std::str
 }
 
 void ReadNeedleDesign(const JsonNode& n, Needle* needle) {
-  RequireMembers(n, {"diameter_mm", "length_mm", "first_band_mm", "band_width_mm", "band_pitch_mm", "num_bands"});
+  CheckMembers(n, {"diameter_mm", "length_mm", "first_band_mm", "band_width_mm", "band_pitch_mm", "num_bands"});
   if (const auto v = n.Find("diameter_mm")) needle->diameter_mm = v->NumberIn(0.1, 10, "a needle diameter in mm");
   if (const auto v = n.Find("length_mm")) needle->length_mm = v->NumberIn(10, 1000, "a needle length in mm");
   if (const auto v = n.Find("first_band_mm")) needle->first_band_mm = v->NumberIn(0, 500, "mm from the tip");
@@ -70,7 +57,7 @@ void ReadNeedleDesign(const JsonNode& n, Needle* needle) {
 }
 
 void ReadRender(const JsonNode& n, RenderOptions* r) {
-  RequireMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed",
+  CheckMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed",
                      "ray_lattice_step_px"});
   if (const auto v = n.Find("ray_lattice_step_px"))
     r->ray_lattice_step_px = v->NumberIn(0.25, 16, "an unprojection lattice step of 0.25 .. 16 px");
@@ -83,7 +70,7 @@ void ReadRender(const JsonNode& n, RenderOptions* r) {
 }
 
 NeedleClutter ReadClutter(const JsonNode& n) {
-  RequireMembers(n, {"distance_mm", "size_mm", "shapes", "seed"});
+  CheckMembers(n, {"distance_mm", "size_mm", "shapes", "seed"});
   NeedleClutter c;
   if (const auto v = n.Find("distance_mm")) c.distance_mm = v->NumberIn(1, 1e4, "a distance in mm");
   if (const auto v = n.Find("size_mm")) {
@@ -106,7 +93,7 @@ NeedleTrackerSettings TrackerSettingsFor(const Needle& needle, const std::option
   s.track.spacing_mm = edges.size() > 1 ? edges[1] - edges[0] : 10;
   s.track.needle_radius_mm = needle.radius_mm();
   if (!n) return s;
-  RequireMembers(*n, {"min_peak_distance_px", "min_edge_points", "max_reprojection_px", "refine", "edge_sigma_px"});
+  CheckMembers(*n, {"min_peak_distance_px", "min_edge_points", "max_reprojection_px", "refine", "edge_sigma_px"});
   if (const auto v = n->Find("min_edge_points")) s.extraction.min_edge_points = v->IntIn(3, 50, "3 .. 50 edge points");
   if (const auto v = n->Find("max_reprojection_px"))
     s.max_reprojection_px = v->NumberIn(0.01, 100, "a reprojection error in px");
@@ -123,7 +110,7 @@ NeedleTrackerSettings TrackerSettingsFor(const Needle& needle, const std::option
 NeedleCameraBench ReadNeedleCameraBench(const json& root, const std::string& source) {
   try {
     const JsonNode section = JsonNode(root, source).At("needle_camera");
-    RequireMembers(section, {"camera", "T_transducer_camera", "needle", "render", "clutter", "tracker"});
+    CheckMembers(section, {"camera", "T_transducer_camera", "needle", "render", "clutter", "tracker"});
     NeedleCameraBench b;
     b.source = source;
     b.true_lens = ReadTrueLens(section.At("camera"), source, &b.camera);
@@ -332,18 +319,6 @@ json NeedleFrameDevice::BeginFrame(uint64_t k) {
 void NoteSkipped(const json& frame, const std::string& what, std::string* skipped) {
   *skipped += (skipped->empty() ? "" : "; ") + what + " (step " + std::to_string(frame.at("step").get<int>()) +
               "): " + frame.at("tracked").at("reason").get<std::string>();
-}
-
-RigidTransform ReadPoseJson(const JsonNode& n) {
-  RequireMembers(n, {"rotation_vector", "translation"});
-  Eigen::Vector3d r, t;
-  n.At("rotation_vector").ArraySize(3);
-  n.At("translation").ArraySize(3);
-  for (std::size_t i = 0; i < 3; ++i) {
-    r[long(i)] = n.At("rotation_vector").At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
-    t[long(i)] = n.At("translation").At(i).NumberIn(-1e5, 1e5, "a translation in mm");
-  }
-  return RigidTransform::FromRotationVector(r, t);
 }
 
 json MergeParameters(const json& defaults, const std::optional<JsonNode>& acquisition, const json& overrides,

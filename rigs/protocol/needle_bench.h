@@ -119,10 +119,6 @@ NeedleCameraBench ReadNeedleCameraBench(const nlohmann::json& root, const std::s
 // the protocol's own section. Throws BenchError naming the file and path.
 nlohmann::json LoadNeedleBenchFile(const std::filesystem::path& file, Bench* bench, NeedleCameraBench* camera);
 
-// Every member of `node` must be one of `allowed` (a typo must not fall
-// back to a default); throws DocumentError naming the first stranger.
-void RequireMembers(const JsonNode& node, std::initializer_list<const char*> allowed);
-
 // The twin: the bench's true lens rendering a scene. Static parts (the
 // protocol's fixtures, the clutter) go into the scene the caller gives; the
 // needle is added per frame.
@@ -249,8 +245,6 @@ class NeedleFrameDevice : public PositionReference {
 // with "; " to the chain log's condition.skipped.
 void NoteSkipped(const nlohmann::json& frame, const std::string& what, std::string* skipped);
 
-// {"rotation_vector": [3], "translation": [3]} (rad, mm).
-RigidTransform ReadPoseJson(const JsonNode& node);
 
 // Parameters: the bench section's "acquisition" object with the request's
 // overrides applied, each key one of defaults' (else a BenchError /

@@ -6,6 +6,7 @@
 
 #include "libcal/chain/evaluation.h"
 #include "libcal/io/document_error.h"
+#include "libcal/io/json_geometry.h"
 #include "rigs/motion/noise.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/needle_bench.h"
@@ -150,16 +151,16 @@ PivotRig LoadPivotRig(const ChainRunRequest& request) {
   const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
   try {
     const JsonNode s = JsonNode(j, request.bench_file.string()).At("pivot");
-    RequireMembers(s, {"azimuth_axis", "tilt_axis", "T_camera_pivot", "backdrop", "acquisition"});
+    CheckMembers(s, {"azimuth_axis", "tilt_axis", "T_camera_pivot", "backdrop", "acquisition"});
     if (const auto b = s.Find("backdrop")) {
-      RequireMembers(*b, {"distance_mm", "albedo"});
+      CheckMembers(*b, {"distance_mm", "albedo"});
       if (const auto v = b->Find("distance_mm")) rig.backdrop_distance_mm = v->NumberIn(1, 1e4, "a distance in mm");
       if (const auto v = b->Find("albedo")) rig.backdrop_albedo = v->NumberIn(0.02, 0.98, "an albedo");
     }
     rig.azimuth_axis = ReadRotaryAxis(rig.bench, s.At("azimuth_axis"));
     rig.tilt_axis = ReadRotaryAxis(rig.bench, s.At("tilt_axis"));
     if (rig.azimuth_axis == rig.tilt_axis) s.At("tilt_axis").Fail("the tilt and azimuth axes must be two devices");
-    rig.T_camera_pivot = ReadPoseJson(s.At("T_camera_pivot"));
+    rig.T_camera_pivot = ReadRotationVectorPose(s.At("T_camera_pivot"));
     rig.params = PivotParamsFromJson(
         MergeParameters(ToJson(PivotParams{}), s.Find("acquisition"), request.parameters, "pivot"));
   } catch (const DocumentError& e) {

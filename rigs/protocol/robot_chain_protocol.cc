@@ -18,6 +18,7 @@
 #include "libcal/marker/marker_tracker.h"
 #include "libcal/marker/pose_filter.h"
 #include "libcal/marker/shape_calibration_document.h"
+#include "libcal/io/json_geometry.h"
 
 namespace calbench::rigs {
 
@@ -156,19 +157,6 @@ std::vector<RobotChainPose> RobotChainPoses(const RobotChainParams& p) {
 
 namespace {
 
-RigidTransform ReadPoseNode(const JsonNode& n) {
-  n.RequireObject();
-  Eigen::Vector3d rvec, t;
-  const JsonNode r = n.At("rotation_vector"), tr = n.At("translation");
-  r.ArraySize(3);
-  tr.ArraySize(3);
-  for (std::size_t i = 0; i < 3; ++i) {
-    rvec[long(i)] = r.At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
-    t[long(i)] = tr.At(i).NumberIn(-1e5, 1e5, "a translation in mm");
-  }
-  return RigidTransform::FromRotationVector(rvec, t);
-}
-
 std::string ParameterNames() {
   std::string names;
   const json defaults = ToJson(RobotChainParams{});
@@ -270,9 +258,9 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
   }();
   rig.twin = std::make_shared<const MarkerTwin>(std::move(design), ReadMarkerTwin(m.Find("twin")));
   rig.instrument.emplace(MarkedInstrument{rig.twin->TrueShape()});
-  rig.T_base_image = ReadPoseNode(m.At("T_base_image"));
-  rig.T_wrist_marker = ReadPoseNode(m.At("T_wrist_marker"));
-  rig.T_wrist_marker_nominal = ReadPoseNode(m.At("T_wrist_marker_nominal"));
+  rig.T_base_image = ReadRotationVectorPose(m.At("T_base_image"));
+  rig.T_wrist_marker = ReadRotationVectorPose(m.At("T_wrist_marker"));
+  rig.T_wrist_marker_nominal = ReadRotationVectorPose(m.At("T_wrist_marker_nominal"));
   ReadVolumeSection(rig, m.At("volume_twin"), fixtures_root);
   rig.trajectory = ReadTrajectory(m.Find("trajectory"));
   if (const auto sim = m.Find("sim")) {

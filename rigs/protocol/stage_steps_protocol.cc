@@ -100,7 +100,7 @@ std::set<int> ReadIndices(const std::optional<JsonNode>& n) {
 }
 
 StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
-  RequireMembers(s, {"lateral_stage", "depth_stage", "reference_positions", "lateral_direction", "depth_direction",
+  CheckMembers(s, {"lateral_stage", "depth_stage", "reference_positions", "lateral_direction", "depth_direction",
                      "needle", "probe", "scanner", "medium", "segmentation", "acquisition", "sim"});
   StageStepsSetup r;
   for (const auto& [key, name] : {std::pair{"lateral_stage", &r.lateral_stage}, {"depth_stage", &r.depth_stage}}) {
@@ -111,24 +111,24 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
   }
   if (r.lateral_stage == r.depth_stage) s.At("depth_stage").Fail("the depth stage must be another axis than the lateral one");
   const JsonNode ref = s.At("reference_positions");
-  RequireMembers(ref, {"lateral", "depth"});
+  CheckMembers(ref, {"lateral", "depth"});
   r.lateral_reference = ref.At("lateral").NumberIn(-1e4, 1e4, "a stage position (mm)");
   r.depth_reference = ref.At("depth").NumberIn(-1e4, 1e4, "a stage position (mm)");
   r.lateral_direction = ReadVector(s.At("lateral_direction"), true);
   r.depth_direction = ReadVector(s.At("depth_direction"), true);
   const JsonNode needle = s.At("needle");
-  RequireMembers(needle, {"tip", "direction", "echo"});
+  CheckMembers(needle, {"tip", "direction", "echo"});
   r.tip = ReadVector(needle.At("tip"), false);
   r.direction = ReadVector(needle.At("direction"), true);
   if (const auto echo = needle.Find("echo")) {
-    RequireMembers(*echo, {"reflection", "reflectors_per_mm", "seed"});
+    CheckMembers(*echo, {"reflection", "reflectors_per_mm", "seed"});
     if (const auto v = echo->Find("reflection")) r.echo.reflection = v->NumberIn(0, 10, "an echo amplitude");
     if (const auto v = echo->Find("reflectors_per_mm")) r.echo.reflectors_per_mm = v->NumberIn(1, 1000, "reflectors per mm");
     if (const auto v = echo->Find("seed")) r.echo.seed = std::uint64_t(v->IntIn(0, 1 << 30, "a seed"));
   }
   r.twin = ReadBModeTwinSection(s);
   if (const auto seg = s.Find("segmentation")) {
-    RequireMembers(*seg, {"smoothing_mm", "min_contrast_grey", "sigma_mm"});
+    CheckMembers(*seg, {"smoothing_mm", "min_contrast_grey", "sigma_mm"});
     if (const auto v = seg->Find("smoothing_mm")) r.segmentation.smoothing_mm = v->NumberIn(0, 5, "a smoothing in mm");
     if (const auto v = seg->Find("min_contrast_grey"))
       r.segmentation.min_contrast_grey = v->NumberIn(1, 254, "a contrast in grey levels");
@@ -140,7 +140,7 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
     s.At("segmentation");  // fails: the budget needs the segmentation noise
   }
   if (const auto sim = s.Find("sim")) {
-    RequireMembers(*sim, {"echo_missing_at", "camera_blocked_at"});
+    CheckMembers(*sim, {"echo_missing_at", "camera_blocked_at"});
     r.echo_missing_at = ReadIndices(sim->Find("echo_missing_at"));
     r.camera_blocked_at = ReadIndices(sim->Find("camera_blocked_at"));
   }

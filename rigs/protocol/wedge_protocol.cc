@@ -10,6 +10,7 @@
 #include "libcal/io/document_error.h"
 #include "libcal/io/json_format.h"
 #include "libcal/io/sha256.h"
+#include "libcal/io/json_geometry.h"
 
 namespace calbench::rigs {
 
@@ -108,19 +109,6 @@ RigidTransform WedgeRig::TrueTrackerTransducer() const {
 
 namespace {
 
-RigidTransform ReadPose(const JsonNode& n) {
-  n.RequireObject();
-  Eigen::Vector3d rvec, t;
-  const JsonNode r = n.At("rotation_vector"), tr = n.At("translation");
-  r.ArraySize(3);
-  tr.ArraySize(3);
-  for (std::size_t i = 0; i < 3; ++i) {
-    rvec[long(i)] = r.At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
-    t[long(i)] = tr.At(i).NumberIn(-1e5, 1e5, "a translation in mm");
-  }
-  return RigidTransform::FromRotationVector(rvec, t);
-}
-
 // A sim-only device section: the only backend there is a twin for.
 void RequireSim(const JsonNode& n, const char* what) {
   if (const auto b = n.Find("backend"); b && b->String() != "sim")
@@ -136,7 +124,7 @@ std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section) {
   LinearProbe lp;
   if (const auto v = probe.Find("depth_mm")) lp.depth_mm = v->PositiveNumber();
   if (const auto v = probe.Find("scan_lines")) lp.scan_lines = v->IntIn(2, 4096, "a number of scan lines");
-  lp.T_transducer_array = ReadPose(probe.At("T_transducer_array"));
+  lp.T_transducer_array = ReadRotationVectorPose(probe.At("T_transducer_array"));
   ScannerSettings ss;
   if (const auto scanner = section.Find("scanner")) {
     if (const auto v = scanner->Find("width")) ss.width = v->IntIn(8, 8192, "an image width (px)");
@@ -224,7 +212,7 @@ void ReadWedgeSection(WedgeRig& rig, const JsonNode& w, const fs::path& fixtures
   }
   if (!rig.phantom.T_phantom_array_nominal)
     phantom.Fail("phantom \"" + rig.phantom.id + "\" has no T_phantom_array_nominal (the probe placement it is designed for)");
-  rig.geometry.T_tracker_phantom_reference = ReadPose(w.At("T_tracker_phantom"));
+  rig.geometry.T_tracker_phantom_reference = ReadRotationVectorPose(w.At("T_tracker_phantom"));
 
   rig.twin = ReadBModeTwinSection(w);
   const LinearProbe& lp = rig.twin->probe();

@@ -64,5 +64,32 @@ TEST(JsonGeometry, RefusesWhatIsNotARigidTransformNamingTheElement) {
   EXPECT_NE(RigidError(three_rows), "");
 }
 
+// The bench files' pose: the rotation vector and translation as given, and
+// a typo, a missing member or an out-of-range number named by its pointer.
+TEST(JsonGeometry, ReadsARotationVectorPoseAndNamesWhatIsWrong) {
+  const nlohmann::json j = {{"rotation_vector", {0.1, -0.2, 0.3}}, {"translation", {1, 2, -3}}};
+  const RigidTransform T = ReadRotationVectorPose(JsonNode(j, "b.json", "/T"));
+  EXPECT_LT((T.translation() - Eigen::Vector3d(1, 2, -3)).norm(), 1e-15);
+  EXPECT_NEAR(Eigen::AngleAxisd(T.rotation()).angle(), Eigen::Vector3d(0.1, -0.2, 0.3).norm(), 1e-12);
+  const auto error = [](nlohmann::json bad) {
+    try {
+      ReadRotationVectorPose(JsonNode(bad, "b.json", "/T"));
+    } catch (const DocumentError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  nlohmann::json typo = j;
+  typo["translaton"] = typo["translation"];
+  EXPECT_NE(error(typo).find("/T/translaton"), std::string::npos) << error(typo);
+  EXPECT_NE(error(typo).find("unexpected member"), std::string::npos);
+  nlohmann::json missing = j;
+  missing.erase("translation");
+  EXPECT_NE(error(missing).find("translation"), std::string::npos) << error(missing);
+  nlohmann::json far = j;
+  far["rotation_vector"][1] = 8.0;
+  EXPECT_NE(error(far).find("/T/rotation_vector/1"), std::string::npos) << error(far);
+}
+
 }  // namespace
 }  // namespace calbench
