@@ -9,3 +9,5 @@ target_sources(cal_marker PRIVATE shaft_segmentation.cc ridge_detection.cc)
 target_link_libraries(cal_marker PUBLIC cal_geometry cal_ultrasound PRIVATE fmt::fmt)
 # The marker tracker: segmentation, detection, solve and the pose filter per volume (issue 13).
 target_sources(cal_marker PRIVATE marker_tracker.cc)
+# Shape calibration from volumes: a turn's volumes tracked into ridge frames (issue 13).
+target_sources(cal_marker PRIVATE turn_tracking.cc)

@@ -1,0 +1,142 @@
+// Marker shape calibration from volumes (issue 13): the volumes recorded
+// while the marker turns at one calibration location, with the roll axis'
+// readings, turned into the ridge frames the shape calibration takes
+// (LocationRecording, shape_calibration.h / ridge_recording.h).
+//
+// Detecting each volume on its own (MarkerTracker's per-volume steps
+// without a prediction) finds a marker in about half the volumes at depth
+// and a wrong ridge combination (one spacing off, which an n = 3 marker
+// allows) in a sixth of those. A turn is more than a sequence of unrelated
+// volumes, and TrackTurn uses what it knows:
+//
+// 1. The shaft does not move while the marker turns about it: every volume
+//    is segmented (SegmentShaft, full search), and one axis is estimated
+//    from all of them, robustly: the segmented axis that most others agree
+//    with (direction within axis_inlier_deg, line within axis_inlier_mm at
+//    the marker), then the mean of those agreeing (its error falls as the
+//    square root of their number). A turn whose axes do not agree (fewer
+//    than min_axis_frames) has no track (TurnTrack::reason).
+// 2. The ridges are detected on that fixed axis (DetectRidges; its surface
+//    refinement per volume, the ridges re-expressed along the fixed axis),
+//    and tracked with the pose filter (pose_filter.h): the marker pose
+//    [x, y, z, phi, psi, theta - encoder]. The roll axis' reading gives
+//    the roll's increments, so what the filter tracks is the marker's roll
+//    relative to the encoder (the mount's, constant during a turn), and its
+//    prediction plus the next reading is the predicted roll: the ridges
+//    predicted from it (and the known t) select the combination the
+//    detection takes (RidgePrediction).
+// 3. Frames the filter flags are excluded (NaN in the recording): a jump
+//    (beyond the innovation gate: a combination one spacing off is ~0.7
+//    rad of roll away) and a tentative pose (the first confirm_after
+//    measurements of a track, when the gate is still wide); so are
+//    detections the shape fits worse than max_residual_mm.
+//
+// Positions l are measured along the fixed axis from where it crosses the
+// image plane y = 0 (the location's reference point, ShaftLocation), the
+// same point in every frame of the turn; frames whose volume cannot be
+// read or whose ridges are not found on the fixed axis are named per frame
+// and NaN, and the turn goes on (a frame whose own segmentation failed is
+// still measured on the turn's axis).
+//
+// libcal: no printing, no global state; deterministic for given volumes.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "libcal/marker/marker_tracker.h"
+#include "libcal/marker/pose_filter.h"
+#include "libcal/marker/pose_solve.h"
+#include "libcal/marker/ridge_detection.h"
+#include "libcal/marker/shaft_segmentation.h"
+#include "libcal/marker/shape_calibration.h"
+#include "libcal/ultrasound/volume.h"
+
+namespace calbench {
+
+// What is known of a frame besides its volume.
+struct TurnReading {
+  double time_s = 0;         // when the volume was taken (s, increasing)
+  double encoder_theta = 0;  // the roll axis' reading (rad, unwrapped over the turn)
+  double t = 0;              // shaft displacement relative to the location (mm; 0 turning in place)
+};
+
+// Reads frame k's volume. It is called twice per frame (segmentation, then
+// detection on the fixed axis); an exception (a file that cannot be read)
+// makes that frame kUnreadable with its message, and the turn goes on.
+using TurnVolumeReader = std::function<Volume(std::size_t frame)>;
+
+struct TurnTrackingOptions {
+  // Segmentation (its apex is the geometry's; tip_direction orients z_A
+  // when given), detection, filter, max_residual_mm and confirm_after as
+  // the tracker's (marker_tracker.h).
+  MarkerTrackerOptions tracker;
+  // A segmented axis agrees with another when their directions are within
+  // axis_inlier_deg and each passes within axis_inlier_mm of the other's
+  // point at the volume's centre (the twin's segmentation: 0.2-0.5 deg,
+  // origin within the shaft radius).
+  double axis_inlier_deg = 2;
+  double axis_inlier_mm = 1.5;
+  int min_axis_frames = 3;
+  // The ridges expected (along the fixed axis from its y = 0 crossing)
+  // while the filter has no track: a bench's prior (the design's mean
+  // positions over the turn), or none.
+  std::optional<RidgePrediction> initial_ridges;
+  // Frames between a coasting track and its loss: the filter tracks the
+  // roll relative to the encoder, which stays put while the detection
+  // misses frames, so a turn keeps its track much longer than a free-hand
+  // sequence (the tracker's lost_after).
+  int lost_after = 24;
+};
+
+enum class TurnFrameStatus {
+  kUsed,           // measured, confirmed by the filter: in the recording
+  kUnreadable,     // the reader threw
+  kWrongGeometry,  // size or spacing differ from the first volume's
+  kNotDetected,    // the ridge detection on the fixed axis failed (RidgeStatus in detail)
+  kShapeMismatch,  // ridges found, but the shape fits them worse than max_residual_mm
+  kJump,           // beyond the filter's innovation gate
+  kTentative,      // within a track not yet confirmed
+};
+const char* ToString(TurnFrameStatus status);
+
+struct TurnFrame {
+  TurnFrameStatus status = TurnFrameStatus::kNotDetected;
+  std::string detail;     // empty for kUsed
+  bool axis_inlier = false;  // the frame's segmented axis agreed with the turn's
+  Eigen::VectorXd l;      // detected ridges along the fixed axis (mm; empty when not detected)
+  PoseSolution solve;     // the nominal solve of l (when detected)
+  double roll_offset = 0; // solve.theta - encoder_theta, wrapped (when detected)
+  FilterStatus filter = FilterStatus::kLost;
+  double mahalanobis2 = 0;
+};
+
+struct TurnTrack {
+  bool ok() const { return reason.empty(); }
+  std::string reason;  // why the turn has no track (no agreeing axes), naming the counts
+
+  // The frames as the shape calibration takes them: the caller's location,
+  // the encoder's theta and t, l of kUsed frames (NaN otherwise).
+  LocationRecording recording;
+  // The location as the fixed axis gives it (ShaftLocation).
+  MarkerLocation measured_where;
+  ShaftFrame axis;       // frame A of the fixed axis (in the first readable volume's box)
+  int axis_frames = 0;   // segmented axes that entered it
+  std::vector<TurnFrame> frames;
+  int Count(TurnFrameStatus status) const;
+};
+
+// The turn at location `where` (recorded as given) from readings.size()
+// volumes. geometry: the apex (frame A's y_A); size all 0 takes the first
+// readable volume's grid. Throws std::invalid_argument when readings are
+// empty or their times do not increase.
+TurnTrack TrackTurn(const PoseSolver& solver, const MarkerLocation& where, const std::vector<TurnReading>& readings,
+                    const TurnVolumeReader& read_volume, const VolumeGeometry& geometry,
+                    const TurnTrackingOptions& options = {});
+
+}  // namespace calbench
