@@ -9,9 +9,9 @@
 // allows) in a sixth of those. A turn is more than a sequence of unrelated
 // volumes, and TrackTurn uses what it knows:
 //
-// 1. The shaft does not move while the marker turns about it: every volume
-//    is segmented (SegmentShaft, full search), and one axis is estimated
-//    from all of them, robustly: the segmented axis that most others agree
+// 1. The shaft does not move while the marker turns about it: the volumes
+//    are segmented (SegmentShaft, full search; every axis_stride-th), and
+//    one axis is estimated from all of them, robustly: the segmented axis that most others agree
 //    with (direction within axis_inlier_deg, line within axis_inlier_mm at
 //    the marker), then the mean of those agreeing (its error falls as the
 //    square root of their number). A turn whose axes do not agree (fewer
@@ -27,9 +27,16 @@
 //    detection takes (RidgePrediction).
 // 3. Frames the filter flags are excluded (NaN in the recording): a jump
 //    (beyond the innovation gate: a combination one spacing off is ~0.7
-//    rad of roll away) and a tentative pose (the first confirm_after
-//    measurements of a track, when the gate is still wide); so are
-//    detections the shape fits worse than max_residual_mm.
+//    rad of roll away; a confirmed track takes a few in a row as outliers
+//    rather than restarting, max_outliers_in_row) and a tentative pose
+//    (the first confirm_after measurements of a track, when the gate is
+//    still wide); so are detections the shape fits worse than
+//    max_residual_mm.
+//    Such a frame's candidates near the predicted ridges are still
+//    recorded, ridge by ridge (kPartial, min_partial_ridges).
+// 4. The used frames' refined axes (the detection moves PCA's axis from the
+//    echoing top of the shaft to its centre) averaged give the axis the
+//    ridges are finally measured along.
 //
 // Positions l are measured along the fixed axis from where it crosses the
 // image plane y = 0 (the location's reference point, ShaftLocation), the
@@ -66,8 +73,9 @@ struct TurnReading {
   double t = 0;              // shaft displacement relative to the location (mm; 0 turning in place)
 };
 
-// Reads frame k's volume. It is called twice per frame (segmentation, then
-// detection on the fixed axis); an exception (a file that cannot be read)
+// Reads frame k's volume. It is called up to three times per frame
+// (segmentation, detection on the turn's axis, detection again with the
+// track's prediction); an exception (a file that cannot be read)
 // makes that frame kUnreadable with its message, and the turn goes on.
 using TurnVolumeReader = std::function<Volume(std::size_t frame)>;
 
@@ -83,6 +91,17 @@ struct TurnTrackingOptions {
   double axis_inlier_deg = 2;
   double axis_inlier_mm = 1.5;
   int min_axis_frames = 3;
+  // The turn's roll relative to the encoder is the one most first
+  // detections agree with; at least this fraction of the frames (and
+  // min_axis_frames) must: a marker in view is found on its own in about
+  // half the frames at depth, most of them right (the volume bench: 25-60
+  // of 97), while speckle on a bare shaft agrees by chance (the roll window,
+  // +-0.43 rad, is 14 % of a turn) in a few.
+  double min_anchor_fraction = 0.2;
+  // Every axis_stride-th volume is segmented for the turn's axis: the mean
+  // of ~25 segmentations (0.2-0.5 deg each) is within ~0.1 deg, and the
+  // detections refine it (refine_once); each costs more than a detection.
+  int axis_stride = 4;
   // The ridges expected (along the fixed axis from its y = 0 crossing)
   // while the filter has no track: a bench's prior (the design's mean
   // positions over the turn), or none.
@@ -92,10 +111,44 @@ struct TurnTrackingOptions {
   // misses frames, so a turn keeps its track much longer than a free-hand
   // sequence (the tracker's lost_after).
   int lost_after = 24;
+  // A confirmed track takes up to this many measurements in a row beyond
+  // the innovation gate as outliers (not fused: kJump) before it restarts
+  // at the next one: the marker cannot jump while the robot holds it, so
+  // one is a wrong combination, several in a row a wrong track.
+  int max_outliers_in_row = 3;
+  // How far beyond the predicted ridges the detection looks (mm, at least
+  // 3 sigma of the prediction): the tracker looks a marker length beyond
+  // (ridge_search_margin_mm) to catch a jump; in a turn the marker does not
+  // move, and every candidate beyond the prediction's reach only offers a
+  // combination one spacing off.
+  double search_margin_mm = 1.5;
+  // A detection whose shift t (less the reading's) is further than this
+  // from the turn's is a combination one ridge off (it moves t by a ridge
+  // spacing, s = 2 mm on the paper's markers, and leaves the roll nearly
+  // right): half the spacing.
+  double shift_window_mm = 1;
+  // With the track's prediction, candidates need only protrude this far
+  // (at most the detection's min_height_mm): the prediction, not the
+  // height, tells a ridge from a speckle bump then.
+  double tracked_min_height_mm = 0.08;
+  // A frame the detection misses or gets wrong (a ridge lost in the
+  // speckle, a spurious candidate one spacing off) still shows most ridges
+  // among its candidates: each candidate within shift_window_mm of a ridge
+  // the track predicts is that ridge (kPartial: the others NaN), when at
+  // least this many are (the shape calibration takes ridges one by one, and
+  // its robust fit rejects a speckle bump taken for one).
+  int min_partial_ridges = 2;
+  // Detect on the mean of the first detections' refined axes, not refining
+  // each frame's again (RidgeDetectionOptions::surface_radius_mm).
+  bool refine_once = true;
+  // With refine_once, the first detections (for the roll's anchor and the
+  // refined axis) take every anchor_stride-th frame only.
+  int anchor_stride = 2;
 };
 
 enum class TurnFrameStatus {
   kUsed,           // measured, confirmed by the filter: in the recording
+  kPartial,        // off the track, but some ridges are among its candidates at the prediction: those recorded
   kUnreadable,     // the reader threw
   kWrongGeometry,  // size or spacing differ from the first volume's
   kNotDetected,    // the ridge detection on the fixed axis failed (RidgeStatus in detail)
@@ -118,15 +171,18 @@ struct TurnFrame {
 
 struct TurnTrack {
   bool ok() const { return reason.empty(); }
-  std::string reason;  // why the turn has no track (no agreeing axes), naming the counts
+  std::string reason;  // why the turn has no track (no agreeing axes or rolls), naming the counts
 
   // The frames as the shape calibration takes them: the caller's location,
   // the encoder's theta and t, l of kUsed frames (NaN otherwise).
   LocationRecording recording;
   // The location as the fixed axis gives it (ShaftLocation).
   MarkerLocation measured_where;
-  ShaftFrame axis;       // frame A of the fixed axis (in the first readable volume's box)
-  int axis_frames = 0;   // segmented axes that entered it
+  // Frame A of the turn's axis (in the first readable volume's box): the
+  // mean of the used frames' refined axes (RidgeDetection::frame), or the
+  // segmentations' consensus when none is used; l is measured along it.
+  ShaftFrame axis;
+  int axis_frames = 0;   // segmented axes that entered the consensus
   std::vector<TurnFrame> frames;
   int Count(TurnFrameStatus status) const;
 };
