@@ -19,6 +19,10 @@ constexpr double kSameLocation = 1e-9;
 constexpr int kSampleFolds = 5;
 // Each fitted coefficient needs this many training samples.
 constexpr int kSamplesPerCoefficient = 3;
+// Huber's tuning constant (95 % efficiency for Gaussian noise).
+constexpr double kHuberK = 1.345;
+// Huber fits, each with the scale of the one before.
+constexpr int kScaleRounds = 5;
 
 std::string Describe(const MarkerLocation& w) {
   std::ostringstream s;
@@ -213,12 +217,123 @@ void AddScaled(RidgeCurve& sum, const RidgeCurve& c, double weight) {
   add(sum.sin, c.sin);
 }
 
-LocationCorrection FitLocation(const MarkerShape& nominal, const PoseSolver& solver, const LocationRecording& r,
+// chi^2 with df degrees of freedom exceeded with probability 1e-3
+// (Wilson-Hilferty; 16.5 for df = 3 against the exact 16.3).
+double ChiSquareCut(int df) {
+  const double a = 2.0 / (9.0 * df), z = 3.09;
+  return df * std::pow(1 - a + z * std::sqrt(a), 3);
+}
+
+// Huber IRLS of one ridge's residual series (samples with finite values):
+// the coefficients, weights recomputed from the current residuals.
+Eigen::VectorXd HuberFit(const std::vector<double>& theta, const std::vector<double>& value, int order, double sigma,
+                         int iterations) {
+  const Eigen::Index m = static_cast<Eigen::Index>(theta.size());
+  Eigen::MatrixXd a(m, 2 * order + 1);
+  Eigen::VectorXd b(m), w = Eigen::VectorXd::Ones(m);
+  for (Eigen::Index j = 0; j < m; ++j) BasisRow(theta[std::size_t(j)], order, a.row(j)), b(j) = value[std::size_t(j)];
+  Eigen::VectorXd x;
+  for (int it = 0; it < iterations; ++it) {
+    x = (w.asDiagonal() * a).colPivHouseholderQr().solve(w.asDiagonal() * b);
+    const Eigen::VectorXd r = (a * x - b) / sigma;
+    for (Eigen::Index j = 0; j < m; ++j) w(j) = std::sqrt(std::min(1.0, kHuberK / std::max(std::abs(r(j)), 1e-12)));
+  }
+  return x;
+}
+
+// The frames a robust fit leaves far out: per ridge, l - t - f(theta) is
+// fitted by Huber IRLS on the Fourier basis (order robust_order, or less
+// when the ridge has few samples); a frame whose squared residuals sum,
+// over the ridge noise, beyond chi^2 (df = its ridges seen) at 1e-3 is a
+// wrong ridge combination (one spacing off: ~2 mm against ~0.1-0.2 mm) or
+// speckle taken for a ridge. The ridge noise is options.ridge_noise_mm, or
+// 1.4826 x the median absolute residual, re-estimated over kScaleRounds
+// Huber fits (robust while under half the frames are wrong). Returns a copy with those frames' l all NaN.
+LocationRecording RejectOutlierFrames(const MarkerShape& nominal, const LocationRecording& r,
+                                      const ShapeCalibrationOptions& options, int& rejected, double& noise_mm) {
+  const int n = nominal.ridges();
+  const std::size_t m = r.samples.size();
+  Eigen::MatrixXd residual = Eigen::MatrixXd::Constant(Eigen::Index(m), n, std::numeric_limits<double>::quiet_NaN());
+  const std::size_t ridges = static_cast<std::size_t>(n);
+  std::vector<std::vector<double>> theta(ridges), value(ridges);
+  std::vector<std::vector<std::size_t>> sample(ridges);
+  for (std::size_t j = 0; j < m; ++j) {
+    const RidgeSample& s = r.samples[j];
+    if (s.l.size() != n) continue;  // named by RidgeResiduals
+    const Eigen::VectorXd f = nominal.Value(s.theta);
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(s.l(i))) continue;
+      theta[std::size_t(i)].push_back(s.theta);
+      value[std::size_t(i)].push_back(s.l(i) - s.t - f(i));
+      sample[std::size_t(i)].push_back(j);
+    }
+  }
+  // Least squares first, for the noise's first estimate; then Huber.
+  auto residuals = [&](double sigma, int iterations) {
+    std::vector<double> all;
+    for (int i = 0; i < n; ++i) {
+      const std::size_t count = theta[std::size_t(i)].size();
+      const int order = std::min(options.robust_order, static_cast<int>((count / kSamplesPerCoefficient - 1) / 2));
+      if (order < 0 || count == 0) continue;
+      const Eigen::VectorXd x = HuberFit(theta[std::size_t(i)], value[std::size_t(i)], order, sigma, iterations);
+      for (std::size_t q = 0; q < count; ++q) {
+        const double e = value[std::size_t(i)][q] - Evaluate(x, theta[std::size_t(i)][q]);
+        residual(Eigen::Index(sample[std::size_t(i)][q]), i) = e;
+        all.push_back(std::abs(e));
+      }
+    }
+    return all;
+  };
+  auto robust_sigma = [](std::vector<double> all) {
+    if (all.empty()) return 1.0;
+    std::nth_element(all.begin(), all.begin() + std::ptrdiff_t(all.size() / 2), all.end());
+    return std::max(1.4826 * all[all.size() / 2], 1e-6);
+  };
+  // The scale re-estimated from each Huber fit's residuals (the least
+  // squares fit's are pulled toward the outliers).
+  const bool given = std::isfinite(options.ridge_noise_mm) && options.ridge_noise_mm > 0;
+  noise_mm = given ? options.ridge_noise_mm : robust_sigma(residuals(1, 1));
+  for (int round = 0; round < (given ? 1 : kScaleRounds); ++round) {
+    const std::vector<double> all = residuals(noise_mm, options.robust_iterations);
+    if (!given) noise_mm = robust_sigma(all);
+  }
+
+  LocationRecording kept = r;
+  rejected = 0;
+  std::vector<double> inliers;  // |residual| of the frames kept
+  for (std::size_t j = 0; j < m; ++j) {
+    double chi2 = 0;
+    int df = 0;
+    for (int i = 0; i < n; ++i) {
+      const double e = residual(Eigen::Index(j), i);
+      if (std::isfinite(e)) chi2 += (e / noise_mm) * (e / noise_mm), ++df;
+    }
+    if (df > 0 && chi2 > ChiSquareCut(df)) {
+      kept.samples[j].l.setConstant(std::numeric_limits<double>::quiet_NaN());
+      ++rejected;
+    } else {
+      for (int i = 0; i < n; ++i)
+        if (std::isfinite(residual(Eigen::Index(j), i))) inliers.push_back(std::abs(residual(Eigen::Index(j), i)));
+    }
+  }
+  // What the document states: the noise of the frames kept (the scale
+  // above is the MAD's over all, which outliers inflate by ~1/4 at a sixth).
+  if (!given && !inliers.empty()) noise_mm = robust_sigma(inliers);
+  return kept;
+}
+
+LocationCorrection FitLocation(const MarkerShape& nominal, const PoseSolver& solver, const LocationRecording& given,
                                int index, const ShapeCalibrationOptions& options) {
   int folds = 0;
-  const std::vector<int> fold = TurnFolds(r, index, folds);
+  const std::vector<int> fold = TurnFolds(given, index, folds);
   LocationCorrection out;
-  out.where = r.where;
+  out.where = given.where;
+  out.frames = static_cast<int>(std::count_if(given.samples.begin(), given.samples.end(), [](const RidgeSample& s) {
+    return s.l.size() > 0 && s.l.array().isFinite().any();
+  }));
+  const LocationRecording r = options.robust_order >= 0
+                                  ? RejectOutlierFrames(nominal, given, options, out.rejected_frames, out.ridge_noise_mm)
+                                  : given;
 
   // Method 1.
   const SeriesFit shape = FitChannels(RidgeResiduals(nominal, r, index, fold, options.min_ridge_samples), folds,

@@ -38,6 +38,7 @@
 
 #include <Eigen/Core>
 
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -104,6 +105,16 @@ struct ShapeCalibrationOptions {
   // (shape_calibration_test, README).
   double mm_per_radian = 40;
   ShapeInterpolation interpolation = ShapeInterpolation::kAffineTrendPlusInverseDistance;
+  // Robust fit: before the fit, per location, frames a Huber fit of order
+  // robust_order leaves beyond chi^2 at 1e-3 (over the ridge noise) are
+  // rejected: a wrong ridge combination (a tracker's frame one spacing off)
+  // moves a ridge by ~2 mm, which least squares would take in. The ridge
+  // noise is ridge_noise_mm, or (NaN) 1.4826 x the median absolute
+  // residual of the Huber fit. robust_order < 0 turns it off. Order 3: the
+  // error's highest harmonic on the simulated bench (CV's choice there).
+  int robust_order = 3;
+  int robust_iterations = 10;
+  double ridge_noise_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The fitted correction at one location (or interpolated between them).
@@ -119,6 +130,11 @@ struct LocationCorrection {
   // The orders chosen by cross-validation and their CV RMS (mm, rad, mm).
   int order = 0, theta_order = 0, t_order = 0;
   double cv_rms = 0, theta_cv_rms = 0, t_cv_rms = 0;
+  // The robust fit's residual statistics: frames with a ridge seen, those
+  // rejected as outliers, and the ridge noise the cut used (mm; 0 when the
+  // robust fit was off or the correction was stored without them).
+  int frames = 0, rejected_frames = 0;
+  double ridge_noise_mm = 0;
 };
 
 // Bad calibration input. what() names the location (its index and x, z,

@@ -23,6 +23,10 @@ LocationCorrection ReadLocation(const JsonNode& node, int ridges) {
   c.cv_rms = node.At("cv_rms").NonNegativeNumber();
   c.theta_cv_rms = node.At("theta_cv_rms").NonNegativeNumber();
   c.t_cv_rms = node.At("t_cv_rms").NonNegativeNumber();
+  // The robust fit's statistics (absent in documents written before it).
+  if (const auto v = node.Find("frames")) c.frames = v->IntIn(0, 1 << 30, "a frame count");
+  if (const auto v = node.Find("rejected_frames")) c.rejected_frames = v->IntIn(0, c.frames, "a frame count");
+  if (const auto v = node.Find("ridge_noise_mm")) c.ridge_noise_mm = v->NonNegativeNumber();
   return c;
 }
 
@@ -40,7 +44,10 @@ nlohmann::json WriteLocation(const LocationCorrection& c) {
           {"theta_order", c.theta_order},
           {"theta_cv_rms", c.theta_cv_rms},
           {"t_order", c.t_order},
-          {"t_cv_rms", c.t_cv_rms}};
+          {"t_cv_rms", c.t_cv_rms},
+          {"frames", c.frames},
+          {"rejected_frames", c.rejected_frames},
+          {"ridge_noise_mm", c.ridge_noise_mm}};
 }
 
 }  // namespace

@@ -7,7 +7,10 @@
 //    "locations": [{"x", "z" (mm), "phi" (rad),
 //                   "ridges": [{"poly": [a0], "cos": [...], "sin": [...]}, ... n],  // method 1, mm
 //                   "theta_error": {...} (rad), "t_error": {...} (mm),            // method 2
-//                   "order", "cv_rms", "theta_order", "theta_cv_rms", "t_order", "t_cv_rms"}]}
+//                   "order", "cv_rms", "theta_order", "theta_cv_rms", "t_order", "t_cv_rms",
+//                   "frames", "rejected_frames", "ridge_noise_mm"}]}   // the robust fit's residual
+//                   statistics (frames with a ridge seen, rejected as outliers, the cut's noise;
+//                   optional when read: 0)
 #pragma once
 
 #include <string>

@@ -201,6 +201,51 @@ TEST_F(ShapeCalibrationTest, CorrectedErrorsWithNoiseAreWithinTwiceTheNoiseFloor
   EXPECT_GT(r.nominal.Rms().theta_rms, 1.3 * r.method1.Rms().theta_rms);
 }
 
+TEST_F(ShapeCalibrationTest, WrongRidgeCombinationsAreRejectedAndCounted) {
+  // A tracker's frame one ridge along (ridges 2, 3 and a speckle bump a
+  // spacing beyond: l = (l2, l3, l3 + 2)) in every 6th frame, as the volume
+  // bench's per-frame detection gave them. The robust fit rejects them
+  // (their residuals are ~2 mm against delta l = 0.1 mm), and Gaussian
+  // frames only at the cut's 1e-3; the noise it states (1.4826 MAD of the
+  // kept frames' 600 residuals: ~4 % scatter, 20 % allowed) is delta l; the
+  // held-out systematic error is then within 1.5x the clean recording's,
+  // while least squares (robust fit off) takes them in.
+  std::mt19937 rng(5);
+  std::vector<LocationRecording> clean, corrupted;
+  int injected = 0;
+  for (const MarkerLocation& w : PaperLocations()) {
+    clean.push_back(Record(*marker_, w, rng, 2, 120));
+    corrupted.push_back(clean.back());
+    for (std::size_t k = 0; k < corrupted.back().samples.size(); k += 6) {
+      Eigen::VectorXd& l = corrupted.back().samples[k].l;
+      l = Eigen::Vector3d(l(1), l(2), l(2) + 2);
+      ++injected;
+    }
+  }
+  ShapeCalibrationOptions least_squares;
+  least_squares.robust_order = -1;
+  const ShapeCalibration reference = ShapeCalibration::Fit(*design_, clean);
+  const ShapeCalibration robust = ShapeCalibration::Fit(*design_, corrupted);
+  const ShapeCalibration plain = ShapeCalibration::Fit(*design_, corrupted, least_squares);
+  int rejected = 0;
+  for (const LocationCorrection& c : robust.corrections()) {
+    EXPECT_EQ(c.frames, 240);
+    EXPECT_NEAR(c.ridge_noise_mm, kRidgeNoise, 0.2 * kRidgeNoise);
+    rejected += c.rejected_frames;
+  }
+  EXPECT_GE(rejected, injected);
+  EXPECT_LE(rejected, injected + 15 * 240 / 100);
+  const double reference_theta = SolveHeldOut(*design_, *marker_, reference, 0).method1.Rms().theta_rms;
+  const double robust_theta = SolveHeldOut(*design_, *marker_, robust, 0).method1.Rms().theta_rms;
+  const double plain_theta = SolveHeldOut(*design_, *marker_, plain, 0).method1.Rms().theta_rms;
+  RecordProperty("rejected", rejected);
+  RecordProperty("injected", injected);
+  RecordProperty("systematic_theta_rad", std::to_string(reference_theta) + " clean, " + std::to_string(robust_theta) +
+                                             " robust, " + std::to_string(plain_theta) + " least squares");
+  EXPECT_LE(robust_theta, 1.5 * reference_theta);
+  EXPECT_GT(plain_theta, 3 * reference_theta);
+}
+
 TEST_F(ShapeCalibrationTest, CrossValidationPicksTheErrorsOrderNotTheMaximum) {
   // The simulated errors have harmonics up to 3; the noise would let a
   // larger order fit it, which the one-standard-error rule refuses.
