@@ -94,6 +94,13 @@ class RidgeSource : public Device {
                                    uint64_t key) = 0;
   // The ridge noise (1 sigma, mm) a recording states for this source.
   virtual double stated_ridge_noise_mm() const = 0;
+  // A source that measures a turn as a whole (VolumeRidgeSource tracks the
+  // volumes it acquired in Observe) measures here: the protocol calls it
+  // after a location's last frame with that location's frames (the
+  // encoder's theta and t, l as Observe gave them) and records what it
+  // leaves. The default keeps Observe's frames. Throws DeviceError naming
+  // the source when the frames are not the ones it observed.
+  virtual void FinishTurn(LocationRecording& recording) { (void)recording; }
 };
 
 struct SimRidgeSourceConfig {

@@ -66,37 +66,63 @@ const VolumeTwin& VolumeRidgeSource::TwinAt(const MarkerLocation& where) {
   return *volume_twin_;
 }
 
-// From frame A's origin along z_A to where the axis crosses y = 0 (the
-// location's shafts are never parallel to it: phi < 90 deg).
-double VolumeRidgeSource::CrossingOfPlaneY0(const ShaftFrame& frame) {
-  const Eigen::Vector3d origin = frame.origin(), z = frame.z_axis();
-  return std::abs(z.y()) < 1e-9 ? 0.0 : -origin.y() / z.y();
+void VolumeRidgeSource::on_activate() {
+  // A turn interrupted by a failure is recorded again from its start.
+  turn_where_.reset();
+  turn_volumes_.clear();
 }
 
 RidgeObservation VolumeRidgeSource::Observe(const MarkerLocation& where, double true_theta, double true_t,
                                             uint64_t key) {
   require_active("observe the marker's ridges");
   const int n = twin_->design().ridges();
-  RidgeObservation o{Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN())};
   const VolumeTwin& twin = TwinAt(where);
   const SimulatedVolume v = twin.Render(MarkerPoseAt(twin, where, true_theta, true_t), key);
+  const bool same_turn = turn_where_ && turn_where_->x == where.x && turn_where_->z == where.z &&
+                         turn_where_->phi == where.phi;
+  if (!same_turn) {
+    turn_where_ = where;
+    turn_key_ = key;
+    turn_volumes_.clear();
+    turn_grid_ = Volume{v.volume.size, v.volume.spacing, v.volume.origin, {}};
+  }
+  std::vector<uint8_t> grey(v.volume.data.size());
+  std::transform(v.volume.data.begin(), v.volume.data.end(), grey.begin(),
+                 [](float g) { return static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f); });
+  turn_volumes_.push_back(std::move(grey));
+  return {Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN())};
+}
 
-  ShaftSegmentationOptions segmentation = config_.segmentation;
-  segmentation.tip_direction = ShaftDirection(where);
-  segmentation.seed = key;
-  const ShaftSegmentation shaft = SegmentShaft(v.volume, segmentation);
-  if (!shaft.ok()) return o;
-  // The bench's prior: the robot put the marker's reference point on y = 0,
-  // so ridge i is near its mean position over the turn from there (the
-  // marker's unknown offset on the shaft is a mm or two): it tells the
-  // true combination from one a ridge spacing off, which the shape alone
-  // cannot (an n = 3 marker allows it).
-  RidgePrediction prior{mean_ridges_.array() + CrossingOfPlaneY0(shaft.frame), config_.prior_sigma_mm,
-                        config_.prior_margin_mm};
-  const RidgeDetection ridges = DetectRidges(v.volume, shaft.frame, solver_, config_.detection, &prior);
-  if (!ridges.ok() || !(ridges.pose.residual <= config_.max_residual_mm)) return o;
-  o.l = ridges.l.array() - CrossingOfPlaneY0(ridges.frame);
-  return o;
+void VolumeRidgeSource::FinishTurn(LocationRecording& recording) {
+  require_active("measure the marker's turn");
+  if (!turn_where_ || recording.samples.size() != turn_volumes_.size()) {
+    fail("the turn to measure has " + std::to_string(recording.samples.size()) + " frames, but " +
+         std::to_string(turn_volumes_.size()) + " volumes were observed since it began");
+  }
+  TurnTrackingOptions options = config_.tracking;
+  options.tracker.segmentation = config_.segmentation;
+  options.tracker.segmentation.tip_direction = ShaftDirection(*turn_where_);
+  options.tracker.segmentation.seed = turn_key_;
+  options.tracker.detection = config_.detection;
+  options.tracker.max_residual_mm = config_.max_residual_mm;
+  options.initial_ridges = RidgePrediction{mean_ridges_, config_.prior_sigma_mm, config_.prior_margin_mm};
+  std::vector<TurnReading> readings;
+  for (std::size_t k = 0; k < recording.samples.size(); ++k) {
+    readings.push_back({static_cast<double>(k) / config_.probe.volume_rate_hz, recording.samples[k].theta,
+                        recording.samples[k].t});
+  }
+  const TurnVolumeReader read = [&](std::size_t k) {
+    Volume v = turn_grid_;
+    const std::vector<uint8_t>& grey = turn_volumes_[k];
+    v.data.assign(grey.begin(), grey.end());
+    return v;
+  };
+  last_turn_ = TrackTurn(solver_, recording.where, readings, read, VolumeGeometry{{0, 0, 0}, turn_grid_.spacing,
+                                                                                  config_.probe.apex_im},
+                         options);
+  for (std::size_t k = 0; k < recording.samples.size(); ++k) recording.samples[k].l = last_turn_->recording.samples[k].l;
+  turn_where_.reset();
+  turn_volumes_.clear();
 }
 
 }  // namespace calbench::rigs

@@ -373,6 +373,7 @@ class MarkerTurnDevice final : public PositionReference {
       const RidgeObservation o = rig_.ridges->Observe(true_where, rig_.TrueRoll(), true_t, FrameKey(k, j));
       recording.samples.push_back({roll.position(), 0, o.l});
     }
+    rig_.ridges->FinishTurn(recording);
     RidgeRecording one = Header();
     (set == kCalibrationSet ? one.calibration : one.validation).push_back(std::move(recording));
     WriteRidgeRecording(file, one);

@@ -1,13 +1,15 @@
-// The volume ridge source (rigs/marker/volume_ridge_source.h): ridges
-// measured by the tracker in volumes the twin renders, against the truth
-// (the MarkerTwin's true shape plus the shift t), with the settings of
-// fixtures/benches/marker-volume-sim.json.
+// The volume ridge source (rigs/marker/volume_ridge_source.h): a turn's
+// ridges measured by the tracker's turn tracking in volumes the twin
+// renders, against the truth (the MarkerTwin's true shape plus the shift
+// t), with the settings of fixtures/benches/marker-volume-sim.json.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "libcal/marker/marker_shape.h"
+#include "libcal/marker/pose_solve.h"
 #include "rigs/marker/shaft_placement.h"
 #include "rigs/marker/volume_ridge_source.h"
 
@@ -43,39 +45,73 @@ class VolumeRidgeSourceTest : public ::testing::Test {
   VolumeRidgeSource source_;
 };
 
-TEST_F(VolumeRidgeSourceTest, AtShallowLocationsTheDetectedRidgesAreTheTrueShapePlusT) {
-  // 12 rolls at two of the paper's locations 35 mm deep. Tolerance: the
-  // tracker's ridge error on the twin is ~0.2 mm RMS (ridge_detection.h)
-  // and the echo of a 0.25 mm tube comes from its side facing the probe
-  // (an imaging shift up to 0.25 mm): 0.4 mm RMS. About half the rolls
-  // lose a ridge in the speckle (README: a third on the full grid at
-  // 30 mm), each a NaN frame, never a wrong one here.
-  for (const MarkerLocation& w : {MarkerLocation{-15, 35, kPi / 4}, MarkerLocation{15, 35, kPi / 6}}) {
-    int found = 0;
-    double sum2 = 0;
-    for (int k = 0; k < 12; ++k) {
-      const double theta = 2 * kPi * k / 12 + 0.1, t = 1.5;
-      const RidgeObservation o = source_.Observe(w, theta, t, uint64_t(1000 + k));
-      ASSERT_EQ(o.l.size(), 3);
-      if (!o.l.allFinite()) {
-        EXPECT_FALSE(std::isfinite(o.l(0)) || std::isfinite(o.l(1)) || std::isfinite(o.l(2)));
-        continue;
-      }
-      ++found;
-      sum2 += (o.l - (twin_->TrueShape().Value(theta).array() + t).matrix()).squaredNorm() / 3;
-    }
-    EXPECT_GE(found, 5) << "x " << w.x << " phi " << w.phi;
-    EXPECT_LE(std::sqrt(sum2 / found), 0.4) << "x " << w.x << " phi " << w.phi;
+// One turn of `frames` frames at w through Observe and FinishTurn, as the
+// protocol records it (the encoder reads the true roll here).
+LocationRecording RecordTurn(VolumeRidgeSource& source, const MarkerLocation& w, int frames, double t,
+                             uint64_t key) {
+  LocationRecording r{w, {}};
+  for (int k = 0; k < frames; ++k) {
+    const double theta = 0.1 + 2 * kPi * k / frames;
+    const RidgeObservation o = source.Observe(w, theta, t, key + uint64_t(k));
+    EXPECT_FALSE(o.l.array().isFinite().any()) << "the ridges are measured when the turn is finished";
+    r.samples.push_back({theta, 0, o.l});
   }
+  source.FinishTurn(r);
+  return r;
 }
 
-TEST_F(VolumeRidgeSourceTest, AFrameIsKeyedAndAMarkerOutOfTheVolumeIsNotFound) {
+TEST_F(VolumeRidgeSourceTest, AtAShallowLocationTheTrackedRidgesAreTheTrueShapePlusT) {
+  // One turn of 24 frames 35 mm deep. Tolerance: the tracker's ridge error
+  // on the twin is ~0.15 mm RMS per frame (ridge_detection.h), the echo of
+  // a 0.25 mm tube comes from its side facing the probe (an imaging shift
+  // up to 0.25 mm), and the turn's axis crosses y = 0 within ~0.1 mm of
+  // the truth: 0.4 mm RMS. The turn's axis (the consensus of the
+  // segmentations, refined on the slices) within 1 deg of the shaft the
+  // robot holds. About a third of the frames lose a ridge in the speckle
+  // (NaN there); no frame is a wrong combination (theta within 0.5 rad).
   const MarkerLocation w{-15, 35, kPi / 4};
-  const RidgeObservation a = source_.Observe(w, 0.7, 1.5, 77), b = source_.Observe(w, 0.7, 1.5, 77);
-  for (int i = 0; i < 3; ++i) EXPECT_TRUE(a.l(i) == b.l(i) || (std::isnan(a.l(i)) && std::isnan(b.l(i))));
+  const LocationRecording r = RecordTurn(source_, w, 24, 1.5, 1000);
+  ASSERT_TRUE(source_.last_turn() && source_.last_turn()->ok()) << source_.last_turn()->reason;
+  EXPECT_LT(std::acos(std::min(1.0, source_.last_turn()->axis.z_axis().dot(VolumeRidgeSource::ShaftDirection(w)))),
+            kPi / 180);
+  const PoseSolver solver(twin_->design());
+  int found = 0;
+  double sum2 = 0;
+  for (const RidgeSample& s : r.samples) {
+    ASSERT_EQ(s.l.size(), 3);
+    if (!s.l.allFinite()) continue;
+    ++found;
+    sum2 += (s.l - (twin_->TrueShape().Value(s.theta).array() + 1.5).matrix()).squaredNorm() / 3;
+    EXPECT_LT(std::abs(AngleDifference(solver.Solve(s.l).theta, s.theta)), 0.5);
+  }
+  EXPECT_GE(found, 12);
+  EXPECT_LE(std::sqrt(sum2 / found), 0.4);
+}
+
+TEST_F(VolumeRidgeSourceTest, ATurnIsKeyedAndAMarkerOutOfTheVolumeIsNotFound) {
+  const MarkerLocation w{-15, 35, kPi / 4};
+  const LocationRecording a = RecordTurn(source_, w, 12, 1.5, 77), b = RecordTurn(source_, w, 12, 1.5, 77);
+  for (std::size_t k = 0; k < a.samples.size(); ++k) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_TRUE(a.samples[k].l(i) == b.samples[k].l(i) ||
+                  (std::isnan(a.samples[k].l(i)) && std::isnan(b.samples[k].l(i))));
+    }
+  }
   // Pushed 40 mm along the shaft: the marker leaves the 30 mm box.
-  const RidgeObservation out = source_.Observe(w, 0.7, 40, 78);
-  for (int i = 0; i < 3; ++i) EXPECT_TRUE(std::isnan(out.l(i)));
+  const LocationRecording out = RecordTurn(source_, w, 12, 40, 200);
+  for (const RidgeSample& s : out.samples) EXPECT_FALSE(s.l.array().isFinite().any());
+}
+
+TEST_F(VolumeRidgeSourceTest, FinishingATurnOfOtherFramesIsRefusedNamingTheSource) {
+  const MarkerLocation w{-15, 35, kPi / 4};
+  source_.Observe(w, 0.1, 1.5, 1);
+  LocationRecording r{w, {{0.1, 0, {}}, {0.2, 0, {}}}};
+  try {
+    source_.FinishTurn(r);
+    FAIL() << "a turn of 2 frames was finished after 1 observed";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("ridge_volume"), std::string::npos) << e.what();
+  }
 }
 
 TEST(VolumeRidgeSource, ABadBoxIsRefusedNamingTheSource) {
