@@ -5,26 +5,30 @@
 // that recording, and the held-out errors compared with the nominal
 // shape's, beside the ridge-level bench (marker-sim.json) under the same
 // reduced acquisition (2 turns of 48 frames at the 15 locations, 6 held-out
-// locations of 1 turn: ~1750 volumes, ~28 s CPU; the ridge-level bench's
+// locations of 1 turn: ~1750 volumes, ~31 s CPU; the ridge-level bench's
 // own test uses 3 x 120 frames and 20 held-out locations).
 //
 // Measured (this test's numbers, recorded as properties):
 //   ridge level:  held-out theta 0.128 -> 0.070 rad, t 0.096 -> 0.062 mm
 //                 (factor 1.83 / 1.54; all 294 frames);
-//   from volumes: 158 of 294 held-out frames measured, 25 of them (16 %)
-//                 a wrong ridge combination (theta error > 0.5 rad); the
-//                 rest 0.204 -> 0.207 rad: NO reduction.
-// The acceptance (the ridge-level factor within 20 %) is NOT met. Why:
-// at this bench's locations (35-80 mm deep, the PSF 1.0-1.6 mm wide against
-// ridges 2 mm apart) the detection without a tracking prediction finds a
-// marker in about half the frames and a wrong combination in a sixth of
-// those, also at the calibration locations, where the least-squares fit of
-// eq. (38)'s per-location Fourier correction takes them in; and its
-// per-frame error (~0.2 rad, i.e. ~0.25 mm per ridge) is twice the
-// ridge-level noise, so the manufacturing error (0.3 mm peak, a nominal
-// systematic theta error ~0.1 rad) is under the floor. The open test below
-// states the acceptance; it passes once the source tracks (filter
-// prediction per location) and rejects outliers.
+//   from volumes, each frame detected alone (the source before turn
+//                 tracking): 158 of 294 held-out frames, 25 of them a wrong
+//                 combination; factor 0.99 / 0.99;
+//   from volumes, turns tracked (libcal/marker/turn_tracking.h) and the
+//                 robust shape fit: 153 of 294 held-out frames, none gross;
+//                 theta 0.205 -> 0.157 rad (factor 1.30), t 0.189 -> 0.167
+//                 mm (factor 1.13).
+// The acceptance (the ridge-level factor within 20 %: >= 1.47 / 1.24) is
+// NOT met. What is left, measured per location on this bench: the
+// per-frame ridge error of the detection in these volumes, 0.14-0.17 mm at
+// 35 mm depth and 0.21-0.27 mm at 65 mm (the PSF 1.0-1.6 mm wide against
+// ridges 2 mm apart), against the ridge level's 0.1 mm: the held-out frames
+// are solved one by one, so the corrected theta stays at eps_theta x that
+// (~0.16 rad) while the correction removes ~0.13 rad of systematic error;
+// and in t the turn axis' crossing of y = 0 (the location's reference)
+// moves with the axis' position error across the shaft (a tenth of a mm
+// is several tenths along a pitched shaft), a per-location offset in both
+// the nominal and the corrected t.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -174,11 +178,12 @@ constexpr int kHeldOutFrames = 6 * 49;
 TEST_F(MarkerVolumeBench, TheVolumeRunCalibratesAndMeasuresTheHeldOutFramesAtTheTrackersNoise) {
   // The run completed and the shape calibration accepted all 15 locations
   // (SetUpTestSuite: every ridge measured in >= 40 of 97 frames). Held out:
-  // at least 40 % of the frames measured (the detection at these depths:
-  // 45-60 %), under a quarter gross, and the rest at the tracker's
-  // per-frame noise: eps_theta (0.74 rad/mm) x 0.2-0.35 mm per ridge.
+  // at least 40 % of the frames measured in full (the tracked turns: 52 %),
+  // at most 1 in 20 gross (tracked: none; each frame detected alone: 1 in
+  // 6), and the rest at the tracker's per-frame noise: eps_theta (0.74
+  // rad/mm) x 0.14-0.35 mm per ridge.
   EXPECT_GE(volume_->frames, kHeldOutFrames * 4 / 10);
-  EXPECT_LE(volume_->gross, volume_->frames / 4);
+  EXPECT_LE(volume_->gross, volume_->frames / 20);
   EXPECT_GE(volume_->inlier_nominal_theta, 0.74 * 0.1);
   EXPECT_LE(volume_->inlier_nominal_theta, 0.74 * 0.35);
   EXPECT_LE(volume_->inlier_corrected_theta, 0.74 * 0.35);
@@ -188,8 +193,19 @@ TEST_F(MarkerVolumeBench, TheVolumeRunCalibratesAndMeasuresTheHeldOutFramesAtThe
   EXPECT_GE(ridge_->nominal_t / ridge_->corrected_t, 1.3);
 }
 
-// Issue 13's acceptance as stated; not met (see the top of this file), so
-// disabled until the source tracks and rejects outliers
+TEST_F(MarkerVolumeBench, TheCalibrationFromTrackedTurnsReducesTheHeldOutThetaError) {
+  // Short of the acceptance below, but a reduction: measured 1.30 (the
+  // per-frame source: 0.99, no reduction); 1.15 leaves the spread of the
+  // factor over the 6 held-out locations' draws (~0.1) below the
+  // measurement.
+  EXPECT_GE(volume_->nominal_theta / volume_->corrected_theta, 1.15);
+  EXPECT_GE(volume_->nominal_t / volume_->corrected_t, 1.0);
+}
+
+// Issue 13's acceptance as stated; not met (see the top of this file:
+// theta 1.30 against >= 1.47, t 1.13 against >= 1.24, with turn tracking
+// and the robust fit), so disabled until the per-frame ridge error in the
+// volumes and the reference point's error in t come down
 // (--gtest_also_run_disabled_tests shows the numbers).
 TEST_F(MarkerVolumeBench, DISABLED_VolumeCalibrationReducesHeldOutErrorsByTheRidgeLevelFactor) {
   const double ridge_theta = ridge_->nominal_theta / ridge_->corrected_theta;
