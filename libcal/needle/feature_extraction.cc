@@ -72,25 +72,19 @@ struct Peak {
   int sign = 0;         // of the derivative
 };
 
-// MATLAB findpeaks on |d|: local maxima at least min_height high, exceeding
-// both neighbours by threshold, with prominence >= min_prominence, then
-// thinned so that no two are closer than min_distance (the higher wins).
-// Sorted by position; the position is refined by a parabola through the
-// three samples.
+// MATLAB findpeaks on |d| without its distance rule: local maxima at
+// least min_height high, exceeding both neighbours by threshold, with
+// prominence >= min_prominence. Sorted by position; the position is refined
+// by a parabola through the three samples.
 std::vector<Peak> FindPeaks(const std::vector<float>& d, int skip, double min_height,
-                            double threshold, double min_prominence, double min_distance) {
+                            double threshold, double min_prominence) {
   const int n = int(d.size());
   auto a = [&](int i) { return std::abs(double(d[std::size_t(i)])); };
-  std::vector<int> maxima;
+  std::vector<Peak> peaks;
   for (int i = std::max(1, skip); i < n - std::max(1, skip); ++i) {
     const double v = a(i);
     if (v < min_height || !(v > a(i - 1)) || !(v >= a(i + 1))) continue;
     if (v - std::max(a(i - 1), a(i + 1)) < threshold) continue;
-    maxima.push_back(i);
-  }
-  std::vector<Peak> peaks;
-  for (int i : maxima) {
-    const double v = a(i);
     // Prominence: the deepest dip on each side before higher ground.
     double left = v, right = v;
     for (int j = i - 1; j >= 0 && a(j) <= v; --j) left = std::min(left, a(j));
@@ -100,6 +94,12 @@ std::vector<Peak> FindPeaks(const std::vector<float>& d, int skip, double min_he
     const double offset = den < 0 ? std::clamp(0.5 * (y0 - y2) / den, -0.5, 0.5) : 0.0;
     peaks.push_back({i + offset, v, d[std::size_t(i)] > 0 ? 1 : -1});
   }
+  return peaks;
+}
+
+// findpeaks' minpeakdistance: the peaks thinned so that no two are closer
+// than min_distance (the higher wins), sorted by position.
+std::vector<Peak> ThinPeaks(const std::vector<Peak>& peaks, double min_distance) {
   std::vector<std::size_t> order(peaks.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
@@ -136,13 +136,18 @@ class Extractor {
   Extractor(const ImageU8& image, const NeedleExtractionOptions& options)
       : im_(image), opt_(options), diff_(options.differentiator_length), rng_(options.seed) {}
 
+  // The peaks of one random line, before the distance rule.
+  struct LinePeaks {
+    Eigen::Vector2d start, dir;  // sample k is at start + k dir
+    std::vector<Peak> peaks;
+  };
+
   // Random lines around `line` (or over the whole image if wide): their
   // on-the-needle peaks, signs along line.direction.
   std::vector<Candidate> Collect(const ImageLine2& line, bool wide, NeedleExtractionDiagnostics* diag) {
     std::uniform_real_distribution<double> unit(-1, 1);
-    std::vector<Candidate> out;
     const int lines = wide ? opt_.wide_search_lines : opt_.num_random_lines;
-    int on = 0;
+    std::vector<LinePeaks> sampled;
     for (int l = 0; l < lines; ++l) {
       Eigen::Vector2d p, u;
       if (wide) {
@@ -162,20 +167,42 @@ class Extractor {
       const int n = int(t1 - t0);
       SampleLine(im_, p, u, t0, n, &values_);
       diff_.Apply(values_, &deriv_);
-      const std::vector<Peak> peaks =
-          FindPeaks(deriv_, diff_.half_length(), opt_.min_peak_height, opt_.peak_threshold,
-                    opt_.min_peak_prominence, opt_.min_peak_distance_px);
-      if (int(peaks.size()) < opt_.min_peaks_per_line) continue;
-      if (LongestAlternatingRun(peaks) <= opt_.alternating_fraction * double(peaks.size())) continue;
+      std::vector<Peak> peaks = FindPeaks(deriv_, diff_.half_length(), opt_.min_peak_height,
+                                          opt_.peak_threshold, opt_.min_peak_prominence);
+      if (int(peaks.size()) >= opt_.min_peaks_per_line) sampled.push_back({p + t0 * u, u, std::move(peaks)});
+    }
+    std::vector<Candidate> out;
+    int on = 0;
+    for (const LinePeaks& l : sampled) {
+      const std::vector<Peak> peaks = ThinPeaks(l.peaks, opt_.min_peak_distance_px);
+      if (!OnNeedle(peaks)) continue;
       ++on;
-      for (const Peak& pk : peaks) out.push_back({p + (t0 + pk.position) * u, pk.sign, u});
+      for (const Peak& pk : peaks) out.push_back({l.start + pk.position * l.dir, pk.sign, l.dir});
     }
     diag->lines_tried += lines;
     diag->lines_on_needle += on;
     last_fraction_ = double(on) / double(std::max(1, lines));
     return out;
   }
+
+  bool OnNeedle(const std::vector<Peak>& peaks) const {
+    return int(peaks.size()) >= opt_.min_peaks_per_line &&
+           LongestAlternatingRun(peaks) > opt_.alternating_fraction * double(peaks.size());
+  }
+
   double last_fraction() const { return last_fraction_; }
+  const ImageU8& image() const { return im_; }
+
+  // The largest sign * derivative along point + t dir, t in [a, b].
+  double StrongestStep(const Eigen::Vector2d& point, const Eigen::Vector2d& dir, double a, double b,
+                       int sign) {
+    const int h = diff_.half_length();
+    SampleLine(im_, point, dir, a - h, int(b - a) + 2 * h + 1, &values_);
+    diff_.Apply(values_, &deriv_);
+    double best = 0;
+    for (std::size_t i = std::size_t(h); i + std::size_t(h) < deriv_.size(); ++i) best = std::max(best, sign * double(deriv_[i]));
+    return best;
+  }
 
   // Derivative peaks near axial position s on lines parallel to `line` at
   // lateral offsets: (offset, sub-pixel axial position, height) of the
@@ -365,6 +392,22 @@ class Attempt {
     if (!FitCentreline()) return false;
     if (!FineTune()) return false;
     Orient();
+    if (DropTipStep()) {
+      // Fine-tuned again without it: the needle's middle and line were
+      // fitted through the tip's step too.
+      const auto tip = std::min_element(edges_.begin(), edges_.end(), [&](const Edge& a, const Edge& b) {
+        return (a.centre - diag_.tip_step).squaredNorm() < (b.centre - diag_.tip_step).squaredNorm();
+      });
+      edges_.erase(tip);
+      const std::string rule = diag_.tip_rule;
+      if (!FineTune()) return false;
+      Orient();
+      if (rule == "tip in view") TipTowards(diag_.tip_step);
+    }
+    if (int(out_.edges.size()) < opt_.min_edge_points) {
+      return Fail(std::to_string(out_.edges.size()) + " marking edges besides the needle's tip, " +
+                  std::to_string(opt_.min_edge_points) + " needed");
+    }
     out_.found = true;
     out_.no_needle_reason.clear();
     return true;
@@ -516,6 +559,7 @@ class Attempt {
       }
     }
     out_.edges.clear();
+    half_widths_.clear();
     double width_sum = 0;
     std::vector<Eigen::Vector2d> q;
     for (const Fine& f : kept) {
@@ -554,13 +598,148 @@ class Attempt {
     // its width changes smoothly (perspective): the final consistency test.
     double worst = 0;
     for (const Eigen::Vector2d& p : q) worst = std::max(worst, out_.centreline.Distance(p));
-    const auto [w_min, w_max] = std::minmax_element(half_widths_.begin(), half_widths_.end());
     if (worst > opt_.max_centre_residual_px) {
       return Fail("the fine-tuned edge points are up to " + std::to_string(worst) +
                   " px off one line");
     }
-    if (*w_max > kMaxWidthRatio * *w_min) {
+    if (!WidthsFollowPerspective()) {
       return Fail("the marking edges' widths differ more than a needle's in perspective");
+    }
+    KeepRegularlySpacedRun();
+    if (int(out_.edges.size()) < opt_.min_edge_points) {
+      return Fail(std::to_string(out_.edges.size()) + " regularly spaced marking edges, " +
+                  std::to_string(opt_.min_edge_points) + " needed");
+    }
+    return true;
+  }
+
+  // Equal 3-D spacings seen in perspective: between consecutive edges at
+  // depths z_i, z_i+1 the image gap is proportional to 1 / (z_i z_i+1), as
+  // each half width is to 1 / z_i, so K_i = gap_i / (w_i w_i+1) is one
+  // constant along the needle (whatever its depth and angle). A cluster
+  // that is no marking edge (clutter on the centreline's extension, a
+  // missed edge between two found ones) breaks it: the reference K is the
+  // gap's with the most others within max_spacing_ratio of it, and the
+  // longest run of consecutive edges whose gaps agree with it is kept (the
+  // pose needs consecutive markings).
+  void KeepRegularlySpacedRun() {
+    const std::size_t n = out_.edges.size();
+    if (n < 3) return;
+    std::vector<double> k(n - 1);
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double gap = (out_.edges[i + 1].pixel - out_.edges[i].pixel).norm();
+      k[i] = gap / (half_widths_[i] * half_widths_[i + 1]);
+    }
+    const double r = opt_.max_spacing_ratio;
+    auto agrees = [&](double a, double b) { return a <= r * b && b <= r * a; };
+    // A marking gap over the needle's width is (spacing / diameter) sin(phi),
+    // phi the angle between the needle and the line of sight: gaps longer
+    // than the needle side-on allows (texture, strokes) are no markings.
+    const double most = kMaxSideOnFactor * opt_.marking_spacing_mm / opt_.needle_diameter_mm;
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double gap = (out_.edges[i + 1].pixel - out_.edges[i].pixel).norm();
+      if (gap > most * 2 * std::sqrt(half_widths_[i] * half_widths_[i + 1])) k[i] = -1;  // agrees with nothing
+    }
+    std::size_t ref = 0, ref_count = 0;
+    for (std::size_t i = 0; i < k.size(); ++i) {
+      if (k[i] < 0) continue;
+      const std::size_t c = std::size_t(std::count_if(k.begin(), k.end(), [&](double x) { return agrees(x, k[i]); }));
+      if (c > ref_count) ref = i, ref_count = c;
+    }
+    std::size_t best_start = 0, best_len = 1, start = 0;
+    for (std::size_t i = 0; i < k.size(); ++i) {
+      if (k[i] < 0 || k[ref] < 0 || !agrees(k[i], k[ref])) {
+        start = i + 1;
+        continue;
+      }
+      if (i + 2 - start > best_len) best_len = i + 2 - start, best_start = start;
+    }
+    auto keep = [&](auto& v) {
+      v.erase(v.begin() + std::ptrdiff_t(best_start + best_len), v.end());
+      v.erase(v.begin(), v.begin() + std::ptrdiff_t(best_start));
+    };
+    keep(out_.edges);
+    keep(half_widths_);
+    diag_.spacing_constant = std::max(0.0, k[ref]);
+  }
+
+  // The tip in view: the end of the bright needle against the background
+  // is a step like a bare-to-black edge (dark beyond it, seen from the
+  // needle) and continues the alternation, but a marking edge with black
+  // on its tip side bounds a black band, whose other edge lies about one
+  // band spacing farther (K extrapolated by the width's perspective). If
+  // that window is inside the image and shows no step of the band's sign
+  // at tip_partner_fraction of the edge's strength, the needle ends there:
+  // the step is its tip, not a marking edge, and it is dropped.
+  bool DropTipStep() {
+    // The tip end first; unless a hint or the previous frame fixed it, the
+    // other end too (perspective can be wrong with few edges): a needle's
+    // end in view is its tip (the hub is 20 cm away), which fixes the order.
+    if (DropNeedleEnd(true)) return true;
+    if (diag_.tip_rule == "perspective" && DropNeedleEnd(false)) {
+      diag_.tip_rule = "tip in view";
+      return true;
+    }
+    return false;
+  }
+
+  // Orders the edges from the end nearer `tip`.
+  void TipTowards(const Eigen::Vector2d& tip) {
+    if ((out_.edges.front().pixel - tip).norm() > (out_.edges.back().pixel - tip).norm()) {
+      std::reverse(out_.edges.begin(), out_.edges.end());
+      std::reverse(half_widths_.begin(), half_widths_.end());
+      for (NeedleEdgePoint& e : out_.edges) e.to_black = !e.to_black;
+      out_.centreline.direction = -out_.centreline.direction;
+    }
+    out_.centreline.point = out_.edges.front().pixel;
+    diag_.tip_rule = "tip in view";
+  }
+
+  // tip_end: the first edge (towards the tip), else the last.
+  bool DropNeedleEnd(bool tip_end) {
+    const std::size_t n = out_.edges.size();
+    if (n < 2) return false;
+    const std::size_t e = tip_end ? 0 : n - 1, inner = tip_end ? 1 : n - 2;
+    // Dark beyond it, seen from the needle: not black-to-bare going outwards.
+    if (out_.edges[e].to_black != !tip_end) return false;
+    const Eigen::Vector2d out_dir = (tip_end ? -1.0 : 1.0) * out_.centreline.direction;
+    const Eigen::Vector2d q0 = out_.edges[e].pixel;
+    const double gap = (out_.edges[inner].pixel - q0).norm();
+    const double w_ratio = half_widths_[e] / half_widths_[inner];
+    const double expected = gap * w_ratio * w_ratio;
+    double t0, t1;
+    // The partner may be out of view unless the image reaches past where it
+    // is expected (by its noise); the window is cut at the border.
+    if (!ClipLine(ex_.image(), q0, out_dir, &t0, &t1) || t1 < kTipWindowSeen * expected) return false;
+    const double end = std::min(kTipWindowEnd * expected, t1 - kBorderPx);
+    const double strongest = ex_.StrongestStep(q0, out_dir, kTipWindowStart * expected, end, +1);
+    const double ratio = strongest / std::max(1e-9, out_.edges[e].strength);
+    if (tip_end || ratio < diag_.tip_partner_ratio || diag_.tip_partner_ratio == 0) diag_.tip_partner_ratio = ratio;
+    if (ratio >= opt_.tip_partner_fraction) return false;
+    diag_.tip_step = q0;
+    diag_.tip_step_dropped = true;
+    out_.edges.erase(out_.edges.begin() + std::ptrdiff_t(e));
+    half_widths_.erase(half_widths_.begin() + std::ptrdiff_t(e));
+    out_.centreline.point = out_.edges.front().pixel;
+    return true;
+  }
+
+  // A cylinder's image is about f D / z wide, and along the image of a 3-D
+  // line 1/z is an affine function of the image position: the half widths
+  // of a needle's edges lie on a line over their axial positions (no ratio
+  // bound: a needle at 40 degrees spans depths 2:1 and more). Each may
+  // miss it by the silhouette noise (kWidthTolerancePx) plus a fraction
+  // for the bevelled look of an edge near the image border.
+  bool WidthsFollowPerspective() const {
+    std::vector<Eigen::Vector2d> aw;
+    for (std::size_t i = 0; i < out_.edges.size(); ++i) {
+      aw.emplace_back((out_.edges[i].pixel - out_.centreline.point).dot(out_.centreline.direction), half_widths_[i]);
+    }
+    const std::optional<GraphLine2> g = FitGraphLine(aw);
+    if (!g) return false;
+    for (const Eigen::Vector2d& p : aw) {
+      const double fit = (*g)(p.x());
+      if (fit <= 0 || std::abs(p.y() - fit) > kWidthTolerancePx + kWidthToleranceFraction * fit) return false;
     }
     return true;
   }
@@ -624,6 +803,7 @@ class Attempt {
     }
     if (reverse) {
       std::reverse(out_.edges.begin(), out_.edges.end());
+      std::reverse(half_widths_.begin(), half_widths_.end());
       for (NeedleEdgePoint& e : out_.edges) e.to_black = !e.to_black;
       dir = -dir;
     }
@@ -638,8 +818,16 @@ class Attempt {
   static constexpr std::size_t kMaxCandidates = 4000;  // bounds the clustering
   static constexpr double kMaxScanPx = 200;           // lateral scan half range
   static constexpr double kMinNeedleWidthPx = 3;
-  static constexpr double kMaxWidthRatio = 2;
+  static constexpr double kWidthTolerancePx = 1.5;
+  static constexpr double kWidthToleranceFraction = 0.2;
   static constexpr std::size_t kLimbInsetPx = 2;
+  // The tip-side partner of a black band: within this range of the expected
+  // band spacing (the spacing's noise and a marking length that differs
+  // from the gap beside it).
+  // The measured width's and gap's noise over a side-on needle's ratio.
+  static constexpr double kMaxSideOnFactor = 1.25;
+  static constexpr double kTipWindowStart = 0.6, kTipWindowEnd = 1.4, kTipWindowSeen = 1.15;
+  static constexpr double kBorderPx = 6;  // the differentiator's reach inside the image
 
   Extractor& ex_;
   const NeedleExtractionOptions& opt_;

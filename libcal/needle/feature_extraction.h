@@ -48,7 +48,14 @@ struct ImageLine2 {
 
 struct NeedleExtractionOptions {
   // ---- Peaks along a line (the paper's Table 1) ----
-  double min_peak_distance_px = 200;  // MATLAB minpeakdistance: ~ a marking's length in px
+  // MATLAB minpeakdistance (px): "related to the length of the markings
+  // in pixels" (the paper), so below the shortest marking gap in view; the
+  // paper's Table 1 has 200 for its setup. Over the paper's poses (depth
+  // 10-50 mm, 40-90 deg to the optical axis) with its camera (f = 1673 px)
+  // the farthest gaps at 50 mm and 40-45 deg are ~110-120 px, and 200 loses
+  // them (half the edges there); for another camera or range scale it to
+  // f * spacing * sin(angle) / depth of the farthest marking seen.
+  double min_peak_distance_px = 100;
   double min_peak_height = 5;         // |derivative|, grey levels per px
   double peak_threshold = 0.1;        // a peak exceeds both neighbours by this
   double min_peak_prominence = 5;     // over the higher of the two bases (findpeaks)
@@ -71,6 +78,21 @@ struct NeedleExtractionOptions {
   int fine_lines = 9;                 // parallel lines for the fine tuning
   double fine_half_width_fraction = 0.5;  // of the needle's half width in the image
   double fine_search_px = 12;        // around each cluster centre along the line
+  // Consecutive gaps, each over the product of its edges' half widths (a
+  // constant for equal spacings in perspective), must agree within this
+  // factor; the longest agreeing run of edges is kept. Raise it for a
+  // needle with unequal marking spacings (to their largest ratio x 1.5).
+  double max_spacing_ratio = 1.5;
+  // The needle: marking edges this far apart along it, this thick (the
+  // simulated needle's and the tracker's defaults). A gap longer than the
+  // needle seen side-on shows (gap / width <= spacing / diameter) is no
+  // marking's.
+  double marking_spacing_mm = 10;
+  double needle_diameter_mm = 1.3;
+  // A bare-to-black-looking step at the tip end without a black band's
+  // other edge at the expected spacing, within this fraction of its
+  // strength, is the needle's tip and is dropped.
+  double tip_partner_fraction = 0.3;
   // ---- Initial line ----
   double canny_low = 40, canny_high = 120;
   int hough_downscale = 2;   // Canny + Hough on an image this much smaller
@@ -106,6 +128,12 @@ struct NeedleExtractionDiagnostics {
   double centreline_rms_px = 0;  // cluster centres about the fitted centreline
   double needle_half_width_px = 0;
   std::string tip_rule;  // "hint", "previous" or "perspective"
+  double spacing_constant = 0;  // gap / (half width product), 1 / px
+  // The strongest black-band partner step found tipwards of the tipmost
+  // black-to-bare edge, over its strength (0: not checked).
+  double tip_partner_ratio = 0;
+  bool tip_step_dropped = false;  // the tip in view, told from the edges
+  Eigen::Vector2d tip_step = Eigen::Vector2d::Zero();  // where it was
   // Every initial line tried, in order: "<source>: found" or
   // "<source>: <why not>".
   std::vector<std::string> attempts;

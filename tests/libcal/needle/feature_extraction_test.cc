@@ -17,13 +17,9 @@
 namespace calbench {
 namespace {
 
-// Markings 100-900 px apart in these shots (Table 1's 200 px was for the
-// paper's poses; at 50 mm and 45 degrees the far markings are ~120 px apart).
-NeedleExtractionOptions TestOptions() {
-  NeedleExtractionOptions o;
-  o.min_peak_distance_px = 100;
-  return o;
-}
+// The defaults (peak distance 100 px: markings 110-900 px apart in these
+// shots; Table 1's 200 px loses the far ones at 50 mm and 45 degrees).
+NeedleExtractionOptions TestOptions() { return {}; }
 
 struct Rendered {
   std::unique_ptr<SimulatedCamera> camera;
@@ -150,13 +146,43 @@ TEST(NeedleFeatureExtraction, TracksFromThePreviousLine) {
   ASSERT_TRUE(first.found) << first.no_needle_reason;
   const NeedleExtraction next = ExtractNeedleFeatures(r.Frame(2), TestOptions(), first.centreline);
   ASSERT_TRUE(next.found) << next.no_needle_reason;
-  EXPECT_EQ(next.diagnostics.initial_source, "previous");
+  EXPECT_EQ(next.diagnostics.initial_source, "previous") ;
   EXPECT_EQ(next.diagnostics.tip_rule, "previous");
   EXPECT_TRUE(next.diagnostics.hough_lines.empty());
   ASSERT_EQ(next.edges.size(), first.edges.size());
   for (std::size_t i = 0; i < first.edges.size(); ++i) {
     EXPECT_LT((next.edges[i].pixel - first.edges[i].pixel).norm(), 0.6) << i;
   }
+}
+
+// The tip in view against a dark, plain background: the end of the bright
+// needle is a step like a bare-to-black edge and continues the markings'
+// alternation, one band spacing before the first edge. No black band lies
+// beyond it, so it is told apart and dropped: no extracted point at the
+// tip, the visible edges still found and matched to truth, the peak
+// distance scaled to the spacing in view.
+TEST(NeedleFeatureExtraction, TipInViewIsNotAMarkingEdge) {
+  SimulatedCamera camera("needle", NeedlePaperCamera(), test::NeedleRenderOptions());
+  Scene scene;
+  ClutterPlane plain;
+  plain.T_camera_plane = RigidTransform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 110));
+  plain.base_albedo = 0.08;
+  scene.AddClutter(plain);
+  scene.AddNeedle(NeedleThrough(Eigen::Vector3d(3.5, 0, 50), M_PI - 40 * M_PI / 180, M_PI, 12));
+  camera.SetScene(scene);
+  const TrueNeedleView truth = camera.TrueNeedle(0);
+  const Eigen::Vector2d tip_px = camera.model().Project(truth.axis.point);
+  ASSERT_TRUE(tip_px.x() > 100 && tip_px.x() < 1188 && tip_px.y() > 100 && tip_px.y() < 864) << tip_px.transpose();
+  const ImageU8 frame = camera.ApplySensor(camera.RenderIrradiance(), 1);
+  const NeedleExtraction x = ExtractNeedleFeatures(frame, TestOptions());
+  ASSERT_TRUE(x.found) << x.no_needle_reason;
+  EXPECT_TRUE(x.diagnostics.tip_step_dropped);
+  EXPECT_LT((x.diagnostics.tip_step - tip_px).norm(), 25) << x.diagnostics.tip_step.transpose();
+  for (const NeedleEdgePoint& p : x.edges) EXPECT_GT((p.pixel - tip_px).norm(), 100) << p.pixel.transpose();
+  double rms = 0;
+  ExpectMatchesTruth(x, truth, &rms);
+  EXPECT_LT(rms, 0.5);
+  EXPECT_EQ(x.edges.size(), VisibleEdges(truth).size());
 }
 
 // No needle, no detection: cluttered planes (discs, boxes, long strokes,
@@ -205,3 +231,4 @@ TEST(NeedleFeatureExtraction, RefusesBadImages) {
 
 }  // namespace
 }  // namespace calbench
+
