@@ -473,18 +473,24 @@ class Attempt {
       const std::optional<ImageLine2> l = FitImageLine(c, ref_);
       if (!l) return Fail("the marking-edge clusters do not define a line");
       line_ = *l;
+      // Each centre may miss the line by max_centre_residual_px or a fifth of
+      // its cluster's spread across the needle, whichever is more: a far
+      // edge's points crowd to one side of it (the highlight), its centre
+      // some px off, and dropping it would split the markings' run.
       std::size_t worst = 0;
-      double worst_d = -1, ss = 0;
+      double worst_excess = 0, ss = 0;
       for (std::size_t i = 0; i < edges_.size(); ++i) {
         const double d = line_.Distance(edges_[i].centre);
         ss += d * d;
-        if (d > worst_d) worst_d = d, worst = i;
+        const double excess = d / std::max(opt_.max_centre_residual_px, kCentreSpreadFraction * LateralSpread(edges_[i]));
+        if (excess > worst_excess) worst_excess = excess, worst = i;
       }
       diag_.centreline_rms_px = std::sqrt(ss / double(edges_.size()));
-      if (worst_d <= opt_.max_centre_residual_px) break;
+      if (worst_excess <= 1) break;
       edges_.erase(edges_.begin() + std::ptrdiff_t(worst));
       if (int(edges_.size()) < opt_.min_edge_points) {
-        return Fail("the marking-edge clusters do not lie on one line");
+        return Fail("the marking-edge clusters do not lie on one line (" + std::to_string(edges_.size()) +
+                    " on it, " + std::to_string(opt_.min_edge_points) + " needed)");
       }
     }
     for (Edge& e : edges_) {
@@ -498,6 +504,17 @@ class Attempt {
                   std::to_string(opt_.min_edge_points) + " needed");
     }
     return true;
+  }
+
+  // The extent of an edge's points across line_.
+  double LateralSpread(const Edge& e) const {
+    const Eigen::Vector2d n = Normal(line_.direction);
+    double lo = 1e300, hi = -1e300;
+    for (const Eigen::Vector2d& p : e.members) {
+      const double t = (p - line_.point).dot(n);
+      lo = std::min(lo, t), hi = std::max(hi, t);
+    }
+    return hi - lo;
   }
 
   void KeepLongestAlternatingRun() {
@@ -827,7 +844,8 @@ class Attempt {
   // The measured width's and gap's noise over a side-on needle's ratio.
   static constexpr double kMaxSideOnFactor = 1.25;
   static constexpr double kTipWindowStart = 0.6, kTipWindowEnd = 1.4, kTipWindowSeen = 1.15;
-  static constexpr double kBorderPx = 6;  // the differentiator's reach inside the image
+  static constexpr double kBorderPx = 6;
+  static constexpr double kCentreSpreadFraction = 0.2;  // the differentiator's reach inside the image
 
   Extractor& ex_;
   const NeedleExtractionOptions& opt_;
@@ -901,3 +919,4 @@ NeedleExtraction ExtractNeedleFeatures(const ImageU8& image, const NeedleExtract
 }
 
 }  // namespace calbench
+

@@ -60,6 +60,14 @@ test::NeedleShot ShotB() {
   return s;
 }
 
+// 50 mm deep, 40 degrees (the paper's steepest), turned -30 degrees: 6
+// edges over depths 2:1 apart (the tip side half as wide as the hub side).
+test::NeedleShot ShotC() {
+  test::NeedleShot s;
+  s.depth_mm = 50, s.angle_deg = 40, s.azimuth_deg = -30, s.tip_to_point_mm = 40, s.clutter_seed = 200;
+  return s;
+}
+
 std::vector<const NeedleEdgeView*> VisibleEdges(const TrueNeedleView& truth) {
   std::vector<const NeedleEdgeView*> out;
   for (const NeedleEdgeView& e : truth.edges) {
@@ -90,18 +98,18 @@ void ExpectMatchesTruth(const NeedleExtraction& r, const TrueNeedleView& truth, 
 // The paper's Table 1 pipeline from a first frame (Hough initial line):
 // the extracted Q_i are the visible edges to < 0.5 px RMS (the paper's
 // manual comparison: 2.2 px), in order from the tip (farther from the
-// camera: the narrower end), with at least half the visible edges found
-// (the smallest, farthest ones may fall below the peak height). 0.5 px allows
+// camera: the narrower end), with all visible edges but one found (one
+// may lie too near the image border for the fine tuning's lines). 0.5 px allows
 // the sensor noise (sigma ~2-4 grey levels on steps of 30-200) and the 2 x 2
 // supersampling, averaged over ~9 lines per edge.
 TEST(NeedleFeatureExtraction, EdgePointsMatchTruthOnClutteredScenes) {
   int key = 0;
-  for (const test::NeedleShot& shot : {ShotA(), ShotB()}) {
+  for (const test::NeedleShot& shot : {ShotA(), ShotB(), ShotC()}) {
     const Rendered& r = Render(shot, key++);
     const NeedleExtraction x = ExtractNeedleFeatures(r.Frame(1), TestOptions());
     ASSERT_TRUE(x.found) << x.no_needle_reason;
     const std::size_t visible = VisibleEdges(r.truth).size();
-    EXPECT_GE(x.edges.size(), std::max<std::size_t>(3, (visible + 1) / 2));
+    EXPECT_GE(x.edges.size(), visible - 1) << "shot " << key;
     double rms = 0;
     ExpectMatchesTruth(x, r.truth, &rms);
     EXPECT_LT(rms, 0.5) << "shot " << key;
