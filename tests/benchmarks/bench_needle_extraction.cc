@@ -13,11 +13,7 @@
 namespace calbench {
 namespace {
 
-NeedleExtractionOptions Options() {
-  NeedleExtractionOptions o;
-  o.min_peak_distance_px = 100;
-  return o;
-}
+NeedleExtractionOptions Options() { return {}; }  // the defaults, as the tracker runs
 
 struct Frames {
   std::vector<ImageU8> images;
