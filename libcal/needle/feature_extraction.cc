@@ -702,14 +702,17 @@ class Attempt {
 
   // Orders the edges from the end nearer `tip`.
   void TipTowards(const Eigen::Vector2d& tip) {
-    if ((out_.edges.front().pixel - tip).norm() > (out_.edges.back().pixel - tip).norm()) {
-      std::reverse(out_.edges.begin(), out_.edges.end());
-      std::reverse(half_widths_.begin(), half_widths_.end());
-      for (NeedleEdgePoint& e : out_.edges) e.to_black = !e.to_black;
-      out_.centreline.direction = -out_.centreline.direction;
-    }
-    out_.centreline.point = out_.edges.front().pixel;
+    if ((out_.edges.front().pixel - tip).norm() > (out_.edges.back().pixel - tip).norm()) Reverse();
     diag_.tip_rule = "tip in view";
+  }
+
+  // The edges and the centreline the other way round (from the other end).
+  void Reverse() {
+    std::reverse(out_.edges.begin(), out_.edges.end());
+    std::reverse(half_widths_.begin(), half_widths_.end());
+    for (NeedleEdgePoint& e : out_.edges) e.to_black = !e.to_black;
+    out_.centreline.direction = -out_.centreline.direction;
+    out_.centreline.point = out_.edges.front().pixel;
   }
 
   // tip_end: the first edge (towards the tip), else the last.
@@ -799,7 +802,7 @@ class Attempt {
   // Tip first: by the caller's hint, the previous frame, or perspective
   // (the tip is the end where the needle looks narrower).
   void Orient() {
-    Eigen::Vector2d dir = out_.centreline.direction;
+    const Eigen::Vector2d dir = out_.centreline.direction;
     bool reverse = false;
     if (opt_.tip_towards.squaredNorm() > 0) {
       diag_.tip_rule = "hint";
@@ -818,14 +821,8 @@ class Attempt {
       }
       reverse = (k * saw - sa * sw) < 0;
     }
-    if (reverse) {
-      std::reverse(out_.edges.begin(), out_.edges.end());
-      std::reverse(half_widths_.begin(), half_widths_.end());
-      for (NeedleEdgePoint& e : out_.edges) e.to_black = !e.to_black;
-      dir = -dir;
-    }
-    out_.centreline.direction = dir;
     out_.centreline.point = out_.edges.front().pixel;
+    if (reverse) Reverse();
   }
 
  public:

@@ -24,6 +24,11 @@
 //  5. Fine tuning: lines parallel to the centreline across the needle's
 //     middle, their derivative peaks near each edge, a weighted quadratic
 //     through them evaluated on the centreline: Q_i.
+//  6. Perspective checks: half widths affine along the centreline, equal
+//     marking gaps (gap over the product of its edges' half widths is one
+//     constant), the longest consecutive run kept; the tip in view (a
+//     black-to-bare-looking step without a black band's other edge beyond
+//     it) told from the marking edges and dropped.
 // Every loop is bounded by the options, so the time is bounded on any
 // image (a few ms when tracking); an image without a needle gives
 // found = false with the reason, never an exception.
