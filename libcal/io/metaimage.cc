@@ -225,6 +225,17 @@ std::string Inflate(const std::string& compressed, std::size_t expected, const s
   return out;
 }
 
+// Deflates `data` into one zlib stream (what ITK writes for CompressedData).
+std::string Deflate(const std::string& data, const std::string& path) {
+  uLongf size = compressBound(uLong(data.size()));
+  std::string out(size, '\0');
+  if (compress2(reinterpret_cast<Bytef*>(out.data()), &size, reinterpret_cast<const Bytef*>(data.data()),
+                uLong(data.size()), Z_DEFAULT_COMPRESSION) != Z_OK)
+    throw MetaImageError(path, "CompressedData", "zlib failed to compress the data");
+  out.resize(size);
+  return out;
+}
+
 template <typename T>
 T Load(const char* p, bool swap) {
   unsigned char b[sizeof(T)];
@@ -452,7 +463,7 @@ std::string Encode(const std::vector<float>& data, MetaElementType type) {
 }  // namespace
 
 void WriteMetaImage(const MetaImage& image, const std::string& path, MetaElementType type,
-                    const WriteOptions& options) {
+                    const WriteOptions& options, MetaCompression compression) {
   if (image.ndims != 2 && image.ndims != 3) throw MetaImageError(path, "NDims", "must be 2 or 3");
   if (image.ndims == 2 && image.dim_size[2] != 1) throw MetaImageError(path, "DimSize", "a 2-D image has one slice");
   std::size_t count = 1;
@@ -479,14 +490,16 @@ void WriteMetaImage(const MetaImage& image, const std::string& path, MetaElement
   header += "NDims = " + std::to_string(n) + "\n";
   header += "BinaryData = True\n";
   header += "BinaryDataByteOrderMSB = False\n";
-  header += "CompressedData = False\n";
+  const bool zlib = compression == MetaCompression::kZlib;
+  header += zlib ? "CompressedData = True\n" : "CompressedData = False\n";
   header += "TransformMatrix = " + FormatNumbers(n == 3 ? identity : identity2, n * n) + "\n";
   header += "Offset = " + FormatNumbers(image.offset.data(), n) + "\n";
   header += "ElementSpacing = " + FormatNumbers(image.spacing.data(), n) + "\n";
   header += "DimSize = " + FormatNumbers(dims, n) + "\n";
   header += std::string("ElementType = ") + MetaElementTypeName(type) + "\n";
+  const std::string data = zlib ? Deflate(Encode(image.data, type), path) : Encode(image.data, type);
+  if (zlib) header += "CompressedDataSize = " + std::to_string(data.size()) + "\n";
   header += "ElementDataFile = " + (inline_data ? std::string("LOCAL") : raw.filename().string()) + "\n";
-  const std::string data = Encode(image.data, type);
   if (inline_data) {
     WriteFileAtomically(target, header + data, options);
   } else {

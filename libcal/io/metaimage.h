@@ -67,14 +67,17 @@ struct MetaImage {
 // header's, or the raw file's for its own errors).
 MetaImage ReadMetaImage(const std::string& path);
 
+enum class MetaCompression { kNone, kZlib };
+
 // Writes `image` as `type` (values rounded and clamped to the type's range
-// for integer types), little-endian, uncompressed: inline for a path ending
+// for integer types), little-endian, uncompressed or zlib-compressed
+// (CompressedData = True, as ITK and VTK write it): inline for a path ending
 // in .mha, else a header plus `<stem>.raw` beside it (ElementDataFile is the
 // raw file's name, so the pair may be moved together). Both files are
 // written atomically (libcal/io/atomic_file.h; options.force to replace an
 // existing file, which is kept as a backup). Throws MetaImageError for data
 // that does not match dim_size, FileExistsError / FileWriteError otherwise.
 void WriteMetaImage(const MetaImage& image, const std::string& path, MetaElementType type,
-                    const WriteOptions& options = {});
+                    const WriteOptions& options = {}, MetaCompression compression = MetaCompression::kNone);
 
 }  // namespace calbench

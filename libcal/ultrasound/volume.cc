@@ -180,7 +180,7 @@ Volume ReadVolumeFile(const std::string& path) {
 }
 
 void WriteVolumeFile(const Volume& volume, const std::string& path, VolumeFileType type,
-                     const WriteOptions& options) {
+                     const WriteOptions& options, MetaCompression compression) {
   CheckVolume(volume, path);
   MetaImage image;
   image.ndims = 3;
@@ -190,7 +190,7 @@ void WriteVolumeFile(const Volume& volume, const std::string& path, VolumeFileTy
   image.data = volume.data;
   try {
     WriteMetaImage(image, path, type == VolumeFileType::kUchar ? MetaElementType::kUchar : MetaElementType::kFloat,
-                   options);
+                   options, compression);
   } catch (const MetaImageError& e) {
     throw VolumeError(e.file(), e.detail());
   }

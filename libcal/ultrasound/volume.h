@@ -20,6 +20,7 @@
 
 #include "libcal/geometry/rigid_transform.h"
 #include "libcal/io/atomic_file.h"
+#include "libcal/io/metaimage.h"
 
 namespace calbench {
 
@@ -129,10 +130,11 @@ RigidTransform MarkerTransformInA(double theta, double t);
 // 2-D image as one slice. Throws VolumeError naming the file (also for a
 // MetaImageError, whose message it keeps). Writing stores MET_UCHAR (values
 // rounded and clamped to 0 .. 255, the scanners' form) or MET_FLOAT (exact);
-// options as WriteFileAtomically's (force to replace an existing file).
+// options as WriteFileAtomically's (force to replace an existing file);
+// compression kZlib stores CompressedData (zlib, as ITK and VTK write it).
 enum class VolumeFileType { kUchar, kFloat };
 Volume ReadVolumeFile(const std::string& path);
 void WriteVolumeFile(const Volume& volume, const std::string& path, VolumeFileType type = VolumeFileType::kUchar,
-                     const WriteOptions& options = {});
+                     const WriteOptions& options = {}, MetaCompression compression = MetaCompression::kNone);
 
 }  // namespace calbench

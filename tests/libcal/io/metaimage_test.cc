@@ -94,14 +94,21 @@ TEST(MetaImageTest, RefusesToReplaceAFileUnlessForced) {
   EXPECT_EQ(ReadMetaImage(path).element_type, MetaElementType::kFloat);
 }
 
-// Compatibility with VTK (what 3-D Slicer and ParaView use): our file read
-// by vtkMetaImageReader, VTK's file (raw and zlib-compressed) read by us.
+// Compatibility with VTK (what 3-D Slicer and ParaView use): our file (raw
+// and zlib-compressed) read by vtkMetaImageReader, VTK's file (raw and zlib-compressed) read by us.
 TEST(MetaImageTest, VtkReadsOurFiles) {
   TempDir dir;
   const MetaImage image = Sample();
-  for (const char* name : {"ours.mha", "ours.mhd"}) {
+  for (const char* name : {"ours.mha", "ours.mhd", "ours-zlib.mha", "ours-zlib.mhd"}) {
     const std::string path = (dir / name).string();
-    WriteMetaImage(image, path, MetaElementType::kUchar);
+    const bool zlib = std::string(name).find("zlib") != std::string::npos;
+    WriteMetaImage(image, path, MetaElementType::kUchar, {}, zlib ? MetaCompression::kZlib : MetaCompression::kNone);
+    if (zlib) {  // and we read it back, voxel for voxel
+      const MetaImage back = ReadMetaImage(path);
+      EXPECT_EQ(back.data, image.data) << name;
+      EXPECT_EQ(back.offset, image.offset) << name;
+      EXPECT_EQ(back.spacing, image.spacing) << name;
+    }
     vtkNew<vtkMetaImageReader> reader;
     reader->SetFileName(path.c_str());
     reader->Update();
