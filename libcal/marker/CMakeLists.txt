@@ -11,3 +11,5 @@ target_link_libraries(cal_marker PUBLIC cal_geometry cal_ultrasound PRIVATE fmt:
 target_sources(cal_marker PRIVATE marker_tracker.cc)
 # Shape calibration from volumes: a turn's volumes tracked into ridge frames (issue 13).
 target_sources(cal_marker PRIVATE turn_tracking.cc)
+# Marker calibration recorded as volumes: the location manifests and their tracking (issue 13).
+target_sources(cal_marker PRIVATE volume_recording.cc)
