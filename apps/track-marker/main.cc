@@ -73,7 +73,7 @@ struct Options {
   std::string shape = "stoll2012-example2", calibration, probe, output, report;
   bool probe_given = false;
   double rate_hz = 0;
-  double surface_radius_mm = 1.7;
+  double surface_radius_mm = 1.5;
   double min_ridge_height_mm = 0.15;
   bool force = false;
   std::uint64_t seed = 1;
@@ -277,8 +277,9 @@ int main(int argc, char** argv) {
                                "probe fixture id (fixtures/transducers) or file: the apex, the rate and the grid every "
                                "volume must have (default x4-volume for the apex and rate; the grid of the first volume)");
   app.add_option("--surface-radius", o.surface_radius_mm,
-                 "radius of the sleeve's surface (mm): the axis is refined to lie this far below its echo "
-                 "(default 1.7: the paper's 3 mm tube with its plastic cover)")
+                 "radius of the surface whose echo refines the axis (mm): the axis is moved to lie this far "
+                 "below the echo's peak line (default 1.5: the paper's 3 mm steel tube, whose echo through the thin "
+                 "sleeve is the strongest: on the volume twin 0.5 through the sleeve against the sleeve's own 0.2)")
       ->check(CLI::PositiveNumber);
   app.add_option("--min-ridge-height", o.min_ridge_height_mm,
                  "a ridge candidate must rise this far above the sleeve's surface contour (mm; default 0.15: the "

@@ -107,6 +107,49 @@ TEST(TrackMarkerApp, TwinPosesAgainstTheTruth) {
   EXPECT_TRUE(rows[0]["tentative"].get<bool>());
 }
 
+// The origin's error toward the apex (along the truth's y_A: perpendicular
+// to the shaft, in the plane of the shaft and the apex), mean over the
+// posed volumes of a run.
+double MeanErrorTowardApex(const std::vector<json>& rows, int* posed) {
+  double sum = 0;
+  *posed = 0;
+  for (const json& row : rows) {
+    if (row["T_im_M"].is_null()) continue;
+    const Eigen::Vector3d p = Translation(row["truth"]["T_im_M"]), z = ZAxis(row["truth"]["T_im_M"]);
+    const Eigen::Vector3d to_apex = (-p - (-p).dot(z) * z).normalized();  // the twin's apex is im's origin
+    sum += (Translation(row["T_im_M"]) - p).dot(to_apex);
+    ++*posed;
+  }
+  return *posed ? sum / *posed : 0;
+}
+
+// The surface radius (default 1.5 mm, the steel shaft's): the detection
+// moves the axis to lie that far below the surface echo's peak line, so the
+// same volumes tracked with the sleeve's 1.7 mm put the origin 0.2 mm
+// further from the apex (0.03 mm allowed: the refined frame's direction
+// differs from the truth's by 0.2-0.4 deg, and a radial shift is measured
+// along the truth's y_A). On the twin the peak line lies between the steel
+// (echo 0.5 through the sleeve) and the sleeve surface (0.2), which the
+// 0.6 mm axial PSF does not separate: at 1.6 mm, so the default leaves the
+// origin 0.1 mm toward the apex and 1.7 mm leaves it 0.1 mm away (neither
+// is 0 on this twin; the tolerance, 0.15 mm, is half the spread).
+TEST(TrackMarkerApp, SurfaceRadiusPlacesTheAxisUnderTheEchoPeak) {
+  const fs::path dir = FreshDir("track-marker", "radius");
+  const AppRun steel = TrackMarker("--twin --twin-volumes 8 -o " + (dir / "steel.jsonl").string(), dir);
+  ASSERT_EQ(steel.status, 0) << steel.output;
+  const AppRun sleeve =
+      TrackMarker("--twin --twin-volumes 8 --surface-radius 1.7 -o " + (dir / "sleeve.jsonl").string(), dir);
+  ASSERT_EQ(sleeve.status, 0) << sleeve.output;
+  int posed_steel = 0, posed_sleeve = 0;
+  const double e_steel = MeanErrorTowardApex(ReadRows(dir / "steel.jsonl"), &posed_steel);
+  const double e_sleeve = MeanErrorTowardApex(ReadRows(dir / "sleeve.jsonl"), &posed_sleeve);
+  ASSERT_GE(posed_steel, 4);
+  ASSERT_GE(posed_sleeve, 4);
+  EXPECT_NEAR(e_steel - e_sleeve, 0.2, 0.03);
+  EXPECT_LT(std::abs(e_steel), 0.15);
+  EXPECT_LT(std::abs(e_sleeve), 0.15);
+}
+
 // A 5 mm lateral jump at volume 5 (the innovation gate is ~3 mm): the
 // filter re-initialises and the row says so. No confirmed "ok" pose is off
 // the truth by more than the tolerance above: right after the
