@@ -73,13 +73,18 @@ double VolumeRidgeSource::CrossingOfPlaneY0(const ShaftFrame& frame) {
   return std::abs(z.y()) < 1e-9 ? 0.0 : -origin.y() / z.y();
 }
 
+SimulatedVolume VolumeRidgeSource::Render(const MarkerLocation& where, double true_theta, double true_t,
+                                          uint64_t key) {
+  require_active("observe the marker's ridges");
+  const VolumeTwin& twin = TwinAt(where);
+  return twin.Render(MarkerPoseAt(twin, where, true_theta, true_t), key);
+}
+
 RidgeObservation VolumeRidgeSource::Observe(const MarkerLocation& where, double true_theta, double true_t,
                                             uint64_t key) {
-  require_active("observe the marker's ridges");
   const int n = twin_->design().ridges();
   RidgeObservation o{Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN())};
-  const VolumeTwin& twin = TwinAt(where);
-  const SimulatedVolume v = twin.Render(MarkerPoseAt(twin, where, true_theta, true_t), key);
+  const SimulatedVolume v = Render(where, true_theta, true_t, key);
 
   ShaftSegmentationOptions segmentation = config_.segmentation;
   segmentation.tip_direction = ShaftDirection(where);

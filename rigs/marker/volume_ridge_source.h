@@ -75,6 +75,10 @@ class VolumeRidgeSource final : public RidgeSource {
   VolumeRidgeSource(std::string name, std::shared_ptr<const MarkerTwin> twin, VolumeRidgeSourceConfig config);
   ~VolumeRidgeSource() override;
   RidgeObservation Observe(const MarkerLocation& where, double true_theta, double true_t, uint64_t key) override;
+  // The volume the source images for that frame (its box about the
+  // location, noise keyed to key), unmeasured: for a bench that keeps the
+  // volumes it images (marker_protocol.h keep_volumes).
+  SimulatedVolume Render(const MarkerLocation& where, double true_theta, double true_t, uint64_t key);
   double stated_ridge_noise_mm() const override { return config_.stated_ridge_noise_mm; }
   const VolumeRidgeSourceConfig& config() const { return config_; }
 

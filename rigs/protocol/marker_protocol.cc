@@ -10,6 +10,7 @@
 #include "libcal/io/document_error.h"
 #include "libcal/io/provenance.h"
 #include "libcal/io/sha256.h"
+#include "libcal/marker/volume_recording.h"
 #include "rigs/marker/volume_ridge_source.h"
 
 namespace calbench::rigs {
@@ -35,7 +36,8 @@ json ToJson(const MarkerParams& p) {
           {"validation_locations", p.validation_locations},
           {"validation_seed", p.validation_seed},
           {"start_angle", p.start_angle},
-          {"speed", p.speed}};
+          {"speed", p.speed},
+          {"keep_volumes", p.keep_volumes}};
 }
 
 MarkerParams MarkerParamsFromJson(const json& j) {
@@ -65,6 +67,10 @@ MarkerParams MarkerParamsFromJson(const json& j) {
   p.validation_seed = static_cast<uint64_t>(integer("validation_seed", 0, 1LL << 40, "a seed >= 0"));
   p.start_angle = number("start_angle", -1e3, 1e3, "a roll axis position in rad");
   p.speed = number("speed", 0, 1e3, "a roll speed >= 0 in rad/s");
+  if (j.contains("keep_volumes")) {  // optional: run logs from before it have none
+    if (!j.at("keep_volumes").is_boolean()) bad("keep_volumes", "true or false");
+    p.keep_volumes = j.at("keep_volumes").get<bool>();
+  }
   return p;
 }
 
@@ -113,7 +119,7 @@ MarkerParams ReadAcquisition(const std::optional<JsonNode>& n) {
   for (const auto& [key, value] : n->value().items()) {
     if (!j.contains(key))
       n->At(key).Fail("unknown acquisition parameter (turns, frames_per_turn, validation_turns, "
-                      "validation_locations, validation_seed, start_angle, speed)");
+                      "validation_locations, validation_seed, start_angle, speed, keep_volumes)");
     j[key] = value;
   }
   try {
@@ -320,6 +326,7 @@ Protocol MakeMarkerProtocol(const MarkerParams& p, const std::string& roll_axis,
 
 fs::path MarkerRunLog(const fs::path& run_dir) { return run_dir / "run.jsonl"; }
 fs::path MarkerRunRecording(const fs::path& run_dir) { return run_dir / "ridges.json"; }
+fs::path MarkerRunVolumes(const fs::path& run_dir) { return run_dir / "volumes"; }
 
 namespace {
 
@@ -360,19 +367,22 @@ class MarkerTurnDevice final : public PositionReference {
     rig_.bench.devices.robots.at(rig_.robot)->move_cartesian(rig_.placement.WristTarget(where));
     double true_t = 0;
     const MarkerLocation true_where = rig_.TrueLocation(&true_t);
-    Axis& roll = rig_.bench.devices.axis(rig_.roll_axis);
+    const Axis& roll = rig_.bench.devices.axis(rig_.roll_axis);
     const int frames = FrameCount(set == kCalibrationSet ? params_.turns : params_.validation_turns,
                                   params_.frames_per_turn);
     LocationRecording recording{where, {}};
-    recording.samples.reserve(static_cast<std::size_t>(frames));
-    for (int j = 0; j < frames; ++j) {
-      if (j > 0) {
-        roll.move_absolute(params_.start_angle + j * RollStep(params_), {.speed = params_.speed, .key = FrameKey(k, j)});
+    if (params_.keep_volumes) {
+      recording = RecordVolumes(k, set, index, where, true_where, true_t, frames);
+    } else {
+      recording.samples.reserve(static_cast<std::size_t>(frames));
+      for (int j = 0; j < frames; ++j) {
+        TurnTo(k, j);
+        // The reading is the axis' step count; the truth its carriage.
+        const RidgeObservation o = rig_.ridges->Observe(true_where, rig_.TrueRoll(), true_t, FrameKey(k, j));
+        recording.samples.push_back({roll.position(), 0, o.l});
       }
-      // The reading is the axis' step count; the truth its carriage.
-      const RidgeObservation o = rig_.ridges->Observe(true_where, rig_.TrueRoll(), true_t, FrameKey(k, j));
-      recording.samples.push_back({roll.position(), 0, o.l});
     }
+    const int measured = Measured(recording);
     RidgeRecording one = Header();
     (set == kCalibrationSet ? one.calibration : one.validation).push_back(std::move(recording));
     WriteRidgeRecording(file, one);
@@ -380,9 +390,81 @@ class MarkerTurnDevice final : public PositionReference {
       const std::size_t total = set == kCalibrationSet ? PaperMarkerLocations().size()
                                                        : static_cast<std::size_t>(params_.validation_locations);
       progress_(set + " location " + std::to_string(index + 1) + "/" + std::to_string(total) + " " +
-                DescribeLocation(where) + ": " + std::to_string(frames) + " frames");
+                DescribeLocation(where) + ": " + std::to_string(frames) + " frames" +
+                (params_.keep_volumes ? ", " + std::to_string(measured) + " tracked, volumes kept" : ""));
     }
     return frames;
+  }
+
+  // Frame j of the turn: the roll axis at its angle (frame 0: the start).
+  void TurnTo(uint64_t k, int j) {
+    if (j == 0) return;
+    rig_.bench.devices.axis(rig_.roll_axis)
+        .move_absolute(params_.start_angle + j * RollStep(params_), {.speed = params_.speed, .key = FrameKey(k, j)});
+  }
+
+  // keep_volumes: per frame the volume the source images, quantised to the
+  // scanner's 8 bits and written compressed, with the location's manifest;
+  // then the turn tracked in exactly those voxels, with the manifest's
+  // settings, as cal-marker calibrate --volumes tracks them read back from
+  // the files. A folder left by a process that died before logging the
+  // location is recorded again.
+  LocationRecording RecordVolumes(uint64_t k, const std::string& set, int index, const MarkerLocation& where,
+                                  const MarkerLocation& true_where, double true_t, int frames) {
+    auto& source = dynamic_cast<VolumeRidgeSource&>(*rig_.ridges);
+    const fs::path dir = MarkerRunVolumes(run_dir_) / VolumeLocationFolder(set, index);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    VolumeLocationManifest m = ManifestHeader(set, index, where, FrameKey(k, 0));
+    std::vector<Volume> volumes;
+    volumes.reserve(std::size_t(frames));
+    const Axis& roll = rig_.bench.devices.axis(rig_.roll_axis);
+    for (int j = 0; j < frames; ++j) {
+      TurnTo(k, j);
+      Volume v = source.Render(true_where, rig_.TrueRoll(), true_t, FrameKey(k, j)).volume;
+      for (float& g : v.data) g = float(std::clamp(std::round(double(g)), 0.0, 255.0));  // as MET_UCHAR stores it
+      const std::string file = VolumeFrameFile(j);
+      WriteVolumeFile(v, (dir / file).string(), VolumeFileType::kUchar, {}, MetaCompression::kZlib);
+      if (j == 0) m.size = v.size, m.spacing = v.spacing, m.origin_im = v.origin;
+      m.frames.push_back({file, roll.position(), 0, j / source.config().probe.volume_rate_hz});
+      volumes.push_back(std::move(v));
+    }
+    WriteVolumeManifest(dir, m);
+    if (!solver_) solver_.emplace(rig_.twin->design());
+    return TrackRecordedLocation(*solver_, m, [&](std::size_t f) { return volumes.at(f); }).recording;
+  }
+
+  // What a reader needs to track the location's volumes: the probe's apex,
+  // the shaft's direction, the source's detection settings and prior, and
+  // the segmentation seed (the turn's first frame key).
+  VolumeLocationManifest ManifestHeader(const std::string& set, int index, const MarkerLocation& where,
+                                        uint64_t seed) const {
+    const auto& source = dynamic_cast<const VolumeRidgeSource&>(*rig_.ridges);
+    const VolumeRidgeSourceConfig& c = source.config();
+    VolumeLocationManifest m;
+    m.set = set;
+    m.index = index;
+    m.where = where;
+    m.shape_id = rig_.shape_id;
+    m.ridges = rig_.twin->design().ridges();
+    m.ridge_noise_mm = source.stated_ridge_noise_mm();
+    m.probe_id = c.probe.id;
+    m.apex_im = c.probe.apex_im;
+    m.tip_direction_im = VolumeRidgeSource::ShaftDirection(where);
+    m.shaft_radius_mm = c.instrument.shaft_radius_mm;
+    if (std::isfinite(c.detection.surface_radius_mm)) m.tracking.surface_radius_mm = c.detection.surface_radius_mm;
+    m.tracking.min_ridge_height_mm = c.detection.min_height_mm;
+    m.tracking.max_residual_mm = c.max_residual_mm;
+    m.tracking.prior_sigma_mm = c.prior_sigma_mm;
+    m.tracking.prior_margin_mm = c.prior_margin_mm;
+    m.tracking.seed = seed;
+    return m;
+  }
+
+  static int Measured(const LocationRecording& r) {
+    int count = 0;
+    for (const RidgeSample& s : r.samples) count += s.l.allFinite() ? 1 : 0;
+    return count;
   }
 
   RidgeRecording Header() const {
@@ -419,6 +501,7 @@ class MarkerTurnDevice final : public PositionReference {
   fs::path run_dir_;
   Provenance provenance_;
   MarkerProgress progress_;
+  std::optional<PoseSolver> solver_;  // the design's, built at the first kept turn
 };
 
 Provenance RunProvenance(const MarkerRig& rig, const RunInfo& info) {
@@ -440,6 +523,9 @@ RunResult Run(MarkerRig& rig, const MarkerParams& params, const fs::path& run_di
   if (mode == Mode::start && fs::exists(MarkerRunLog(run_dir)))
     throw ProtocolError(run_dir.string() +
                         ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  if (params.keep_volumes && !dynamic_cast<const VolumeRidgeSource*>(rig.ridges.get()))
+    throw ProtocolError("keep_volumes: the ridge source " + rig.ridges->name() +
+                        " images no volumes (it needs the bench's \"ridges\" backend \"volume-twin\")");
   fs::create_directories(run_dir / "locations");
   DeviceSet& devices = rig.bench.devices;
   devices.references[kMarkerTurnDevice] =

@@ -23,6 +23,14 @@
 //                                   (libcal/marker/ridge_recording.h) holding
 //                                   that one location; written atomically
 //                                   before its sample is logged
+//   <run>/volumes/<set>-NN/         with keep_volumes (the volume-twin ridge
+//                                   backend): the location's volumes, one
+//                                   compressed 8-bit MetaImage per frame, and
+//                                   manifest.json (libcal/marker/
+//                                   volume_recording.h); the location's ridge
+//                                   frames are then the turn tracker's over
+//                                   exactly those volumes, as `cal-marker
+//                                   calibrate --volumes` computes them
 //   <run>/ridges.json               the ridge recording of every complete
 //                                   location (calibration, then validation),
 //                                   rebuilt from the log at the end of every
@@ -64,6 +72,10 @@ struct MarkerParams {
   uint64_t validation_seed = 23;
   double start_angle = 0.1;      // roll axis position (rad) where each location starts
   double speed = 0;              // roll speed, rad/s (0 = axis maximum)
+  // Keep the volumes imaged (<run>/volumes; the volume-twin backend only)
+  // and measure each location's ridges by tracking its turn in them
+  // (turn_tracking.h) instead of frame by frame. Optional in a file.
+  bool keep_volumes = false;
 };
 nlohmann::json ToJson(const MarkerParams& p);
 // Throws std::invalid_argument naming the field.
@@ -136,14 +148,16 @@ inline constexpr const char* kMarkerTurnDevice = "marker_turns";
 Protocol MakeMarkerProtocol(const MarkerParams& params, const std::string& roll_axis, const Axis& axis);
 
 // Called after each location with a line such as
-// "calibration location 3/15 (x -15, z 35, phi 30 deg): 360 frames".
+// "calibration location 3/15 (x -15, z 35, phi 30 deg): 360 frames"
+// (with keep_volumes also the frames the turn tracker used).
 using MarkerProgress = std::function<void(const std::string& line)>;
 
 // Starts a run into run_dir (created; must not hold a run log) or continues
 // one. info's bench_sha256 should be rig.bench.sha256 (a resume on a
 // changed bench file is refused); info.operator_name and bench_file go into
 // the recording's provenance (tool "calbench marker bench"). Throws
-// ProtocolError before anything moves when the protocol cannot run.
+// ProtocolError before anything moves when the protocol cannot run (also
+// keep_volumes without the volume-twin ridge backend).
 RunResult StartMarkerRun(MarkerRig& rig, const MarkerParams& params, const std::filesystem::path& run_dir,
                          const RunInfo& info, RunControl& control, const MarkerProgress& progress = {});
 RunResult ResumeMarkerRun(MarkerRig& rig, const MarkerParams& params, const std::filesystem::path& run_dir,
@@ -154,6 +168,7 @@ MarkerParams MarkerParamsFromRun(const std::filesystem::path& run_dir);
 
 std::filesystem::path MarkerRunLog(const std::filesystem::path& run_dir);        // <run>/run.jsonl
 std::filesystem::path MarkerRunRecording(const std::filesystem::path& run_dir);  // <run>/ridges.json
+std::filesystem::path MarkerRunVolumes(const std::filesystem::path& run_dir);    // <run>/volumes
 
 // Rebuilds <run>/ridges.json from the log and the location files (only the
 // locations the log records, in protocol order) and returns it.

@@ -3,13 +3,16 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <numbers>
 #include <sstream>
 
 #include "libcal/io/document_error.h"
+#include "libcal/io/metaimage.h"
 #include "libcal/io/sha256.h"
+#include "libcal/marker/volume_recording.h"
 #include "tests/rigs/protocol/test_bench.h"
 
 namespace calbench::rigs {
@@ -255,6 +258,128 @@ TEST(MarkerProtocol, TurnsBeyondTheRollAxisSoftLimitsAreRefused) {
   const std::vector<std::string> problems = CheckProtocol(ok, rig.bench.devices);
   ASSERT_EQ(problems.size(), 17u);
   EXPECT_THAT(problems.front(), HasSubstr(kMarkerTurnDevice));
+}
+
+// ---------------------------------------------------------------- kept volumes
+
+json VolumeBench() {
+  std::ifstream in(kFixtures / "benches/marker-volume-sim.json");
+  return json::parse(in);
+}
+
+// A run of the volume bench that stops after its first `locations`
+// calibration locations (steps: 0 home, then checkpoint, move, acquire per
+// location: aborted at the checkpoint of the next one).
+RunResult RunVolumesFor(const json& bench, const fs::path& run, int locations) {
+  MarkerParams p = Small();
+  p.validation_locations = 0;
+  p.keep_volumes = true;
+  RunControl control;
+  const std::size_t stop = 1 + 3 * std::size_t(locations);
+  control.before_step = [&](std::size_t step) {
+    if (step == stop) control.abort_requested = true;
+  };
+  return RunMarker(bench, run, false, control, p);
+}
+
+// keep_volumes on the volume-twin bench, one location of 2 turns of 24
+// frames: one compressed 8-bit MetaImage per frame on the manifest's grid,
+// the manifest holding the location, the encoder readings that
+// ridges.json holds and what tracking them needs; read back and tracked
+// from the files (the way cal-marker calibrate --volumes does) they give
+// exactly the ridge frames the live run recorded, so the files hold the
+// voxels the bench tracked. And the volume images the shaft where the
+// manifest says: the steel's top surface (1.5 mm from the axis toward the
+// apex, at the location's reference point) is bright, the volume's median
+// is speckle and noise.
+TEST(MarkerRun, KeptVolumesRoundTripWithTheirManifest) {
+  TempDir dir;
+  const fs::path run = dir / "run";
+  ASSERT_EQ(RunVolumesFor(VolumeBench(), run, 1).status, RunStatus::aborted);
+  const RidgeRecording live = ReadRidgeRecording(MarkerRunRecording(run));
+  ASSERT_EQ(live.calibration.size(), 1u);
+  const LocationRecording& rec = live.calibration[0];
+  const fs::path folder = MarkerRunVolumes(run) / "calibration-00";
+  const VolumeLocationManifest m = ReadVolumeManifest(folder);
+  EXPECT_EQ(m.set, "calibration");
+  EXPECT_EQ(m.index, 0);
+  EXPECT_EQ(m.shape_id, "stoll2012-example2");
+  EXPECT_EQ(m.ridges, 3);
+  EXPECT_EQ(m.ridge_noise_mm, live.ridge_noise_mm);
+  EXPECT_EQ(m.where.x, rec.where.x);
+  EXPECT_EQ(m.where.z, rec.where.z);
+  EXPECT_EQ(m.where.phi, rec.where.phi);
+  EXPECT_EQ(m.size, (std::array<int, 3>{80, 48, 96}));  // the bench's box
+  EXPECT_NEAR(m.tip_direction_im.dot(Eigen::Vector3d(0, std::cos(rec.where.phi), std::sin(rec.where.phi))), 1, 1e-12);
+  ASSERT_EQ(m.frames.size(), rec.samples.size());
+  ASSERT_EQ(m.frames.size(), 49u);
+  for (std::size_t k = 0; k < m.frames.size(); ++k) {
+    EXPECT_EQ(m.frames[k].theta, rec.samples[k].theta) << k;
+    EXPECT_EQ(m.frames[k].t, 0);
+  }
+  int bright = 0;
+  for (std::size_t k = 0; k < m.frames.size(); k += 12) {
+    const fs::path file = folder / m.frames[k].file;
+    const std::string bytes = Bytes(file);
+    EXPECT_THAT(bytes, HasSubstr("CompressedData = True"));
+    EXPECT_LT(bytes.size(), 80u * 48 * 96);  // below the raw 8-bit size
+    const Volume v = ReadVolumeFile(file.string());
+    EXPECT_EQ(v.size, m.size);
+    EXPECT_EQ(v.spacing, m.spacing);
+    EXPECT_EQ(v.origin, m.origin_im);
+    EXPECT_EQ(ReadMetaImage(file.string()).element_type, MetaElementType::kUchar);
+    std::vector<float> sorted = v.data;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const float median = sorted[sorted.size() / 2];
+    const Eigen::Vector3d axis_point(m.where.x, 0, m.where.z), u = m.tip_direction_im;
+    Eigen::Vector3d to_apex = m.apex_im - axis_point;
+    to_apex = (to_apex - to_apex.dot(u) * u).normalized();
+    float top = 0;
+    for (double s = -0.6; s <= 0.6; s += 0.1) top = std::max(top, v.Sample(axis_point + (1.5 + s) * to_apex));
+    EXPECT_GT(top, median + 60) << file;
+    bright += top > median + 60;
+  }
+  EXPECT_EQ(bright, 5);
+  const PoseSolver solver(ReadMarkerShapeFile((kFixtures / "markers/stoll2012-example2.json").string()));
+  const TurnTrack back =
+      TrackRecordedLocation(solver, m, [&](std::size_t k) { return ReadRecordedVolume(m, folder, k); });
+  int tracked = 0;
+  for (std::size_t k = 0; k < m.frames.size(); ++k) {
+    const Eigen::VectorXd& a = rec.samples[k].l;
+    const Eigen::VectorXd& b = back.recording.samples[k].l;
+    ASSERT_EQ(a.size(), b.size());
+    for (long i = 0; i < a.size(); ++i) {
+      if (std::isnan(a[i])) EXPECT_TRUE(std::isnan(b[i])) << k;
+      else EXPECT_EQ(a[i], b[i]) << k;
+    }
+    tracked += a.allFinite();
+  }
+  EXPECT_GT(tracked, 0);
+}
+
+// keep_volumes needs a source that images volumes; its parameter is
+// optional in a run log from before it (false), and a bench may set it.
+TEST(MarkerRun, KeepVolumesNeedsTheVolumeTwinAndIsOptionalInAFile) {
+  TempDir dir;
+  MarkerParams p = Small();
+  p.keep_volumes = true;
+  RunControl control;
+  try {
+    RunMarker(ShippedBench(), dir / "run", false, control, p);
+    ADD_FAILURE() << "no error";
+  } catch (const ProtocolError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr("keep_volumes"), HasSubstr("ridge_volume"), HasSubstr("volume-twin")));
+  }
+  EXPECT_FALSE(fs::exists(dir / "run" / "run.jsonl"));
+  json j = ToJson(Small());
+  EXPECT_EQ(j.at("keep_volumes"), false);
+  j.erase("keep_volumes");
+  EXPECT_FALSE(MarkerParamsFromJson(j).keep_volumes);
+  j["keep_volumes"] = "yes";
+  EXPECT_THROW(MarkerParamsFromJson(j), std::invalid_argument);
+  json bench = VolumeBench();
+  bench["marker"]["acquisition"]["keep_volumes"] = true;
+  EXPECT_TRUE(LoadMarkerRigJson(bench, "test bench", kFixtures).acquisition.keep_volumes);
 }
 
 }  // namespace
