@@ -12,6 +12,7 @@
 #include "libcal/io/provenance.h"
 #include "libcal/marker/design_analysis.h"
 #include "libcal/marker/shape_calibration_document.h"
+#include "libcal/marker/volume_recording.h"
 #include "libcal/report/figures.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/marker_protocol.h"
@@ -170,12 +171,13 @@ void AddHeldOut(report::HtmlReport& page, const ShapeCalibration& cal, const Rid
                  [plot](const fs::path& png) { report::WritePlotPng(png, plot); });
 }
 
-MarkerShape NominalShape(const CalibrateArgs& a, const RidgeRecording& r, const fs::path& fixtures) {
-  if (a.shape.empty() && r.shape_id.empty())
-    throw RidgeRecordingError("recording " + a.recording + " does not name its marker shape; give it with --shape");
-  MarkerShape shape = LoadShapeArgument(a.shape.empty() ? r.shape_id : a.shape, fixtures);
+MarkerShape NominalShape(const std::string& shape_argument, const std::string& source, const RidgeRecording& r,
+                         const fs::path& fixtures) {
+  if (shape_argument.empty() && r.shape_id.empty())
+    throw RidgeRecordingError("recording " + source + " does not name its marker shape; give it with --shape");
+  MarkerShape shape = LoadShapeArgument(shape_argument.empty() ? r.shape_id : shape_argument, fixtures);
   if (shape.ridges() != r.ridges)
-    throw RidgeRecordingError("recording " + a.recording + " has " + std::to_string(r.ridges) + " ridges, the shape " +
+    throw RidgeRecordingError("recording " + source + " has " + std::to_string(r.ridges) + " ridges, the shape " +
                               shape.name() + " has " + std::to_string(shape.ridges()));
   return shape;
 }
@@ -202,7 +204,15 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
       sub->add_option("--recording", a.recording, "ridge recording (JSON or CSV, libcal/marker/ridge_recording.h)");
   auto* bench = sub->add_option("--bench", a.bench, "record on this marker bench (file or id) first, then calibrate")
                     ->excludes(recording);
+  sub->add_option("--volumes", a.volumes,
+                  "a folder of locations recorded as volumes (<set>-NN/manifest.json + one MetaImage per frame, "
+                  "README): the marker tracker turns each into ridge frames")
+      ->excludes(recording)
+      ->excludes(bench);
   sub->add_option("--run-dir", a.run_dir, "with --bench: the run folder to record into")->needs(bench);
+  sub->add_flag("--keep-volumes", a.keep_volumes,
+                "with --bench (volume-twin ridges): keep the volumes imaged in <run-dir>/volumes, for --volumes")
+      ->needs(bench);
   sub->add_flag("--resume", a.resume, "with --bench: continue the run in --run-dir")->needs(bench);
   sub->add_option("--turns", a.turns, "with --bench: turns per calibration location (default: the bench's)")
       ->needs(bench)
@@ -230,6 +240,11 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
               {"affine-trend+eq38", ShapeInterpolation::kAffineTrendPlusInverseDistance},
               {"eq38", ShapeInterpolation::kInverseDistance}},
           CLI::ignore_case));
+  sub->add_option("--min-frames", a.fit.min_ridge_samples,
+                  "frames a calibration location needs each ridge detected in (a short recording may lower it; "
+                  "cross-validation still needs 3 samples per coefficient in every fold)")
+      ->capture_default_str()
+      ->check(CLI::Range(8, 100000));
   sub->add_option("--max-order", a.fit.max_order, "highest Fourier order cross-validation may choose")
       ->capture_default_str()
       ->check(CLI::Range(1, 32));
@@ -237,11 +252,12 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
 }
 
 void CheckCalibrateArgs(const CalibrateArgs& a) {
-  if (a.recording.empty() && a.bench.empty()) throw CLI::RequiredError("--recording or --bench");
+  if (a.recording.empty() && a.bench.empty() && a.volumes.empty())
+    throw CLI::RequiredError("--recording, --volumes or --bench");
   if (!a.bench.empty() && a.run_dir.empty()) throw CLI::RequiredError("--run-dir (with --bench)");
-  if (a.resume && (a.turns > 0 || a.frames_per_turn > 0 || a.validation_locations >= 0))
-    throw CLI::ValidationError("--resume", "the run in --run-dir fixes the protocol; drop --turns, --frames-per-turn "
-                                           "and --validation-locations");
+  if (a.resume && (a.turns > 0 || a.frames_per_turn > 0 || a.validation_locations >= 0 || a.keep_volumes))
+    throw CLI::ValidationError("--resume", "the run in --run-dir fixes the protocol; drop --turns, --frames-per-turn, "
+                                           "--validation-locations and --keep-volumes");
   if (a.fit.max_order < a.fit.min_order)
     throw CLI::ValidationError("--max-order", "must be at least " + std::to_string(a.fit.min_order));
 }
@@ -336,6 +352,105 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
 
 namespace {
 
+// " (skipped: calibration-03: ...; ...)" or "".
+std::string SkippedNote(const nlohmann::json& skipped) {
+  std::string s;
+  for (const nlohmann::json& k : skipped)
+    s += (s.empty() ? " (skipped: " : "; ") + k.at("location").get<std::string>() + ": " + k.at("reason").get<std::string>();
+  return s.empty() ? s : s + ")";
+}
+
+// One recorded location tracked into its ridge frames; nullopt (with the
+// reason in `problem`) when it cannot enter the calibration.
+std::optional<LocationRecording> TrackLocation(const fs::path& dir, const VolumeLocationManifest& m,
+                                               const PoseSolver& solver, int min_ridge_samples, std::string& problem) {
+  const TurnTrack track =
+      TrackRecordedLocation(solver, m, [&](std::size_t k) { return ReadRecordedVolume(m, dir, k); });
+  problem = TrackedLocationProblem(track, m, min_ridge_samples);
+  std::string line = "  " + dir.filename().string() + " " + Where(m.where) + ": ";
+  if (!problem.empty()) {
+    Say(line + "SKIPPED, " + problem);
+    return std::nullopt;
+  }
+  line += std::to_string(m.frames.size()) + " frames, " + std::to_string(track.Count(TurnFrameStatus::kUsed)) + " tracked";
+  // Frames whose file cannot be used are named (the first of them).
+  const int bad = track.Count(TurnFrameStatus::kUnreadable) + track.Count(TurnFrameStatus::kWrongGeometry);
+  for (const TurnFrame& f : track.frames) {
+    if (bad == 0 || (f.status != TurnFrameStatus::kUnreadable && f.status != TurnFrameStatus::kWrongGeometry)) continue;
+    line += ", " + std::to_string(bad) + " unusable volume file" + (bad > 1 ? "s" : "") + " (first: " + f.detail + ")";
+    break;
+  }
+  Say(line);
+  return track.recording;
+}
+
+}  // namespace
+
+RidgeRecording RecordingFromVolumes(const fs::path& dir, const std::string& shape_argument, const fs::path& fixtures,
+                                    int min_ridge_samples, nlohmann::json& skipped) {
+  const std::vector<fs::path> folders = ListVolumeLocations(dir);
+  Say("volumes " + dir.string() + ": " + std::to_string(folders.size()) + " recorded locations; tracking each turn");
+  struct Entry {
+    VolumeLocationManifest manifest;
+    fs::path folder;
+  };
+  std::vector<Entry> entries;
+  const auto skip = [&](const fs::path& folder, const std::string& reason) {
+    skipped.push_back({{"location", folder.filename().string()}, {"reason", reason}});
+    Say("  " + folder.filename().string() + ": SKIPPED, " + reason);
+  };
+  for (const fs::path& folder : folders) {
+    try {
+      entries.push_back({ReadVolumeManifest(folder), folder});
+    } catch (const std::exception& e) {
+      skip(folder, e.what());
+    }
+  }
+  if (entries.empty()) throw RidgeRecordingError(dir.string() + ": no readable location manifest" + SkippedNote(skipped));
+  // Calibration locations first, each set in index order (as a bench records them).
+  std::stable_sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
+    return std::pair(x.manifest.set != "calibration", x.manifest.index) <
+           std::pair(y.manifest.set != "calibration", y.manifest.index);
+  });
+  const VolumeLocationManifest& first = entries.front().manifest;
+  RidgeRecording out;
+  out.shape_id = first.shape_id;
+  out.ridges = first.ridges;
+  out.ridge_noise_mm = first.ridge_noise_mm;
+  const MarkerShape nominal = LoadShapeArgument(shape_argument.empty() ? first.shape_id : shape_argument, fixtures);
+  if (nominal.ridges() != first.ridges)
+    throw RidgeRecordingError(entries.front().folder.string() + ": the manifest states " + std::to_string(first.ridges) +
+                              " ridges, the shape " + nominal.name() + " has " + std::to_string(nominal.ridges()));
+  RequireUniqueSolution(nominal);
+  const PoseSolver solver(nominal);
+  int calibration_skipped = 0;
+  for (const Entry& e : entries) {
+    const VolumeLocationManifest& m = e.manifest;
+    std::string problem;
+    if (m.shape_id != first.shape_id || m.ridges != first.ridges) {
+      problem = "the manifest's shape " + m.shape_id + " (" + std::to_string(m.ridges) + " ridges) is not the first "
+                "location's " + first.shape_id + " (" + std::to_string(first.ridges) + ")";
+      skip(e.folder, problem);
+    } else if (std::optional<LocationRecording> r = TrackLocation(e.folder, m, solver, min_ridge_samples, problem)) {
+      (m.set == "calibration" ? out.calibration : out.validation).push_back(std::move(*r));
+      continue;
+    } else {
+      skipped.push_back({{"location", e.folder.filename().string()}, {"reason", problem}});
+    }
+    calibration_skipped += m.set == "calibration" ? 1 : 0;
+  }
+  // The fit needs at least 4 locations not in one plane of (x, z, phi).
+  constexpr std::size_t kMinLocations = 4;
+  if (out.calibration.size() < kMinLocations)
+    throw RidgeRecordingError(dir.string() + ": " + std::to_string(out.calibration.size()) +
+                              " usable calibration locations remain (" + std::to_string(calibration_skipped) +
+                              " skipped), the calibration needs at least " + std::to_string(kMinLocations) +
+                              " spanning (x, z, phi)" + SkippedNote(skipped));
+  return out;
+}
+
+namespace {
+
 // Records on the bench into a.run_dir; returns the run's recording file.
 // Throws RidgeRecordingError when the run does not complete (the locations
 // recorded are kept for --resume).
@@ -346,6 +461,7 @@ fs::path Acquire(const CalibrateArgs& a, const CommonOptions& c, const fs::path&
   if (a.turns > 0) params.turns = a.turns;
   if (a.frames_per_turn > 0) params.frames_per_turn = a.frames_per_turn;
   if (a.validation_locations >= 0) params.validation_locations = a.validation_locations;
+  if (a.keep_volumes) params.keep_volumes = true;
   const rigs::RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, c.operator_name, bench_file,
                            rig.bench.sha256};
   rigs::RunControl control;
@@ -373,9 +489,13 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   }
   auto display = PrepareReport(c);
   if (!a.bench.empty()) a.recording = Acquire(a, c, fixtures).string();
-  const RidgeRecording recording = ReadRidgeRecording(a.recording);
-  const MarkerShape nominal = NominalShape(a, recording, fixtures);
-  Say("recording " + a.recording + ": " + std::to_string(recording.calibration.size()) + " calibration and " +
+  const std::string source = a.volumes.empty() ? a.recording : a.volumes;
+  nlohmann::json skipped = nlohmann::json::array();
+  const RidgeRecording recording =
+      a.volumes.empty() ? ReadRidgeRecording(a.recording)
+                        : RecordingFromVolumes(a.volumes, a.shape, fixtures, a.fit.min_ridge_samples, skipped);
+  const MarkerShape nominal = NominalShape(a.shape, source, recording, fixtures);
+  Say("recording " + source + ": " + std::to_string(recording.calibration.size()) + " calibration and " +
       std::to_string(recording.validation.size()) + " held-out locations, shape " + nominal.name());
   RequireUniqueSolution(nominal);  // MarkerDesignError names the angles
   Say("fitting the shape correction at each calibration location (cross-validated order 1.." +
@@ -384,7 +504,7 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   try {
     fitted.emplace(ShapeCalibration::Fit(nominal, recording.calibration, a.fit));
   } catch (const ShapeCalibrationError& e) {
-    throw ShapeCalibrationError("recording " + a.recording + ": " + e.what());
+    throw ShapeCalibrationError("recording " + source + ": " + e.what() + SkippedNote(skipped));
   }
   const ShapeCalibration& cal = *fitted;
   for (std::size_t m = 0; m < cal.corrections().size(); ++m) {
@@ -415,12 +535,17 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   ProvenanceRequest req;
   req.tool = "cal-marker";
   req.operator_name = c.operator_name;
-  req.inputs.push_back(a.recording);
+  if (a.volumes.empty()) {
+    req.inputs.push_back(source);
+  } else {
+    for (const fs::path& folder : ListVolumeLocations(a.volumes)) req.inputs.push_back(folder / kVolumeManifestName);
+  }
   req.fixture_ids = {nominal.name()};
   req.command_line = c.command_line;
   CalibrationDocument doc = ShapeCalibrationToDocument(cal, MakeProvenance(req));
   doc.results["method"] = a.method;
   if (!held_out.empty()) doc.results["held_out"] = HeldOutJson(held_out, method);
+  if (!a.volumes.empty()) doc.results["volumes"] = {{"folder", a.volumes}, {"skipped", skipped}};
   const WriteResult w = WriteDocument(a.output, doc, {.force = c.force});
   Say("marker-shape: " + w.path.string());
   if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");

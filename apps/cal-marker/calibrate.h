@@ -7,6 +7,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <string>
@@ -22,8 +23,10 @@ namespace calbench::markerapp {
 
 struct CalibrateArgs {
   std::string recording;        // --recording FILE
+  std::string volumes;          // --volumes DIR: recorded locations (libcal/marker/volume_recording.h)
   std::string bench, run_dir;   // --bench BENCH --run-dir DIR: record first
   bool resume = false;          // --resume: continue the run in --run-dir
+  bool keep_volumes = false;    // --keep-volumes: the bench keeps the volumes it images (<run>/volumes)
   // With --bench: override the bench's protocol parameters (0: the bench's).
   double turns = 0;
   int frames_per_turn = 0, validation_locations = -1;
@@ -32,6 +35,16 @@ struct CalibrateArgs {
   int method = 1;               // the correction the held-out errors are given for
   ShapeCalibrationOptions fit;  // --mm-per-radian, --max-order
 };
+
+// The ridge frames of a folder of recorded locations (--volumes): each
+// location's volumes tracked (TurnTrack via TrackRecordedLocation), one
+// progress line per location; a location that cannot be used (unreadable
+// or inconsistent manifest, too few tracked frames) is named in `skipped`
+// ({"location", "reason"}) and left out. Throws RidgeRecordingError naming
+// the skipped locations when fewer than 4 calibration locations remain.
+RidgeRecording RecordingFromVolumes(const std::filesystem::path& dir, const std::string& shape_argument,
+                                    const std::filesystem::path& fixtures, int min_ridge_samples,
+                                    nlohmann::json& skipped);
 
 // The subcommand and its options (--report, --force are added by the caller).
 CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& args);

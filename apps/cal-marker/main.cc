@@ -6,7 +6,8 @@
 //                      [--omega-theta 1] [--omega-t 1] [--curves DIR] [--report DIR] [--force]
 //   cal-marker solve (--shape SHAPE | --calibration DOC --location x,z,phi [--method 1|2])
 //                    [--q 0.71] (l1 l2 ... | --input CSV [-o CSV]) [--force]
-//   cal-marker calibrate (--recording FILE | --bench BENCH --run-dir DIR) [--shape SHAPE]
+//   cal-marker calibrate (--recording FILE | --volumes DIR | --bench BENCH --run-dir DIR [--keep-volumes])
+//                        [--shape SHAPE]
 //                        -o marker-shape.json [--method 1|2] [--mm-per-radian 40] [--max-order 8]
 //                        [--report DIR] [--force]
 //

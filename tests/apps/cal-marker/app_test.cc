@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -22,6 +23,8 @@
 #include "libcal/marker/ridge_recording.h"
 #include "libcal/marker/shape_calibration.h"
 #include "libcal/marker/shape_calibration_document.h"
+#include "libcal/marker/volume_recording.h"
+#include "rigs/protocol/marker_protocol.h"
 #include "tests/apps/cal-intrinsics/run_app.h"
 #include "tests/libcal/report/report_checks.h"
 
@@ -460,6 +463,144 @@ TEST(CalMarkerCalibrate, RecordsOnTheBenchThenCalibrates) {
   for (double theta = 0; theta < 2 * kPi; theta += 0.1)
     EXPECT_LT((loaded.CorrectedShape(w).Value(theta) - lib.CorrectedShape(w).Value(theta)).norm(), 1e-12);
   EXPECT_EQ(doc.results.at("held_out").at("inside_span").at("locations"), 2);
+}
+
+// ---------------------------------------------------------------- --volumes
+
+// A small run of the volume-twin bench that keeps its volumes: the first 6
+// calibration locations (5 at 30 deg pitch, one at 45: the fewest that
+// span (x, z, phi)), 2 turns of 24 frames. Recorded once for the tests
+// below (~300 volumes); each test copies what it breaks.
+const fs::path& RecordedVolumeRun() {
+  static const fs::path run = [] {
+    const fs::path dir = FreshDir("cal-marker-test", "volume-run");
+    std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/marker-volume-sim.json");
+    const nlohmann::json bench = nlohmann::json::parse(in);  // the shipped bench, in a smaller box
+    nlohmann::json small = bench;
+    small["marker"]["ridges"]["volume_twin"]["roi_voxels"] = {64, 40, 80};  // 55 % of the bench's box
+    rigs::MarkerRig rig = rigs::LoadMarkerRigJson(small, "marker-volume-sim", CALBENCH_FIXTURES_DIR);
+    rigs::MarkerParams p = rig.acquisition;
+    p.turns = 2;
+    p.frames_per_turn = 24;
+    p.validation_locations = 0;
+    p.keep_volumes = true;
+    rigs::RunControl control;
+    control.before_step = [&](std::size_t step) {
+      if (step == 1 + 3 * 6) control.abort_requested = true;  // before the 7th location
+    };
+    const rigs::RunResult r = rigs::StartMarkerRun(rig, p, dir / "run", {"test", "tester", "", ""}, control);
+    EXPECT_EQ(r.status, rigs::RunStatus::aborted) << r.message;
+    return dir / "run";
+  }();
+  return run;
+}
+
+// The turn tracker keeps 15-30 of a location's 49 frames on this bench
+// (turn_tracking.h: misses at depth, jumps, the first tentative frames).
+const std::string kMinFrames = " --min-frames 12";
+
+// Every shape coefficient and order of two marker-shape documents.
+void ExpectSameCalibration(const fs::path& a, const fs::path& b) {
+  const ShapeCalibration x = ShapeCalibrationFromDocument(ReadDocument(a), a.string());
+  const ShapeCalibration y = ShapeCalibrationFromDocument(ReadDocument(b), b.string());
+  ASSERT_EQ(x.corrections().size(), y.corrections().size());
+  for (std::size_t m = 0; m < x.corrections().size(); ++m) {
+    const LocationCorrection &p = x.corrections()[m], &q = y.corrections()[m];
+    EXPECT_EQ(p.where.x, q.where.x);
+    EXPECT_EQ(p.where.z, q.where.z);
+    EXPECT_EQ(p.where.phi, q.where.phi);
+    EXPECT_EQ(p.order, q.order) << m;
+    EXPECT_EQ(p.cv_rms, q.cv_rms) << m;
+    for (double theta = 0; theta < 2 * kPi; theta += 0.1)
+      EXPECT_EQ(x.CorrectedShape(p.where).Value(theta), y.CorrectedShape(q.where).Value(theta)) << m;
+  }
+}
+
+// The live run's ridge frames (ridges.json: the bench tracked each turn in
+// the volumes it kept) and the volumes read back and tracked by
+// calibrate --volumes give the same calibration, coefficient for
+// coefficient: the files hold the voxels the bench tracked, the manifests
+// everything the tracking needs, and after the ridge frames both take one
+// code path. Progress names every location.
+TEST(CalMarkerCalibrate, FromRecordedVolumesAsTheLiveRun) {
+  const fs::path run = RecordedVolumeRun();
+  const fs::path dir = FreshDir("cal-marker-test", "calibrate-volumes");
+  AppResult r = RunMarker("calibrate --recording " + (run / "ridges.json").string() + kMinFrames + " -o " +
+                              (dir / "live.json").string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = RunMarker("calibrate --volumes " + (run / "volumes").string() + kMinFrames + " -o " + (dir / "read.json").string(),
+                dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("6 recorded locations"));
+  for (int m = 0; m < 6; ++m) EXPECT_THAT(r.output, HasSubstr("calibration-0" + std::to_string(m) + " ("));
+  EXPECT_THAT(r.output, HasSubstr("49 frames"));
+  ExpectSameCalibration(dir / "live.json", dir / "read.json");
+  const CalibrationDocument doc = ReadDocument(dir / "read.json");
+  EXPECT_TRUE(doc.results.at("volumes").at("skipped").empty());
+}
+
+void Copy(const fs::path& from, const fs::path& to) {
+  fs::copy(from, to, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+}
+
+void EditManifest(const fs::path& folder, const std::function<void(nlohmann::json&)>& edit) {
+  const fs::path file = folder / "manifest.json";
+  nlohmann::json j = nlohmann::json::parse(Slurp(file));
+  edit(j);
+  std::ofstream(file) << j.dump();
+}
+
+// Bad input, per location, named; the run goes on while 4 calibration
+// locations spanning (x, z, phi) remain: a corrupt manifest, a manifest
+// whose grid is not its files' (every frame unusable), a missing and a
+// truncated volume among a location's frames (named; the location keeps
+// its other frames). With a third location cut to 20 frames (too few
+// tracked) only 3 remain: exit 1, naming the three and why.
+TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
+  const fs::path run = RecordedVolumeRun();
+  const fs::path dir = FreshDir("cal-marker-test", "calibrate-volumes-bad");
+  const fs::path bad = dir / "volumes";
+  Copy(run / "volumes", bad);
+  std::ofstream(bad / "calibration-03" / "manifest.json") << "{\"kind\": \"marker-volume-location\", ";
+  EditManifest(bad / "calibration-04", [](nlohmann::json& j) { j["volume"]["size"] = {64, 40, 79}; });
+  fs::remove(bad / "calibration-01" / "frame-020.mha");
+  fs::resize_file(bad / "calibration-01" / "frame-021.mha", 500);
+  const fs::path out = dir / "marker-shape.json";
+  AppResult r = RunMarker("calibrate --volumes " + bad.string() + kMinFrames + " -o " + out.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("calibration-03: SKIPPED"));
+  EXPECT_THAT(r.output, HasSubstr("calibration-03/manifest.json"));
+  EXPECT_THAT(r.output, HasSubstr("calibration-04 ("));
+  EXPECT_THAT(r.output, HasSubstr("size 64 x 40 x 80 voxels, the manifest says 64 x 40 x 79"));
+  EXPECT_THAT(r.output, HasSubstr("2 unusable volume files (first: frame 20"));
+  EXPECT_THAT(r.output, HasSubstr("frame-020.mha"));
+  const CalibrationDocument doc = ReadDocument(out);
+  const nlohmann::json& skipped = doc.results.at("volumes").at("skipped");
+  ASSERT_EQ(skipped.size(), 2u);
+  EXPECT_EQ(skipped[0].at("location"), "calibration-03");
+  EXPECT_EQ(skipped[1].at("location"), "calibration-04");
+  EXPECT_THAT(skipped[1].at("reason").get<std::string>(), HasSubstr("too few tracked frames: 0 of 49"));
+  EXPECT_EQ(ShapeCalibrationFromDocument(doc, out.string()).corrections().size(), 4u);
+
+  EditManifest(bad / "calibration-02", [](nlohmann::json& j) {
+    nlohmann::json& f = j["frames"];
+    f.erase(f.begin() + 10, f.end());
+  });
+  const fs::path out2 = dir / "marker-shape-2.json";
+  r = RunMarker("calibrate --volumes " + bad.string() + kMinFrames + " -o " + out2.string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("3 usable calibration locations remain"));
+  EXPECT_THAT(r.output, HasSubstr("calibration-02: too few tracked frames"));
+  EXPECT_THAT(r.output, HasSubstr("of 10 used (needs 12)"));
+  EXPECT_THAT(r.output, HasSubstr("calibration-03: "));
+  EXPECT_THAT(r.output, HasSubstr("calibration-04: too few tracked frames"));
+  EXPECT_FALSE(fs::exists(out2));
+
+  r = RunMarker("calibrate --volumes " + dir.string() + "/nowhere -o " + out2.string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("nowhere: not a folder of recorded locations"));
+  r = RunMarker("calibrate --volumes " + bad.string() + " --recording x.json -o " + out2.string(), dir);
+  EXPECT_EQ(r.status, 2) << r.output;
 }
 
 }  // namespace
