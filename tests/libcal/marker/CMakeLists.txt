@@ -9,3 +9,4 @@ calbench_test(marker_pose_filter_test SOURCES pose_filter_test.cc DEPS cal_marke
 calbench_test(marker_tracker_test SOURCES marker_tracker_test.cc DEPS cal_marker)
 calbench_test(marker_shaft_segmentation_test SOURCES shaft_segmentation_test.cc DEPS cal_marker rigs_ultrasound)
 calbench_test(marker_ridge_detection_test SOURCES ridge_detection_test.cc DEPS cal_marker rigs_ultrasound)
+calbench_test(marker_volume_recording_test SOURCES volume_recording_test.cc DEPS cal_marker)
