@@ -262,9 +262,12 @@ TEST(MarkerProtocol, TurnsBeyondTheRollAxisSoftLimitsAreRefused) {
 
 // ---------------------------------------------------------------- kept volumes
 
+// The shipped volume-twin bench in a smaller box (55 % of its voxels).
 json VolumeBench() {
   std::ifstream in(kFixtures / "benches/marker-volume-sim.json");
-  return json::parse(in);
+  json bench = json::parse(in);
+  bench["marker"]["ridges"]["volume_twin"]["roi_voxels"] = {64, 40, 80};
+  return bench;
 }
 
 // A run of the volume bench that stops after its first `locations`
@@ -309,7 +312,7 @@ TEST(MarkerRun, KeptVolumesRoundTripWithTheirManifest) {
   EXPECT_EQ(m.where.x, rec.where.x);
   EXPECT_EQ(m.where.z, rec.where.z);
   EXPECT_EQ(m.where.phi, rec.where.phi);
-  EXPECT_EQ(m.size, (std::array<int, 3>{80, 48, 96}));  // the bench's box
+  EXPECT_EQ(m.size, (std::array<int, 3>{64, 40, 80}));  // the bench's box
   EXPECT_NEAR(m.tip_direction_im.dot(Eigen::Vector3d(0, std::cos(rec.where.phi), std::sin(rec.where.phi))), 1, 1e-12);
   ASSERT_EQ(m.frames.size(), rec.samples.size());
   ASSERT_EQ(m.frames.size(), 49u);
@@ -322,7 +325,7 @@ TEST(MarkerRun, KeptVolumesRoundTripWithTheirManifest) {
     const fs::path file = folder / m.frames[k].file;
     const std::string bytes = Bytes(file);
     EXPECT_THAT(bytes, HasSubstr("CompressedData = True"));
-    EXPECT_LT(bytes.size(), 80u * 48 * 96);  // below the raw 8-bit size
+    EXPECT_LT(bytes.size(), 64u * 40 * 80);  // below the raw 8-bit size
     const Volume v = ReadVolumeFile(file.string());
     EXPECT_EQ(v.size, m.size);
     EXPECT_EQ(v.spacing, m.spacing);
