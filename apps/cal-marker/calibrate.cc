@@ -372,7 +372,7 @@ std::optional<LocationRecording> TrackLocation(const fs::path& dir, const Volume
     Say(line + "SKIPPED, " + problem);
     return std::nullopt;
   }
-  line += std::to_string(m.frames.size()) + " frames, " + std::to_string(track.Count(TurnFrameStatus::kUsed)) + " tracked";
+  line += std::to_string(m.frames.size()) + " frames, " + std::to_string(TrackedFrames(track)) + " tracked";
   // Frames whose file cannot be used are named (the first of them).
   const int bad = track.Count(TurnFrameStatus::kUnreadable) + track.Count(TurnFrameStatus::kWrongGeometry);
   for (const TurnFrame& f : track.frames) {

@@ -215,17 +215,28 @@ TurnTrack TrackRecordedLocation(const PoseSolver& solver, const VolumeLocationMa
   return TrackTurn(solver, m.where, readings, read_volume, geometry, RecordedTrackingOptions(m, solver.shape()));
 }
 
+int TrackedFrames(const TurnTrack& track) {
+  const std::vector<RidgeSample>& samples = track.recording.samples;
+  if (samples.empty()) return 0;
+  int fewest = int(samples.size());
+  for (long i = 0; i < samples.front().l.size(); ++i) {
+    int seen = 0;
+    for (const RidgeSample& s : samples) seen += i < s.l.size() && std::isfinite(s.l[i]) ? 1 : 0;
+    fewest = std::min(fewest, seen);
+  }
+  return fewest;
+}
+
 std::string TrackedLocationProblem(const TurnTrack& track, const VolumeLocationManifest& m, int min_ridge_samples) {
   const int needed = m.set == "calibration" ? min_ridge_samples : 1;
-  const int used = track.Count(TurnFrameStatus::kUsed);
-  if (track.ok() && used >= needed) return "";
-  std::string s = "too few tracked frames: " + std::to_string(used) + " of " + std::to_string(m.frames.size()) +
-                  " used (needs " + std::to_string(needed) + ")";
+  const int tracked = TrackedFrames(track);
+  if (track.ok() && tracked >= needed) return "";
+  std::string s = "too few tracked frames: a ridge in " + std::to_string(tracked) + " of " +
+                  std::to_string(m.frames.size()) + " frames (needs " + std::to_string(needed) + ")";
   if (!track.ok()) s += "; " + track.reason;
-  std::string first;
   for (TurnFrameStatus status : {TurnFrameStatus::kUnreadable, TurnFrameStatus::kWrongGeometry,
-                                 TurnFrameStatus::kNotDetected,
-                                 TurnFrameStatus::kShapeMismatch, TurnFrameStatus::kJump, TurnFrameStatus::kTentative}) {
+                                 TurnFrameStatus::kNotDetected, TurnFrameStatus::kShapeMismatch,
+                                 TurnFrameStatus::kJump, TurnFrameStatus::kTentative}) {
     if (const int c = track.Count(status)) s += ", " + std::to_string(c) + " " + ToString(status);
   }
   for (const TurnFrame& f : track.frames) {

@@ -146,10 +146,13 @@ TurnTrackingOptions RecordedTrackingOptions(const VolumeLocationManifest& manife
 TurnTrack TrackRecordedLocation(const PoseSolver& solver, const VolumeLocationManifest& manifest,
                                 const TurnVolumeReader& read_volume);
 
+// The fewest frames any ridge is found in (the shape calibration takes
+// ridges one by one).
+int TrackedFrames(const TurnTrack& track);
 // Why a tracked location cannot enter the calibration ("" when it can): a
 // calibration location needs every ridge in at least min_ridge_samples
-// used frames (ShapeCalibrationOptions), a held-out one one used frame.
-// Names the counts per frame status.
+// frames (ShapeCalibrationOptions), a held-out one in one. Names the counts
+// per frame status and the first unusable volume file.
 std::string TrackedLocationProblem(const TurnTrack& track, const VolumeLocationManifest& manifest,
                                    int min_ridge_samples);
 

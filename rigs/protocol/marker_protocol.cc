@@ -391,7 +391,7 @@ class MarkerTurnDevice final : public PositionReference {
                                                        : static_cast<std::size_t>(params_.validation_locations);
       progress_(set + " location " + std::to_string(index + 1) + "/" + std::to_string(total) + " " +
                 DescribeLocation(where) + ": " + std::to_string(frames) + " frames" +
-                (params_.keep_volumes ? ", " + std::to_string(measured) + " tracked, volumes kept" : ""));
+                (params_.keep_volumes ? ", " + std::to_string(measured) + " with every ridge, volumes kept" : ""));
     }
     return frames;
   }

@@ -579,7 +579,7 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   ASSERT_EQ(skipped.size(), 2u);
   EXPECT_EQ(skipped[0].at("location"), "calibration-03");
   EXPECT_EQ(skipped[1].at("location"), "calibration-04");
-  EXPECT_THAT(skipped[1].at("reason").get<std::string>(), HasSubstr("too few tracked frames: 0 of 49"));
+  EXPECT_THAT(skipped[1].at("reason").get<std::string>(), HasSubstr("too few tracked frames: a ridge in 0 of 49 frames"));
   EXPECT_EQ(ShapeCalibrationFromDocument(doc, out.string()).corrections().size(), 4u);
 
   EditManifest(bad / "calibration-02", [](nlohmann::json& j) {
@@ -591,7 +591,7 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("3 usable calibration locations remain"));
   EXPECT_THAT(r.output, HasSubstr("calibration-02: too few tracked frames"));
-  EXPECT_THAT(r.output, HasSubstr("of 10 used (needs 12)"));
+  EXPECT_THAT(r.output, HasSubstr("of 10 frames (needs 12)"));
   EXPECT_THAT(r.output, HasSubstr("calibration-03: "));
   EXPECT_THAT(r.output, HasSubstr("calibration-04: too few tracked frames"));
   EXPECT_FALSE(fs::exists(out2));
