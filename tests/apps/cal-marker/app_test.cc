@@ -601,6 +601,15 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   EXPECT_THAT(r.output, HasSubstr("nowhere: not a folder of recorded locations"));
   r = RunMarker("calibrate --volumes " + bad.string() + " --recording x.json -o " + out2.string(), dir);
   EXPECT_EQ(r.status, 2) << r.output;
+  // Keeping volumes needs a bench that images them (refused before anything moves).
+  r = RunMarker("calibrate --bench marker-sim --keep-volumes --run-dir " + (dir / "run").string() + " -o " +
+                    out2.string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("keep_volumes: the ridge source ridge_volume images no volumes"));
+  EXPECT_FALSE(fs::exists(dir / "run" / "run.jsonl"));
+  r = RunMarker("calibrate --bench marker-sim --resume --keep-volumes --run-dir " + (dir / "run").string() + " -o " +
+                    out2.string(), dir);
+  EXPECT_EQ(r.status, 2) << r.output;
 }
 
 }  // namespace
