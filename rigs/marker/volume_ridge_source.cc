@@ -72,12 +72,17 @@ void VolumeRidgeSource::on_activate() {
   turn_volumes_.clear();
 }
 
+SimulatedVolume VolumeRidgeSource::Render(const MarkerLocation& where, double true_theta, double true_t,
+                                          uint64_t key) {
+  require_active("observe the marker's ridges");
+  const VolumeTwin& twin = TwinAt(where);
+  return twin.Render(MarkerPoseAt(twin, where, true_theta, true_t), key);
+}
+
 RidgeObservation VolumeRidgeSource::Observe(const MarkerLocation& where, double true_theta, double true_t,
                                             uint64_t key) {
-  require_active("observe the marker's ridges");
   const int n = twin_->design().ridges();
-  const VolumeTwin& twin = TwinAt(where);
-  const SimulatedVolume v = twin.Render(MarkerPoseAt(twin, where, true_theta, true_t), key);
+  const SimulatedVolume v = Render(where, true_theta, true_t, key);
   const bool same_turn = turn_where_ && turn_where_->x == where.x && turn_where_->z == where.z &&
                          turn_where_->phi == where.phi;
   if (!same_turn) {

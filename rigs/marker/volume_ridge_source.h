@@ -99,6 +99,10 @@ class VolumeRidgeSource final : public RidgeSource {
   // DeviceError naming the source when the recording's frame count is not
   // the number of volumes observed since the turn began.
   void FinishTurn(LocationRecording& recording) override;
+  // The volume the source images for that frame (its box about the
+  // location, noise keyed to key), unmeasured: for a bench that keeps the
+  // volumes it images (marker_protocol.h keep_volumes).
+  SimulatedVolume Render(const MarkerLocation& where, double true_theta, double true_t, uint64_t key);
   double stated_ridge_noise_mm() const override { return config_.stated_ridge_noise_mm; }
   const VolumeRidgeSourceConfig& config() const { return config_; }
   // The last finished turn's per-frame outcome (axis, statuses), for tests
