@@ -135,6 +135,29 @@ void PivotFigures(const ChainLog& log, const chain::PivotResult& r, ChainFigures
   f.plots.push_back({"pivot_residuals.png", p});
 }
 
+// The budget as bars (figures.h has no bar chart: each bar is a thick
+// vertical line from 0): one per source, then the predicted total and the
+// measured RMS beside it.
+report::PlotSpec BudgetBars(const chain::ErrorBudget& b) {
+  report::PlotSpec p;
+  p.title = "Error budget: " + b.quantity + ", predicted per source and in all, beside the measured";
+  p.x.label = "source (1.." + std::to_string(b.terms.size()) + " as in the budget table; then predicted, measured)";
+  p.y.label = "RMS error (mm)";
+  p.x.min = 0.3;
+  p.x.max = double(b.terms.size()) + 2.7;
+  p.y.min = 0;
+  const auto bar = [&](const std::string& name, double x, double value, report::Rgb colour) {
+    p.series.push_back({name + " " + Fixed(value, 3) + " mm", {x, x}, {0, value}, {}, report::Mark::kLine, colour, 26});
+  };
+  const report::Rgb calibration{31, 119, 180}, noise{127, 127, 127}, predicted{255, 127, 14}, measured{214, 39, 40};
+  for (size_t i = 0; i < b.terms.size(); ++i)
+    bar(std::to_string(i + 1) + " " + b.terms[i].source, double(i + 1), b.terms[i].rms_mm,
+        b.terms[i].common ? calibration : noise);
+  bar("predicted", double(b.terms.size() + 1), b.predicted_rms_mm, predicted);
+  bar("measured", double(b.terms.size() + 2), b.measured_rms_mm, measured);
+  return p;
+}
+
 }  // namespace
 
 ChainFigures MakeChainFigures(const ChainLog& log, const ChainEvaluation& e) {
@@ -143,6 +166,7 @@ ChainFigures MakeChainFigures(const ChainLog& log, const ChainEvaluation& e) {
   if (e.stage) StageFigures(log, *e.stage, f);
   if (e.grid) GridFigures(log, *e.grid, f);
   if (e.pivot) PivotFigures(log, *e.pivot, f);
+  if (e.budget) f.plots.push_back({"error_budget.png", BudgetBars(*e.budget)});
   return f;
 }
 
@@ -158,6 +182,7 @@ report::ReportWritten WriteChainReport(const std::filesystem::path& dir, const C
   for (const chain::FigureTable& t : chain::EvaluationTables(log, e)) page.AddTable({t.caption, t.header, t.rows});
   if (e.robot && !e.robot->joint_unavailable.empty())
     page.AddParagraph("The joint AX = ZB solve could not run: " + e.robot->joint_unavailable);
+  if (!e.budget) page.AddParagraph(std::string(chain::kNoBudgetReason) + ".");
   const ChainFigures f = MakeChainFigures(log, e);
   page.AddSection("Plots");
   for (const auto& [name, spec] : f.plots)

@@ -165,11 +165,76 @@ void RobotDocument(const ChainLog& log, const RobotChainEvaluation& r, Calibrati
   doc.results.update(results);
 }
 
+const char* kBudgetMethod =
+    "first-order propagation of each source's covariance to every sample's error (central-difference "
+    "Jacobians), sources independent; predicted RMS = sqrt(sum of the terms' squares)";
+const char* kBudgetCommonNote =
+    "calibration terms are one draw per run (a bias common to every sample): a single run's measured RMS "
+    "scatters about the predicted one; over many calibrations they agree in expectation";
+
+double VarianceShare(const BudgetTerm& t, const ErrorBudget& b) {
+  const double total = b.predicted_rms_mm * b.predicted_rms_mm;
+  return total > 0 ? t.rms_mm * t.rms_mm / total : 0;
+}
+
+FigureTable BudgetTable(const ErrorBudget& b) {
+  FigureTable t{"Error budget: " + b.quantity + " (predicted from every source's covariance, beside the measured)",
+                {"source", "kind", "RMS (mm)", "share of predicted variance (%)"},
+                {}};
+  for (const BudgetTerm& term : b.terms)
+    t.rows.push_back({term.source, term.common ? "calibration (common)" : "noise (per sample)", Fixed(term.rms_mm, 3),
+                      Fixed(100 * VarianceShare(term, b), 1)});
+  t.rows.push_back({"predicted (all sources)", "", Fixed(b.predicted_rms_mm, 3), "100.0"});
+  t.rows.push_back({"measured (this run)", "", Fixed(b.measured_rms_mm, 3),
+                    b.predicted_rms_mm > 0 ? "measured / predicted " + Fixed(b.measured_rms_mm / b.predicted_rms_mm, 2)
+                                           : ""});
+  return t;
+}
+
 }  // namespace
+
+const char* const kNoBudgetReason =
+    "no error budget: a recorded log carries no calibration covariances (a live run, eval-chain run, "
+    "predicts one; evaluate --budget takes a run's from its evaluation document)";
+
+nlohmann::json ErrorBudgetJson(const ErrorBudget& b) {
+  json terms = json::array();
+  for (const BudgetTerm& t : b.terms)
+    terms.push_back({{"source", t.source}, {"common", t.common}, {"rms_mm", t.rms_mm},
+                     {"variance_share", VarianceShare(t, b)}});
+  return {{"available", true},
+          {"quantity", b.quantity},
+          {"method", kBudgetMethod},
+          {"note", kBudgetCommonNote},
+          {"terms", terms},
+          {"predicted_rms_mm", b.predicted_rms_mm},
+          {"measured_rms_mm", b.measured_rms_mm},
+          {"measured_over_predicted", b.predicted_rms_mm > 0 ? json(b.measured_rms_mm / b.predicted_rms_mm) : json()}};
+}
+
+ErrorBudget ErrorBudgetFromJson(const nlohmann::json& j, const std::string& source) {
+  const auto refuse = [&](const std::string& why) -> ErrorBudget {
+    throw ChainInputError(source + ": " + why + "; give the evaluation document of a live run (eval-chain run)");
+  };
+  if (!j.is_object() || !j.value("available", false))
+    return refuse("results.error_budget: the document holds no error budget");
+  try {
+    std::vector<BudgetTerm> terms;
+    for (const json& t : j.at("terms"))
+      terms.push_back({t.at("source").get<std::string>(), t.at("common").get<bool>(), t.at("rms_mm").get<double>()});
+    ErrorBudget b = MakeErrorBudget(j.at("quantity").get<std::string>(), std::move(terms),
+                                    j.at("measured_rms_mm").get<double>());
+    b.predicted_rms_mm = j.at("predicted_rms_mm").get<double>();  // as recorded, not recomputed
+    return b;
+  } catch (const json::exception& e) {
+    return refuse("results.error_budget: " + std::string(e.what()));
+  }
+}
 
 ChainEvaluation EvaluateChainLog(const ChainLog& log, const EvaluationOptions& options) {
   ChainEvaluation e;
   e.protocol = log.protocol;
+  e.budget = options.budget;
   try {
     switch (log.protocol) {
       case ChainProtocol::kRobotChain:
@@ -267,6 +332,7 @@ std::vector<FigureTable> EvaluationTables(const ChainLog& log, const ChainEvalua
                           std::to_string(log.layout.rows) + " x " + std::to_string(log.layout.cols) + " holes at " +
                           Fixed(log.layout.pitch_mm, 1) + " mm)",
                       astm_header, {astm_row("tip error", e.grid->error)}});
+  if (e.budget) tables.push_back(BudgetTable(*e.budget));
   return tables;
 }
 
@@ -317,6 +383,8 @@ CalibrationDocument MakeChainEvaluationDocument(const ChainLog& log, const Chain
                            {"error_mm", SummaryJson(e.grid->error)}, {"holes", holes}};
     doc.residuals.push_back(SummaryOf("tip_error", "mm", e.grid->error, "|estimated tip - hole|, camera frame"));
   }
+  doc.results["error_budget"] =
+      e.budget ? ErrorBudgetJson(*e.budget) : json{{"available", false}, {"reason", kNoBudgetReason}};
   doc.provenance = std::move(provenance);
   return doc;
 }

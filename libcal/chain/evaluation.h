@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "libcal/chain/chain_log.h"
+#include "libcal/chain/error_budget.h"
 #include "libcal/chain/needle_protocols.h"
 #include "libcal/chain/robot_chain.h"
 #include "libcal/io/calibration_document.h"
@@ -25,6 +26,10 @@ namespace calbench::chain {
 
 struct EvaluationOptions {
   int folds = 5;  // k-fold validation of the joint solve (0: none)
+  // The error predicted from the calibrations' covariances: a live run's
+  // (rigs::ChainRunResult::budget). A recorded log carries none: without
+  // one the figures, tables and document say that no budget was given.
+  std::optional<ErrorBudget> budget;
 };
 
 struct RobotChainEvaluation {
@@ -52,7 +57,11 @@ struct ChainEvaluation {
   std::optional<PivotResult> pivot;
   std::optional<StageStepsResult> stage;
   std::optional<GridResult> grid;
+  std::optional<ErrorBudget> budget;  // as given in the options
 };
+
+// Why an evaluation has no error budget (for the output and the document).
+extern const char* const kNoBudgetReason;
 
 // Throws ChainInputError (too few poses, degenerate motion, ...) naming
 // log.source.
@@ -70,8 +79,17 @@ std::vector<FigureTable> EvaluationTables(const ChainLog& log, const ChainEvalua
 // The evaluation document (kind "chain-evaluation"): frames = the log's,
 // transforms = the estimated chain transforms with covariance (robot-chain),
 // residuals = the error statistics, results = every figure, the test
-// conditions and the outlier handling. Validated by WriteDocument.
+// conditions and the outlier handling, and the error budget (each source's
+// predicted RMS, predicted against measured; or why there is none).
+// Validated by WriteDocument.
 CalibrationDocument MakeChainEvaluationDocument(const ChainLog& log, const ChainEvaluation& evaluation,
                                                 Provenance provenance);
+
+// The budget as the document records it (results.error_budget), and back:
+// `eval-chain evaluate --budget` takes a live run's budget from its
+// evaluation document. Throws ChainInputError naming `source` for a
+// document without one.
+nlohmann::json ErrorBudgetJson(const ErrorBudget& budget);
+ErrorBudget ErrorBudgetFromJson(const nlohmann::json& error_budget, const std::string& source);
 
 }  // namespace calbench::chain

@@ -99,7 +99,7 @@ TEST(EvalChain, RobotChainLogPrintsTableOneAndWritesTheDocument) {
                                            (dir / "eval.json").string(),
                                        dir);
   EXPECT_EQ(again.status, 2);
-  EXPECT_THAT(again.output, HasSubstr("the file exists; pass --force"));
+  EXPECT_THAT(again.output, HasSubstr("eval.json: exists; pass --force"));
 }
 
 TEST(EvalChain, StageStepsJsonLogGivesTheKnownErrors) {

@@ -1,0 +1,112 @@
+#include "apps/eval-chain/live_run.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+
+namespace calbench::evalchain {
+namespace fs = std::filesystem;
+
+std::string OptionOf(Calibration c) {
+  switch (c) {
+    case Calibration::kCameraIntrinsics: return "--camera";
+    case Calibration::kCameraToTransducer: return "--camera-to-transducer";
+    case Calibration::kImageToTransducer: return "--image-to-transducer";
+    case Calibration::kMarkerShape: return "--marker-shape";
+  }
+  return "";
+}
+
+std::string DescriptionOf(Calibration c) {
+  switch (c) {
+    case Calibration::kCameraIntrinsics: return "the tracking camera's model (cal-intrinsics)";
+    case Calibration::kCameraToTransducer: return "the camera-to-transducer document (cal-mirror)";
+    case Calibration::kImageToTransducer: return "the image-to-transducer document (cal-wedge)";
+    case Calibration::kMarkerShape: return "the marker-shape document (cal-marker calibrate)";
+  }
+  return "";
+}
+
+const std::vector<LiveProtocol>& LiveProtocols() {
+  static const std::vector<LiveProtocol> protocols = {};
+  return protocols;
+}
+
+const LiveProtocol* FindLiveProtocol(chain::ChainProtocol p) {
+  const auto& all = LiveProtocols();
+  const auto it = std::find_if(all.begin(), all.end(), [&](const LiveProtocol& l) { return l.protocol == p; });
+  return it == all.end() ? nullptr : &*it;
+}
+
+const fs::path& PathOf(const rigs::ChainCalibrations& given, Calibration c) {
+  switch (c) {
+    case Calibration::kCameraIntrinsics: return given.camera_intrinsics;
+    case Calibration::kCameraToTransducer: return given.camera_to_transducer;
+    case Calibration::kImageToTransducer: return given.image_to_transducer;
+    case Calibration::kMarkerShape: break;
+  }
+  return given.marker_shape;
+}
+
+std::vector<std::string> CheckCalibrations(const LiveProtocol& protocol, const rigs::ChainCalibrations& given) {
+  const std::string name(chain::ToString(protocol.protocol));
+  std::vector<std::string> notes;
+  for (Calibration c : {Calibration::kCameraIntrinsics, Calibration::kCameraToTransducer,
+                        Calibration::kImageToTransducer, Calibration::kMarkerShape}) {
+    const fs::path& p = PathOf(given, c);
+    const bool needed = std::find(protocol.needs.begin(), protocol.needs.end(), c) != protocol.needs.end();
+    if (p.empty()) {
+      if (needed)
+        throw RunArgumentError("the " + name + " protocol needs " + OptionOf(c) + " FILE: " + DescriptionOf(c) +
+                               " its tracker loads (never the twin's truth)");
+      continue;
+    }
+    if (!fs::is_regular_file(p) || ::access(p.c_str(), R_OK) != 0)
+      throw RunArgumentError(OptionOf(c) + " " + p.string() + ": no such readable file; give " + DescriptionOf(c));
+    if (!needed) notes.push_back(OptionOf(c) + " " + p.string() + ": not used by the " + name + " protocol");
+  }
+  return notes;
+}
+
+void CheckRunDir(const fs::path& run_dir, bool resume) {
+  const std::string name = "--run-dir " + run_dir.string();
+  if (fs::exists(run_dir) && !fs::is_directory(run_dir)) throw RunArgumentError(name + ": is a file; give a folder");
+  const bool holds_run = fs::exists(run_dir / "run.jsonl");
+  if (holds_run && !resume)
+    throw RunArgumentError(name + ": holds a run already (" + (run_dir / "run.jsonl").string() +
+                           "); pass --resume to continue it, or give a new folder");
+  if (!holds_run && resume)
+    throw RunArgumentError("--resume: " + run_dir.string() + " holds no run (no run.jsonl) to continue");
+}
+
+nlohmann::json ParseSettings(const std::vector<std::string>& settings) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const std::string& s : settings) {
+    const size_t eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw RunArgumentError("--set " + s + ": give key=value (a parameter of the protocol's bench section)");
+    const std::string key = s.substr(0, eq), text = s.substr(eq + 1);
+    nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
+    if (value.is_discarded()) value = text;
+    std::string pointer;
+    for (size_t start = 0; start <= key.size();) {
+      const size_t dot = std::min(key.find('.', start), key.size());
+      if (dot == start) throw RunArgumentError("--set " + s + ": an empty name in the key " + key);
+      std::string name = key.substr(start, dot - start);
+      for (size_t i = 0; (i = name.find_first_of("~/", i)) != std::string::npos; i += 2)
+        name.replace(i, 1, name[i] == '~' ? "~0" : "~1");
+      pointer += "/" + name;
+      start = dot + 1;
+    }
+    const nlohmann::json::json_pointer where(pointer);
+    try {
+      if (out.contains(where)) throw RunArgumentError("--set " + key + " is given twice");
+      out[where] = value;
+    } catch (const nlohmann::json::exception&) {
+      throw RunArgumentError("--set " + s + ": " + key + " is inside a setting given as a value");
+    }
+  }
+  return out;
+}
+
+}  // namespace calbench::evalchain
