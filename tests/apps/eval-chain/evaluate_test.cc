@@ -10,6 +10,7 @@
 #include "libcal/chain/chain_log.h"
 #include "libcal/chain/evaluation.h"
 #include "libcal/io/calibration_document.h"
+#include "libcal/io/provenance.h"
 #include "libcal/report/figures.h"
 #include "tests/apps/cal-intrinsics/run_app.h"
 #include "tests/libcal/chain/chain_sim.h"
@@ -181,6 +182,78 @@ TEST(EvalChain, ReportPageIsWrittenWithItsFigures) {
   EXPECT_TRUE(fs::exists(dir / "page" / "index.html"));
   const report::PngSummary png = report::InspectPng(dir / "page" / "fig11_error_map.png");
   EXPECT_GT(png.coloured, 0.0005);  // arrows drawn
+}
+
+// A budget of known terms: predicted = sqrt(0.3^2 + 0.4^2 + 1.2^2) = 1.3 mm.
+chain::ErrorBudget KnownBudget() {
+  return chain::MakeErrorBudget("intersection vs segmented point",
+                                {{"camera intrinsics", true, 0.3}, {"camera-to-transducer", true, 0.4},
+                                 {"segmentation noise", false, 1.2}},
+                                1.1);
+}
+
+// A recorded log has no budget: the output and the document say so; with
+// --budget a run's evaluation document gives it, recorded as given.
+TEST(EvalChain, RecordedLogHasNoBudgetUnlessGiven) {
+  const fs::path dir = apptest::FreshDir("eval_chain", "budget");
+  std::vector<double> known;
+  const chain::ChainLog log = StageLog(&known);
+  Write(dir / "stage.csv", chain::ChainLogCsv(log));
+  apptest::AppResult r = RunEvalChain("evaluate --protocol stage-steps " + (dir / "stage.csv").string() + " -o " +
+                                          (dir / "plain.json").string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("no error budget: a recorded log carries no calibration covariances"));
+  const CalibrationDocument plain = ReadDocument(dir / "plain.json");
+  EXPECT_FALSE(plain.results.at("error_budget").at("available").get<bool>());
+
+  // The run's document, as eval-chain run writes it.
+  chain::ChainEvaluation e = chain::EvaluateChainLog(log, {.folds = 5, .budget = KnownBudget()});
+  ProvenanceRequest request;
+  request.tool = "eval-chain";
+  WriteDocument(dir / "run-eval.json", chain::MakeChainEvaluationDocument(log, e, MakeProvenance(request)));
+  r = RunEvalChain("evaluate --protocol stage-steps " + (dir / "stage.csv").string() + " --budget " +
+                       (dir / "run-eval.json").string() + " -o " + (dir / "with.json").string(), dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("Error budget: intersection vs segmented point"));
+  EXPECT_THAT(r.output, HasSubstr("measured / predicted 0.85"));  // 1.1 / 1.3
+  const nlohmann::json b = ReadDocument(dir / "with.json").results.at("error_budget");
+  EXPECT_TRUE(b.at("available").get<bool>());
+  EXPECT_DOUBLE_EQ(b.at("predicted_rms_mm").get<double>(), 1.3);
+  EXPECT_DOUBLE_EQ(b.at("measured_rms_mm").get<double>(), 1.1);
+  ASSERT_EQ(b.at("terms").size(), 3u);
+  EXPECT_EQ(b.at("terms").at(2).at("source"), "segmentation noise");
+  EXPECT_FALSE(b.at("terms").at(2).at("common").get<bool>());
+  EXPECT_NEAR(b.at("terms").at(2).at("variance_share").get<double>(), 1.44 / 1.69, 1e-12);
+  // The figures are the log's either way.
+  EXPECT_EQ(ReadDocument(dir / "with.json").results.at("stage_steps"), plain.results.at("stage_steps"));
+
+  // --budget of a document without one is refused, naming it.
+  r = RunEvalChain("evaluate --protocol stage-steps " + (dir / "stage.csv").string() + " --budget " +
+                       (dir / "plain.json").string() + " -o " + (dir / "no.json").string(), dir);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("plain.json: results.error_budget: the document holds no error budget"));
+  EXPECT_FALSE(fs::exists(dir / "no.json"));
+}
+
+// The budget's bars: one per source, then predicted and measured, as tall
+// as the figures.
+TEST(EvalChain, BudgetFigureShowsEverySourceBesideTheMeasured) {
+  std::vector<double> known;
+  const chain::ChainLog log = StageLog(&known);
+  const ChainFigures f = MakeChainFigures(log, chain::EvaluateChainLog(log, {.folds = 0, .budget = KnownBudget()}));
+  const auto it = std::find_if(f.plots.begin(), f.plots.end(), [](const auto& p) { return p.first == "error_budget.png"; });
+  ASSERT_NE(it, f.plots.end());
+  const std::vector<report::Series>& bars = it->second.series;
+  ASSERT_EQ(bars.size(), 5u);
+  const double heights[] = {0.3, 0.4, 1.2, 1.3, 1.1};
+  for (size_t i = 0; i < 5; ++i) {
+    EXPECT_DOUBLE_EQ(bars[i].y.at(1), heights[i]) << bars[i].name;
+    EXPECT_DOUBLE_EQ(bars[i].x.at(0), double(i + 1));
+  }
+  EXPECT_THAT(bars[4].name, HasSubstr("measured"));
+  // Without a budget, no such figure.
+  const ChainFigures none = MakeChainFigures(log, chain::EvaluateChainLog(log, {.folds = 0}));
+  EXPECT_TRUE(std::none_of(none.plots.begin(), none.plots.end(), [](const auto& p) { return p.first == "error_budget.png"; }));
 }
 
 }  // namespace
