@@ -19,3 +19,9 @@ calbench_module(rigs_protocol_marker
 calbench_module(rigs_protocol_needle
   SOURCES needle_bench.cc
   DEPS needle_tracker rigs_protocol rigs_camera cal_needle cal_chain cal_camera cal_io)
+
+# The robot-chain accuracy protocol (robot twin + volume twin + marker
+# tracker -> chain log -> chain evaluation).
+calbench_module(rigs_protocol_robot_chain
+  SOURCES robot_chain_protocol.cc
+  DEPS rigs_protocol rigs_marker rigs_ultrasound cal_marker cal_chain cal_io)
