@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "rigs/protocol/robot_chain_protocol.h"
+
 namespace calbench::evalchain {
 namespace fs = std::filesystem;
 
@@ -28,7 +30,10 @@ std::string DescriptionOf(Calibration c) {
 }
 
 const std::vector<LiveProtocol>& LiveProtocols() {
-  static const std::vector<LiveProtocol> protocols = {};
+  static const std::vector<LiveProtocol> protocols = {
+      {chain::ChainProtocol::kRobotChain, rigs::RunRobotChainProtocol, {},
+       {{Calibration::kMarkerShape, "the marker tracker uses the design's nominal shape (no shape calibration)"}}},
+  };
   return protocols;
 }
 
@@ -55,15 +60,18 @@ std::vector<std::string> CheckCalibrations(const LiveProtocol& protocol, const r
                         Calibration::kImageToTransducer, Calibration::kMarkerShape}) {
     const fs::path& p = PathOf(given, c);
     const bool needed = std::find(protocol.needs.begin(), protocol.needs.end(), c) != protocol.needs.end();
+    const auto optional = std::find_if(protocol.optional.begin(), protocol.optional.end(),
+                                       [&](const auto& o) { return o.first == c; });
     if (p.empty()) {
       if (needed)
         throw RunArgumentError("the " + name + " protocol needs " + OptionOf(c) + " FILE: " + DescriptionOf(c) +
                                " its tracker loads (never the twin's truth)");
+      if (optional != protocol.optional.end()) notes.push_back("no " + OptionOf(c) + ": " + optional->second);
       continue;
     }
     if (!fs::is_regular_file(p) || ::access(p.c_str(), R_OK) != 0)
       throw RunArgumentError(OptionOf(c) + " " + p.string() + ": no such readable file; give " + DescriptionOf(c));
-    if (!needed) notes.push_back(OptionOf(c) + " " + p.string() + ": not used by the " + name + " protocol");
+    if (!needed && optional == protocol.optional.end()) notes.push_back(OptionOf(c) + " " + p.string() + ": not used by the " + name + " protocol");
   }
   return notes;
 }

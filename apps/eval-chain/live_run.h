@@ -32,7 +32,9 @@ std::string DescriptionOf(Calibration c);
 struct LiveProtocol {
   chain::ChainProtocol protocol;
   std::function<rigs::ChainRunResult(const rigs::ChainRunRequest&)> run;
-  std::vector<Calibration> needs;
+  std::vector<Calibration> needs;  // refused without
+  // Used when given; without, the note says what the tracker does instead.
+  std::vector<std::pair<Calibration, std::string>> optional;
 };
 
 // The protocols that run live in this build (the others only evaluate).
@@ -45,7 +47,7 @@ const std::filesystem::path& PathOf(const rigs::ChainCalibrations& given, Calibr
 // Refuses (RunArgumentError naming the option) a calibration the protocol
 // needs that is not given or is not a readable file, and a given one that
 // is not a readable file. Returns one note per given calibration the
-// protocol does not use.
+// protocol does not use and per optional one not given.
 std::vector<std::string> CheckCalibrations(const LiveProtocol& protocol, const rigs::ChainCalibrations& given);
 
 // Refuses a run folder that already holds a run (run.jsonl) without

@@ -33,6 +33,7 @@
 // Exit status: 0 written; 1 error (log, evaluation, document, report);
 // 2 usage; 3 the live run failed or was aborted (its samples are kept).
 #include <CLI/CLI.hpp>
+#include <signal.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -79,6 +80,23 @@ struct Options {
   std::vector<std::string> settings;
   bool resume = false;
 };
+
+// Ctrl-C during a run: the runner stops at its next checkpoint (aborted,
+// every sample kept); a second one kills the program. The handler only
+// sets an atomic flag.
+calbench::rigs::RunControl* g_interrupted_run = nullptr;
+extern "C" void OnInterrupt(int) {
+  if (g_interrupted_run) g_interrupted_run->pause_requested = true;
+}
+
+void AbortOnInterrupt(calbench::rigs::RunControl& control) {
+  g_interrupted_run = &control;
+  struct sigaction action {};
+  action.sa_handler = OnInterrupt;
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+}
 
 void Say(const std::string& text) {
   std::printf("%s\n", text.c_str());
@@ -148,6 +166,7 @@ int EvaluateAndWrite(const Options& o, const chain::ChainLog& log, std::optional
     if (!e.robot->joint_unavailable.empty())
       std::printf("\njoint AX = ZB solve not run: %s\n", e.robot->joint_unavailable.c_str());
   }
+  std::fflush(stdout);
   ProvenanceRequest req;
   req.tool = "eval-chain";
   req.operator_name = o.operator_name;
@@ -222,11 +241,14 @@ int Run(const Options& o) {
     throw UsageError(e.what());
   }
   for (evalchain::Calibration c : live->needs) inputs.push_back(evalchain::PathOf(o.calibrations, c));
+  for (const auto& [c, without] : live->optional)
+    if (!evalchain::PathOf(o.calibrations, c).empty()) inputs.push_back(evalchain::PathOf(o.calibrations, c));
   request.progress = Say;
-  rigs::RunControl control;
+  rigs::RunControl control;  // on_pause unset: a pause (Ctrl-C) aborts
   request.control = &control;
+  AbortOnInterrupt(control);
   Say(std::string(o.resume ? "continuing" : "running") + " the " + o.protocol + " protocol on " +
-      request.bench_file.string() + " into " + o.run_dir);
+      request.bench_file.string() + " into " + o.run_dir + " (Ctrl-C stops it, keeping every sample)");
   const rigs::ChainRunResult result = live->run(request);
   if (!result.truth.empty())  // the twin's truth, for tests and the session: never an input
     WriteFileAtomically(fs::path(o.run_dir) / "truth.json", FormatJson(result.truth),

@@ -1,5 +1,6 @@
 #include "apps/eval-chain/report_page.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -140,12 +141,15 @@ void PivotFigures(const ChainLog& log, const chain::PivotResult& r, ChainFigures
 // measured RMS beside it.
 report::PlotSpec BudgetBars(const chain::ErrorBudget& b) {
   report::PlotSpec p;
-  p.title = "Error budget: " + b.quantity + ", predicted per source and in all, beside the measured";
+  p.title = "Error budget: predicted RMS per source and in all, beside the measured (the table names the error)";
   p.x.label = "source (1.." + std::to_string(b.terms.size()) + " as in the budget table; then predicted, measured)";
   p.y.label = "RMS error (mm)";
   p.x.min = 0.3;
   p.x.max = double(b.terms.size()) + 2.7;
   p.y.min = 0;
+  double top = std::max(b.predicted_rms_mm, b.measured_rms_mm);
+  for (const chain::BudgetTerm& t : b.terms) top = std::max(top, t.rms_mm);
+  p.y.max = 1.25 * top + 0.05 * double(b.terms.size() + 2) * top;  // room for the legend above the bars
   const auto bar = [&](const std::string& name, double x, double value, report::Rgb colour) {
     p.series.push_back({name + " " + Fixed(value, 3) + " mm", {x, x}, {0, value}, {}, report::Mark::kLine, colour, 26});
   };
