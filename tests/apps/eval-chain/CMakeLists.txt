@@ -7,3 +7,7 @@ add_dependencies(eval_chain_evaluate_test eval-chain)
 
 # eval-chain run's argument checks (calibrations, run folder, --set).
 calbench_test(eval_chain_live_run_test SOURCES live_run_test.cc DEPS eval_chain_app_support)
+
+# eval-chain run end to end on the simulated benches (cheap parameters).
+calbench_test(eval_chain_run_test SOURCES run_test.cc DEPS cal_chain cal_io)
+add_dependencies(eval_chain_run_test eval-chain)
