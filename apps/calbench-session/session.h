@@ -78,6 +78,9 @@ StageResult RunMirrorStage(const Context& ctx);
 StageResult RunWedgeStage(const Context& ctx);
 StageResult RunAxisStage(const Context& ctx);
 StageResult RunMarkerStage(const Context& ctx);
+// The closed-chain accuracy protocols (stage_chain.cc), each through
+// eval-chain run with this session's calibration documents.
+StageResult RunRobotChainStage(const Context& ctx);
 
 // The camera model the mirror stage calibrates with: stage 1's
 // camera-intrinsics.json in this session's folder (which is new for every

@@ -45,6 +45,8 @@ std::vector<Stage> AllStages() {
        RunWedgeStage},
       {"axis-tests", "ISO 230-2 positioning tests of the bench's linear stages", RunAxisStage},
       {"marker-shape", "marker shape calibration at the 15 locations, held out against the twin", RunMarkerStage},
+      {"chain-robot-chain", "the marker paper's robot chain through the volume (Table I), with the marker-shape document",
+       RunRobotChainStage},
   };
 }
 

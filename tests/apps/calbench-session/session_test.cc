@@ -18,6 +18,7 @@
 #include "apps/calbench-session/report.h"
 #include "apps/calbench-session/seeds.h"
 #include "apps/calbench-session/session.h"
+#include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
 
 namespace calbench::session {
@@ -55,6 +56,27 @@ AppRun RunApp(const std::string& args) {
   const int status = pclose(pipe.release());
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+// The robot-chain stage's report: ok, the marker-shape document used, Table
+// I against the twin's truth, T_robot_image within 3 sigma, the budget.
+void ExpectRobotChainStage(const nlohmann::json& stage, const fs::path& session) {
+  EXPECT_EQ(stage.at("name"), "chain-robot-chain");
+  EXPECT_EQ(stage.at("ok"), true) << stage.dump(1);
+  EXPECT_EQ(stage.at("seeds").at("bench"), "robot-chain-sim.json");
+  std::set<std::string> goals;
+  for (const auto& g : stage.at("goals")) goals.insert(g.at("figure").get<std::string>());
+  EXPECT_EQ(goals.count("measured / predicted RMS error (error budget)"), 1u) << stage.dump(1);
+  EXPECT_EQ(goals.count("T_robot_image error vs its covariance: squared Mahalanobis distance (3 sigma, 6 dof)"), 1u);
+  const auto& n = stage.at("numbers");
+  EXPECT_GT(n.at("budget_predicted_rms_mm").get<double>(), 0);
+  EXPECT_GT(n.at("true_tracker_rms_mm").get<double>(), 0);
+  // The evaluation used the session's marker-shape document, not the nominal shape.
+  const CalibrationDocument e = ReadDocument(session / "chain-robot-chain" / "evaluation.json");
+  EXPECT_NE(e.results.at("test_conditions").at("marker_shape_calibration").get<std::string>().find("marker-shape.json"),
+            std::string::npos)
+      << e.results.at("test_conditions").dump();
+  EXPECT_TRUE(fs::exists(session / "chain-robot-chain" / "report" / "error_budget.png"));
 }
 
 // Issue 9: `--only intrinsics` (a typo of camera-intrinsics) ran nothing,
@@ -112,12 +134,17 @@ TEST(CalbenchSession, WedgeStageCalibratesTheTwinAgainstItsTruth) {
 // The marker stage runs cal-marker calibrate --bench on the seeded marker
 // bench (15 locations x 3 turns, 20 held-out; a few seconds) and holds it to
 // the issue's acceptance against the twin.
+//
+// The robot-chain stage runs after it (sharing its cost) on the seeded
+// robot-chain bench with the marker-shape document it wrote, scored
+// against the twin's truth, with its error budget beside the measured.
 TEST(CalbenchSession, MarkerStageCalibratesTheTwinsShapeAgainstItsTruth) {
   const fs::path dir = TempDir("marker");
-  const AppRun r = RunApp("--only marker-shape --seed 2 --out " + (dir / "session").string());
+  const AppRun r = RunApp("--only marker-shape,chain-robot-chain --seed 2 --out " + (dir / "session").string());
   EXPECT_EQ(r.code, 0) << r.output;
   const nlohmann::json j = ReadJsonFile((dir / "session/report.json").string());
-  ASSERT_EQ(j.at("stages").size(), 1u);
+  ASSERT_EQ(j.at("stages").size(), 2u);
+  ExpectRobotChainStage(j.at("stages")[1], dir / "session");
   const auto& stage = j.at("stages")[0];
   EXPECT_EQ(stage.at("name"), "marker-shape");
   EXPECT_EQ(stage.at("ok"), true) << stage.dump();
@@ -126,6 +153,36 @@ TEST(CalbenchSession, MarkerStageCalibratesTheTwinsShapeAgainstItsTruth) {
   EXPECT_EQ(stage.at("seeds").at("bench"), "marker-sim.json");
   EXPECT_TRUE(fs::exists(dir / "session/marker-shape/marker-shape.json"));
   EXPECT_TRUE(fs::exists(dir / "session/marker-shape/report/index.html"));
+  fs::remove_all(dir);
+}
+
+// A chain stage without the earlier stage's document, or with one made for
+// another marker, fails saying so (no run, no fallback to the twin's truth).
+TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
+  const fs::path dir = TempDir("chain-refused");
+  Context ctx;
+  ctx.fixtures_dir = kFixtures;
+  ctx.out_dir = dir / "session";
+  ctx.operator_name = "test";
+  StageResult r = RunRobotChainStage(ctx);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("the marker-shape stage's document " +
+                               (ctx.out_dir / "marker-shape" / "marker-shape.json").string() + " is not in this session"),
+            std::string::npos)
+      << r.failures[0];
+  EXPECT_FALSE(r.ok());
+  // The marker bench of the session calibrated another twin.
+  fs::create_directories(ctx.out_dir / "marker-shape");
+  std::ofstream(ctx.out_dir / "marker-shape" / "marker-shape.json") << "{}";
+  nlohmann::json marker = ReadJsonFile((kFixtures / "benches" / "marker-sim.json").string());
+  marker["marker"]["twin"]["seed"] = 8;
+  std::ofstream(ctx.out_dir / "marker-shape" / "marker-sim.json") << marker.dump();
+  r = RunRobotChainStage(ctx);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("its marker's twin seed (7) is not the one the marker-shape stage calibrated"),
+            std::string::npos)
+      << r.failures[0];
+  EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-robot-chain" / "run"));
   fs::remove_all(dir);
 }
 
