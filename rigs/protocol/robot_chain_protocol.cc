@@ -3,11 +3,11 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 
 #include "libcal/chain/evaluation.h"
@@ -275,6 +275,11 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
   rig.T_wrist_marker_nominal = ReadPoseNode(m.At("T_wrist_marker_nominal"));
   ReadVolumeSection(rig, m.At("volume_twin"), fixtures_root);
   rig.trajectory = ReadTrajectory(m.Find("trajectory"));
+  if (const auto sim = m.Find("sim")) {
+    sim->RequireObject();
+    if (const auto v = sim->Find("stop_answering_after"))
+      rig.stop_answering_after = v->IntIn(0, 1 << 30, "a count of moves (0 = never)");
+  }
 }
 
 }  // namespace
@@ -371,6 +376,9 @@ class RobotPoseAxis final : public Axis {
     const long k = std::lround(target);
     if (k < 0 || k >= long(targets_.size())) fail("no pose " + std::to_string(k) + " in the trajectory");
     state_ = AxisState::moving;
+    if (rig_.stop_answering_after > 0 && moves_++ >= rig_.stop_answering_after)
+      throw DeviceError(rig_.robot, "stopped answering (simulated fault: after " +
+                                        std::to_string(rig_.stop_answering_after) + " moves)");
     robot().move_cartesian(targets_[std::size_t(k)]);  // throws DeviceError naming the robot
     position_ = double(k);
     state_ = AxisState::idle;
@@ -402,15 +410,26 @@ class RobotPoseAxis final : public Axis {
   RobotChainRig& rig_;
   std::vector<RigidTransform> targets_;
   AxisLimits limits_;
+  int moves_ = 0;
   double position_ = 0;
   AxisState state_ = AxisState::disabled;
 };
 
-// A transform as the chain log's text carries it (translation and
-// rotation vector at 17 digits), so that the in-memory log and the file
-// read back are the same numbers.
+// A transform as the chain log's text carries it: translation and rotation
+// vector, 17 digits, read back through FromRotationVector. The rotation is
+// moved to a fixed point of that round trip (Log(Exp(r)) == r to the bit;
+// one or two steps), so writing a sample read back from the file (a resumed
+// run) reproduces its text exactly.
 RigidTransform AsLogged(const RigidTransform& T) {
-  return RigidTransform::FromRotationVector(T.rotation_vector(), T.translation());
+  Eigen::Vector3d r = T.rotation_vector();
+  RigidTransform out = RigidTransform::FromRotationVector(r, T.translation());
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d next = out.rotation_vector();
+    if (next == r) break;
+    r = next;
+    out = RigidTransform::FromRotationVector(r, T.translation());
+  }
+  return out;
 }
 
 std::string ExcludedKey(int pose) {
@@ -435,11 +454,13 @@ struct SampleRecord {
 // chain log (written atomically before the runner logs the step).
 class RobotChainSampler final : public PositionReference {
  public:
-  RobotChainSampler(RobotChainRig& rig, std::vector<RobotChainPose> poses, MarkerTracker tracker,
+  RobotChainSampler(RobotChainRig& rig, const Protocol& protocol, std::vector<RobotChainPose> poses,
+                    MarkerTracker tracker,
                     chain::ChainLog header, fs::path chain_log_file, fs::path run_log,
                     std::function<void(const std::string&)> progress)
       : PositionReference(kRobotChainSampler),
         rig_(rig),
+        protocol_(protocol),
         poses_(std::move(poses)),
         fresh_(tracker),
         tracker_(std::move(tracker)),
@@ -498,8 +519,7 @@ class RobotChainSampler final : public PositionReference {
 
  private:
   const RobotChainPose& PoseOfStep(uint64_t step) const {
-    // Steps: home, then (checkpoint, move, acquire) per pose.
-    return poses_.at(std::size_t((step - 1) / 3));
+    return poses_.at(protocol_.steps.at(step).tags.at("pose").get<std::size_t>());
   }
 
   void Say(const std::string& line) const {
@@ -513,12 +533,16 @@ class RobotChainSampler final : public PositionReference {
 
   void LoadEarlierSamples() {
     loaded_ = true;
-    if (!fs::exists(file_)) return;
     int logged = 0, next_pose = 0;
     for (const json& s : ReadSamples(run_log_)) {
       if (s.at("device") != kRobotChainSampler) continue;
       logged += s.at("measured").get<double>() > 0.5 ? 1 : 0;
       next_pose = std::max(next_pose, s.at("tags").at("pose").get<int>() + 1);
+    }
+    if (!fs::exists(file_)) {
+      if (logged == 0) return;
+      throw DeviceError(name(), file_.string() + " is missing, the run log records " + std::to_string(logged) +
+                                    " samples: the run folder is incomplete; start a new run");
     }
     const chain::ChainLog earlier = chain::ReadChainLog(file_);
     if (static_cast<int>(earlier.size()) < logged)
@@ -535,6 +559,7 @@ class RobotChainSampler final : public PositionReference {
   }
 
   RobotChainRig& rig_;
+  const Protocol& protocol_;
   std::vector<RobotChainPose> poses_;
   MarkerTracker fresh_;  // a tracker before its first volume: a new track
   MarkerTracker tracker_;
@@ -561,14 +586,22 @@ MarkerTracker MakeTracker(const RobotChainRig& rig, const RobotChainParams& para
                        options);
 }
 
+// A chain log's frame name (letters, digits and _, starting with a letter)
+// from a device or fixture id.
+std::string FrameName(const std::string& id) {
+  std::string name = "f_";
+  for (char c : id) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return std::isalpha(static_cast<unsigned char>(id.empty() ? '0' : id[0])) ? name.substr(2) : name;
+}
+
 chain::ChainLog MakeHeader(const RobotChainRig& rig, const RobotChainParams& params, const fs::path& calibration) {
   chain::ChainLog log;
   log.source = "<live run>";
   log.protocol = chain::ChainProtocol::kRobotChain;
-  log.frames = {{"robot", rig.robot + "_base"},
-                {"wrist", rig.robot + "_flange"},
-                {"image", rig.probe.id},
-                {"marker", rig.shape_id}};
+  log.frames = {{"robot", FrameName(rig.robot + "_base")},
+                {"wrist", FrameName(rig.robot + "_flange")},
+                {"image", FrameName(rig.probe.id)},
+                {"marker", FrameName(rig.shape_id)}};
   log.T_wrist_marker_nominal = AsLogged(rig.T_wrist_marker_nominal);
   log.conditions["medium"] = "water tank (volume twin, clear water)";
   log.conditions["bench"] = rig.bench.name;
@@ -700,7 +733,7 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
     try {
       return WithOverrides(rig.trajectory, request.parameters);
     } catch (const std::invalid_argument& e) {
-      throw ProtocolError(request.bench_file.string() + ": " + e.what());
+      throw ProtocolError(std::string("robot-chain: ") + e.what());
     }
   }();
   const Protocol protocol = MakeRobotChainProtocol(params, rig);
@@ -716,11 +749,18 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
   for (const RobotChainPose& p : poses) targets.push_back(WristTarget(rig, p.T_image_marker));
   DeviceSet& devices = rig.bench.devices;
   devices.axes[kRobotChainPoseAxis] = std::make_shared<RobotPoseAxis>(rig, targets);
-  auto sampler = std::make_shared<RobotChainSampler>(rig, poses, MakeTracker(rig, params, request.calibrations.marker_shape),
+  auto sampler = std::make_shared<RobotChainSampler>(rig, protocol, poses, MakeTracker(rig, params, request.calibrations.marker_shape),
                                                      MakeHeader(rig, params, request.calibrations.marker_shape),
                                                      chain_file, run_log, request.progress);
   devices.references[kRobotChainSampler] = sampler;
 
+  if (request.progress) {
+    request.progress("robot-chain on " + rig.bench.name + ": " + std::to_string(poses.size()) + " poses (" +
+                     std::to_string(params.poses) + " trajectory, " + std::to_string(params.visit_cycles) +
+                     " cycles of " + std::to_string(params.visits.size()) + " visits), marker shape " +
+                     (request.calibrations.marker_shape.empty() ? rig.shape_id + " nominal (no calibration)"
+                                                                : request.calibrations.marker_shape.string()));
+  }
   RunInfo info;
   info.operator_name = request.operator_name;
   info.bench_file = request.bench_file;
@@ -732,13 +772,15 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
                               : StartRun(protocol, devices, info, run_log, control);
   result.chain_log_file = chain_file;
   if (request.resume) sampler->EnsureLoaded();
-  result.log = sampler->log();
   if (!fs::exists(chain_file)) {
     // Nothing measured (a run that failed at once): an empty log still
     // states the header.
-    const WriteResult w = WriteFileAtomically(chain_file, chain::ChainLogCsv(result.log), {.force = true});
+    const WriteResult w = WriteFileAtomically(chain_file, chain::ChainLogCsv(sampler->log()), {.force = true});
     if (w.backup) fs::remove(*w.backup);
   }
+  // The file's numbers (17 digits of a rotation vector), not the matrices
+  // they came from: the live figures are then exactly a recorded log's.
+  result.log = chain::ReadChainLog(chain_file);
   std::optional<chain::ChainEvaluation> evaluation;
   try {
     evaluation = chain::EvaluateChainLog(result.log);
@@ -746,6 +788,11 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
     if (request.progress) request.progress(std::string("no chain evaluation: ") + e.what());
   }
   result.budget = MakeBudget(rig, *sampler, evaluation);
+  if (request.progress && result.budget) {
+    request.progress("chain position error: measured RMS " + Fmt("%.3f", result.budget->measured_rms_mm) +
+                     " mm over " + std::to_string(result.log.size()) + " samples, predicted " +
+                     Fmt("%.3f", result.budget->predicted_rms_mm) + " mm");
+  }
   result.truth = Truth(rig, *sampler);
   devices.references.erase(kRobotChainSampler);
   devices.axes.erase(kRobotChainPoseAxis);

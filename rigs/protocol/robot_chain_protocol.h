@@ -31,12 +31,14 @@
 //
 // Run folder: run.jsonl (the runner's log; one acquire step per pose,
 // tags {pose, visit}, measured = 1 for a sample, 0 for an excluded pose) and
-// chain-log.csv, written atomically after each pose. Resume: the samples
+// chain-log.csv, written atomically after each pose (a sample of a
+// resumed run rewritten from the file may differ from it in the last bit
+// of a rotation vector, Log(Exp(r)) != r). Resume: the samples
 // of chain-log.csv up to the run log's last recorded pose are kept, the
-// rest redone. The volume's noise and the tracker's sampling are keyed to
-// the pose; the robot twin draws its repeatability per move, so a resumed
-// pose lands within the repeatability of where it did. The tracker starts
-// a new track at the first pose after a resume.
+// rest redone. The volume's noise is keyed to the pose; the robot twin
+// draws its repeatability per move, so a resumed pose lands within the
+// repeatability of where it did. The tracker starts a new track at the
+// first pose after a resume.
 //
 // Bench section (beside "devices"; lengths mm, angles rad unless _deg):
 //
@@ -51,7 +53,9 @@
 //                     "elevation_aperture_mm", "roi_voxels": [x, y, z],
 //                     "roi_centre_mm": [x, y, z], "instrument_seed", "scan_seed",
 //                     "noise", "min_ridge_height_mm", "surface_radius_mm"},
-//     "trajectory": {RobotChainParams fields, each optional}
+//     "trajectory": {RobotChainParams fields, each optional},
+//     "sim": {"stop_answering_after": 0}        twin fault: the robot stops
+//                                               answering after N moves
 //   }
 #pragma once
 
@@ -127,6 +131,8 @@ struct RobotChainRig {
   double repeatability_mm = 0;
   double encoder_noise_rad = 0;
   RobotChainParams trajectory;  // the bench's default parameters
+  // Twin fault: after this many moves the robot stops answering (0 = never).
+  int stop_answering_after = 0;
 };
 
 // Loads a bench file with a "robot_chain" section (shapes and probes from
