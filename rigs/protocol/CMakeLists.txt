@@ -17,7 +17,7 @@ calbench_module(rigs_protocol_marker
 # bench (camera twin + the needle tracker of rigs/tracking) and the grid and
 # pivot protocols on it. needle_tracker first: see rigs/tracking.
 calbench_module(rigs_protocol_needle
-  SOURCES needle_bench.cc
+  SOURCES needle_bench.cc grid_protocol.cc pivot_protocol.cc
   DEPS needle_tracker rigs_protocol rigs_camera cal_needle cal_chain cal_camera cal_io)
 
 # The robot-chain accuracy protocol (robot twin + volume twin + marker
@@ -25,3 +25,10 @@ calbench_module(rigs_protocol_needle
 calbench_module(rigs_protocol_robot_chain
   SOURCES robot_chain_protocol.cc
   DEPS rigs_protocol rigs_marker rigs_ultrasound cal_marker cal_chain cal_io)
+
+# The needle paper's water-bath test (stage-steps): the needle bench's
+# camera and tracker, the B-mode twin's needle echo and the point
+# segmentation. rigs_protocol_needle first (the tracker package, see above).
+calbench_module(rigs_protocol_stage_steps
+  SOURCES stage_steps_protocol.cc
+  DEPS rigs_protocol_needle rigs_protocol_wedge cal_ultrasound_point cal_chain cal_io)
