@@ -4,7 +4,10 @@
 
 #include <algorithm>
 
+#include "rigs/protocol/grid_protocol.h"
+#include "rigs/protocol/pivot_protocol.h"
 #include "rigs/protocol/robot_chain_protocol.h"
+#include "rigs/protocol/stage_steps_protocol.h"
 
 namespace calbench::evalchain {
 namespace fs = std::filesystem;
@@ -30,7 +33,12 @@ std::string DescriptionOf(Calibration c) {
 }
 
 const std::vector<LiveProtocol>& LiveProtocols() {
+  using C = Calibration;
   static const std::vector<LiveProtocol> protocols = {
+      {chain::ChainProtocol::kStageSteps, rigs::RunStageStepsProtocol,
+       {C::kCameraIntrinsics, C::kCameraToTransducer, C::kImageToTransducer}, {}},
+      {chain::ChainProtocol::kGrid, rigs::RunGridProtocol, {C::kCameraIntrinsics, C::kCameraToTransducer}, {}},
+      {chain::ChainProtocol::kPivot, rigs::RunPivotProtocol, {C::kCameraIntrinsics, C::kCameraToTransducer}, {}},
       {chain::ChainProtocol::kRobotChain, rigs::RunRobotChainProtocol, {},
        {{Calibration::kMarkerShape, "the marker tracker uses the design's nominal shape (no shape calibration)"}}},
   };

@@ -253,13 +253,17 @@ int Run(const Options& o) {
   if (!result.truth.empty())  // the twin's truth, for tests and the session: never an input
     WriteFileAtomically(fs::path(o.run_dir) / "truth.json", FormatJson(result.truth),
                         {.force = fs::exists(fs::path(o.run_dir) / "truth.json")});
-  if (result.run.status != rigs::RunStatus::completed)
+  if (result.run.status != rigs::RunStatus::completed) {
+    const std::string kept =
+        result.log.size() == 0
+            ? "no sample was recorded before it; continue with --resume"
+            : std::to_string(result.log.size()) + " sample(s) recorded so far are kept in " +
+                  result.chain_log_file.string() + ": continue with --resume, or evaluate them with eval-chain "
+                  "evaluate --protocol " + o.protocol + " " + result.chain_log_file.string();
     throw RunNotCompleted("the " + o.protocol + " run " + rigs::ToString(result.run.status) + " at step " +
-                          std::to_string(result.run.next_step) + ": " + result.run.message + "\n" +
-                          std::to_string(result.log.size()) + " sample(s) recorded so far are kept in " +
-                          result.chain_log_file.string() + ": continue with --resume, or evaluate them with "
-                          "eval-chain evaluate --protocol " + o.protocol + " " + result.chain_log_file.string() +
+                          std::to_string(result.run.next_step) + ": " + result.run.message + "\n" + kept +
                           "; no evaluation was written");
+  }
   Say("run completed: " + std::to_string(result.log.size()) + " samples in " + result.chain_log_file.string());
   if (!result.budget) Say("note: the protocol gave no error budget");
   return EvaluateAndWrite(o, result.log, result.budget, inputs);

@@ -9,5 +9,5 @@ add_dependencies(eval_chain_evaluate_test eval-chain)
 calbench_test(eval_chain_live_run_test SOURCES live_run_test.cc DEPS eval_chain_app_support)
 
 # eval-chain run end to end on the simulated benches (cheap parameters).
-calbench_test(eval_chain_run_test SOURCES run_test.cc DEPS cal_chain cal_io)
+calbench_test(eval_chain_run_test SOURCES run_test.cc DEPS cal_chain cal_io cal_camera)
 add_dependencies(eval_chain_run_test eval-chain)

@@ -17,6 +17,7 @@
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
 #include "tests/apps/cal-intrinsics/run_app.h"
+#include "tests/rigs/protocol/needle_test_bench.h"
 
 namespace calbench {
 namespace {
@@ -190,6 +191,81 @@ TEST(EvalChainRun, AnInterruptedRunKeepsItsSamplesAndResumes) {
   EXPECT_THAT(resumed.output, HasSubstr("continuing the robot-chain protocol"));
   EXPECT_GE(chain::ReadChainLog(dir / "run" / "chain-log.csv").size(), kept.size());
   ExpectEvaluateGivesTheRunsFigures("robot-chain", dir);
+}
+
+// ---- grid, pivot (the needle bench) ---------------------------------------------------
+
+// The tracker's documents from the needle bench's truth, the intrinsics
+// with a stated covariance (1-sigma fx fy 0.5 px, cx cy 0.3 px) so that
+// the budget has a camera term.
+std::string NeedleCalibrationOptions(const fs::path& dir) {
+  Eigen::MatrixXd covariance;
+  const LensModel truth = NeedlePaperCamera();
+  const LensModel lens = rigs::testing::DrawIntrinsics(truth, Eigen::Vector4d(0.5, 0.5, 0.3, 0.3), 3, &covariance);
+  const rigs::ChainCalibrations c = rigs::testing::WriteNeedleCalibrations(
+      dir, lens, rigs::testing::TrueMount(rigs::testing::NeedleSimBench()), covariance);
+  return " --camera " + c.camera_intrinsics.string() + " --camera-to-transducer " + c.camera_to_transducer.string();
+}
+
+void ExpectNeedleRun(const std::string& protocol, const std::string& cheap, const std::string& figure,
+                     const std::string& truth_rms) {
+  const fs::path dir = apptest::FreshDir("eval_chain_run", protocol);
+  const apptest::AppResult r =
+      RunEvalChain("run --protocol " + protocol + " --bench needle-sim --run-dir " + (dir / "run").string() + " -o " +
+                       (dir / "live.json").string() + NeedleCalibrationOptions(dir / "cal") + cheap,
+                   dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("Error budget:"));
+  const CalibrationDocument doc = ReadDocument(dir / "live.json");
+  const json truth = ReadJsonFile((dir / "run" / "truth.json").string());
+  ASSERT_TRUE(truth.contains(truth_rms)) << truth.dump();
+  const json& figures = doc.results.at(figure);
+  const double rms = figures.contains("rms_mm") ? figures.at("rms_mm").get<double>()
+                                                : figures.at("error_mm").at("rms").get<double>();
+  ExpectBudget(doc.results.at("error_budget"), rms);
+  bool camera_term = false;
+  for (const json& t : doc.results.at("error_budget").at("terms"))
+    camera_term = camera_term || t.at("source").get<std::string>().find("intrinsics") != std::string::npos;
+  EXPECT_TRUE(camera_term) << doc.results.at("error_budget").dump();
+  ExpectEvaluateGivesTheRunsFigures(protocol, dir);
+}
+
+TEST(EvalChainRun, GridLiveFiguresAreThoseOfItsRecordedLog) {
+  ExpectNeedleRun("grid", " --set 'holes=[[1,2],[3,4],[2,1],[0,4]]'", "grid", "error_rms_mm");
+}
+
+TEST(EvalChainRun, PivotLiveFiguresAreThoseOfItsRecordedLog) {
+  ExpectNeedleRun("pivot", " --set 'tilts_deg=[8,15]' --set azimuths=3", "pivot", "tip_error_rms_mm");
+}
+
+TEST(EvalChainRun, NeedleProtocolsNeedTheTrackersDocuments) {
+  const fs::path dir = apptest::FreshDir("eval_chain_run", "needle_bad");
+  apptest::AppResult r = RunEvalChain("run --protocol grid --bench needle-sim --run-dir " + (dir / "run").string() +
+                                          " -o " + (dir / "e.json").string(),
+                                      dir);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("the grid protocol needs --camera FILE"));
+  r = RunEvalChain("run --protocol stage-steps --bench stage-steps-sim --run-dir " + (dir / "run").string() + " -o " +
+                       (dir / "e.json").string() + NeedleCalibrationOptions(dir / "cal"),
+                   dir);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("the stage-steps protocol needs --image-to-transducer FILE"));
+  EXPECT_FALSE(fs::exists(dir / "run"));
+  // A failed run: the insertion slide's E-stop pressed mid-run; exit 3, the
+  // holes measured before it kept and evaluable.
+  json bench = rigs::testing::NeedleSimBench();
+  bench["devices"]["grid_insertion"]["sim"]["estop_after_steps"] = 30000;
+  std::ofstream(dir / "estop.json") << bench.dump();
+  r = RunEvalChain("run --protocol grid --bench " + (dir / "estop.json").string() + " --run-dir " +
+                       (dir / "run").string() + " -o " + (dir / "e.json").string() + NeedleCalibrationOptions(dir / "cal"),
+                   dir);
+  EXPECT_EQ(r.status, 3) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("the grid run failed at step"));
+  EXPECT_THAT(r.output, HasSubstr("recorded so far are kept in"));
+  EXPECT_FALSE(fs::exists(dir / "e.json"));
+  const chain::ChainLog kept = chain::ReadChainLog(dir / "run" / "chain-log.csv");
+  EXPECT_GE(kept.size(), 1u);
+  EXPECT_LT(kept.size(), 20u);
 }
 
 }  // namespace
