@@ -80,6 +80,9 @@ StageResult RunAxisStage(const Context& ctx);
 StageResult RunMarkerStage(const Context& ctx);
 // The closed-chain accuracy protocols (stage_chain.cc), each through
 // eval-chain run with this session's calibration documents.
+StageResult RunStageStepsStage(const Context& ctx);
+StageResult RunGridStage(const Context& ctx);
+StageResult RunPivotStage(const Context& ctx);
 StageResult RunRobotChainStage(const Context& ctx);
 
 // The camera model the mirror stage calibrates with: stage 1's

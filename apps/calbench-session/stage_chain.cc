@@ -18,11 +18,14 @@
 
 #include <Eigen/Cholesky>
 
+#include "apps/cal-mirror/inputs.h"
 #include "apps/calbench-session/seeds.h"
 #include "apps/calbench-session/session.h"
 #include "apps/calbench-session/tools.h"
+#include "libcal/camera/lens_model.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
+#include "rigs/protocol/needle_bench.h"
 
 namespace calbench::session {
 namespace {
@@ -36,6 +39,18 @@ struct EarlierDocument {
   const char* stage;   // the stage that writes it
   fs::path file;       // where, in this session's folder
 };
+
+EarlierDocument CameraDocument(const Context& ctx) {
+  return {"--camera", "camera-intrinsics", ctx.out_dir / "camera-intrinsics" / "camera-intrinsics.json"};
+}
+EarlierDocument MountDocument(const Context& ctx) {
+  return {"--camera-to-transducer", "camera-to-transducer",
+          ctx.out_dir / "camera-to-transducer" / "camera-to-transducer.json"};
+}
+EarlierDocument ImageDocument(const Context& ctx) {
+  return {"--image-to-transducer", "image-to-transducer",
+          ctx.out_dir / "image-to-transducer" / "image-to-transducer.json"};
+}
 
 EarlierDocument MarkerDocument(const Context& ctx) {
   return {"--marker-shape", "marker-shape", ctx.out_dir / "marker-shape" / "marker-shape.json"};
@@ -54,6 +69,67 @@ struct ChainStageSpec {
 };
 
 // ---- is a document valid for the chain bench ----------------------------------
+
+constexpr double kSameMm = 1e-6, kSameRad = 1e-9;
+
+std::string Describe(const LensModel& m) {
+  std::string s = m.name() + " " + std::to_string(m.imager().width) + "x" + std::to_string(m.imager().height) + " [";
+  for (size_t i = 0; i < m.intrinsics().size(); ++i) s += (i ? " " : "") + Fixed(m.intrinsics()[i], 4);
+  return s + "]";
+}
+
+bool SameLens(const LensModel& a, const LensModel& b) {
+  if (a.name() != b.name() || a.imager().width != b.imager().width || a.imager().height != b.imager().height ||
+      a.intrinsics().size() != b.intrinsics().size())
+    return false;
+  for (size_t i = 0; i < a.intrinsics().size(); ++i)
+    if (std::abs(a.intrinsics()[i] - b.intrinsics()[i]) > 1e-9 * (1 + std::abs(a.intrinsics()[i]))) return false;
+  return true;
+}
+
+// The camera stage's true lens, from its ground truth.
+LensModel CameraStageTruth(const Context& ctx) {
+  const json gt = ReadJsonFile((ctx.out_dir / "camera-intrinsics" / "ground-truth.json").string()).at("camera");
+  const json size = gt.at("imager_size");
+  return LensModel(gt.at("lensmodel").get<std::string>(), gt.at("intrinsics").get<std::vector<double>>(),
+                   {size.at(0).get<int>(), size.at(1).get<int>()});
+}
+
+// The needle benches' camera and mount against the camera and mirror
+// stages' truth.
+std::vector<std::string> CheckNeedleCamera(const Context& ctx, const fs::path& bench) {
+  std::vector<std::string> failures;
+  const rigs::NeedleCameraBench b = rigs::ReadNeedleCameraBench(ReadJsonFile(bench.string()), bench.string());
+  const LensModel camera = CameraStageTruth(ctx);
+  if (!SameLens(b.true_lens, camera))
+    failures.push_back(bench.string() + ": its true camera (" + Describe(b.true_lens) +
+                       ") is not the one the camera-intrinsics stage calibrated (" + Describe(camera) +
+                       "): that document does not apply to this bench; make the bench's needle_camera.camera the "
+                       "camera stage's");
+  const fs::path mirror = ctx.out_dir / "camera-to-transducer" / "mirror-sim.json";
+  const TransformError e = CompareTransforms(b.T_transducer_camera, LoadMirrorBench(mirror).T_transducer_camera);
+  if (e.translation_mm > kSameMm || e.rotation_rad > kSameRad)
+    failures.push_back(bench.string() + ": its true camera mount T_transducer_camera differs from " + mirror.string() +
+                       "'s (by " + Fixed(e.translation_mm, 3) + " mm, " + Fixed(e.rotation_rad * 180 / std::numbers::pi, 3) +
+                       " deg), on which the camera-to-transducer document was calibrated: it does not apply; make "
+                       "the two mounts the same");
+  return failures;
+}
+
+// The stage-steps bench's probe and scanner against the wedge bench's: the
+// image-to-transducer document is the probe's as built.
+std::vector<std::string> CheckProbe(const Context& ctx, const fs::path& bench) {
+  std::vector<std::string> failures = CheckNeedleCamera(ctx, bench);
+  const fs::path wedge_bench = ctx.out_dir / "image-to-transducer" / "wedge-sim.json";
+  const json steps = ReadJsonFile(bench.string()).at("stage_steps");
+  const json wedge = ReadJsonFile(wedge_bench.string()).at("wedge");
+  for (const char* part : {"probe", "scanner"})
+    if (steps.at(part) != wedge.at(part))
+      failures.push_back(bench.string() + ": its " + part + " (" + steps.at(part).dump() + ") is not the one the " +
+                         "image-to-transducer stage calibrated (" + wedge_bench.string() + ": " +
+                         wedge.at(part).dump() + "): that document does not apply; make the two the same");
+  return failures;
+}
 
 // The robot-chain bench's marker against the marker bench's: the
 // marker-shape document corrects the shape of the marker as built (the
@@ -137,6 +213,64 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
   }
 }
 
+// The needle protocols' error statistics (ASTM F2554-style) as a line.
+std::string Statistics(const json& s) {
+  return Fixed(s.at("mean"), 3) + " +- " + Fixed(s.at("std"), 3) + " mm (RMS " + Fixed(s.at("rms"), 3) + ", max " +
+         Fixed(s.at("max"), 3) + ", 95th pct " + Fixed(s.at("p95"), 3) + " mm, n = " +
+         std::to_string(s.at("count").get<int>()) + ")";
+}
+
+// The measured RMS against the twin's known one (20 %: the issue's
+// tolerance for a figure against the simulation's error distribution).
+void ScoreAgainstTruth(const std::string& figure, double measured, double truth, StageResult* result) {
+  result->lines.push_back(figure + ": measured RMS " + Fixed(measured, 3) + " mm, the twin's true " + Fixed(truth, 3) +
+                          " mm (measured / true " + Fixed(measured / truth, 2) + ")");
+  result->numbers["true_rms_mm"] = truth;
+  result->goals.push_back({"|" + figure + " RMS / the twin's true RMS - 1|", "x", std::abs(measured / truth - 1),
+                           Goal::Bound::kBelow, 0.2});
+}
+
+// The needle paper's water-bath test (0.94 +- 0.46 mm over 26 points).
+void ScoreStageSteps(const CalibrationDocument& evaluation, const json& truth, StageResult* result) {
+  const json& e = evaluation.results.at("stage_steps").at("error_mm");
+  result->lines.push_back("needle / image-plane intersection vs segmented point: " + Statistics(e) +
+                          " (the paper: 0.94 +- 0.46 mm)");
+  result->lines.push_back("of it, on the twin: the tracker's true error RMS " +
+                          Fixed(truth.at("tracker_error_rms_mm"), 3) + " mm, the segmentation's " +
+                          Fixed(truth.at("segmentation_error_rms_mm"), 3) + " mm");
+  result->numbers["error_mm"] = e;
+  ScoreAgainstTruth("intersection error", e.at("rms"), truth.at("error_rms_mm"), result);
+}
+
+// The grid test (tip RMS 0.49 mm in the paper): the holes located by the
+// checkerboard's pose against the true holes.
+void ScoreGrid(const CalibrationDocument& evaluation, const json& truth, StageResult* result) {
+  const json& e = evaluation.results.at("grid").at("error_mm");
+  result->lines.push_back("tip in each hole vs the hole located by the marker plane: " + Statistics(e) +
+                          " (the paper: RMS 0.49 mm)");
+  result->numbers["error_mm"] = e;
+  ScoreAgainstTruth("tip error", e.at("rms"), truth.at("error_rms_mm"), result);
+}
+
+// The pivot test (RMS 0.41 mm in the paper): the least-squares pivot
+// against the divot's true position.
+void ScorePivot(const CalibrationDocument& evaluation, const json& truth, StageResult* result) {
+  const json& p = evaluation.results.at("pivot");
+  const std::vector<double> pivot = p.at("pivot_in_tracker_mm").get<std::vector<double>>();
+  const std::vector<double> true_pivot = truth.at("pivot").get<std::vector<double>>();
+  const double error = std::hypot(pivot.at(0) - true_pivot.at(0), pivot.at(1) - true_pivot.at(1),
+                                  pivot.at(2) - true_pivot.at(2));
+  const double tip_rms = truth.at("tip_error_rms_mm");
+  result->lines.push_back("pivot calibration: RMS " + Fixed(p.at("rms_mm"), 3) + " mm (the paper: 0.41 mm), the " +
+                          "paper's axis-to-pivot RMS " + Fixed(p.at("line_rms_mm"), 3) + " mm; the pivot " +
+                          Fixed(error, 3) + " mm from the true divot; the tracker's true tip error RMS " +
+                          Fixed(tip_rms, 3) + " mm");
+  result->numbers["pivot_error_mm"] = error;
+  result->numbers["true_tip_rms_mm"] = tip_rms;
+  // A least-squares point of n tips: within the tips' true RMS error.
+  result->goals.push_back({"pivot point vs the true divot", "mm", error, Goal::Bound::kBelow, tip_rms});
+}
+
 // ---- the error budget beside the measured error ----------------------------------
 
 void ReportBudget(const json& budget, StageResult* result) {
@@ -205,6 +339,37 @@ StageResult RunChainStage(const Context& ctx, const ChainStageSpec& spec) {
 }
 
 }  // namespace
+
+std::vector<EarlierDocument> NeedleDocuments(const Context& c) { return {CameraDocument(c), MountDocument(c)}; }
+
+StageResult RunStageStepsStage(const Context& ctx) {
+  return RunChainStage(ctx, {.protocol = "stage-steps",
+                             .bench = "stage-steps-sim",
+                             .documents = [](const Context& c) {
+                               return std::vector{CameraDocument(c), MountDocument(c), ImageDocument(c)};
+                             },
+                             .check_bench = CheckProbe,
+                             .score = ScoreStageSteps,
+                             .settings = {}});
+}
+
+StageResult RunGridStage(const Context& ctx) {
+  return RunChainStage(ctx, {.protocol = "grid",
+                             .bench = "needle-sim",
+                             .documents = NeedleDocuments,
+                             .check_bench = CheckNeedleCamera,
+                             .score = ScoreGrid,
+                             .settings = {}});
+}
+
+StageResult RunPivotStage(const Context& ctx) {
+  return RunChainStage(ctx, {.protocol = "pivot",
+                             .bench = "needle-sim",
+                             .documents = NeedleDocuments,
+                             .check_bench = CheckNeedleCamera,
+                             .score = ScorePivot,
+                             .settings = {}});
+}
 
 StageResult RunRobotChainStage(const Context& ctx) {
   return RunChainStage(ctx, {.protocol = "robot-chain",

@@ -45,6 +45,10 @@ std::vector<Stage> AllStages() {
        RunWedgeStage},
       {"axis-tests", "ISO 230-2 positioning tests of the bench's linear stages", RunAxisStage},
       {"marker-shape", "marker shape calibration at the 15 locations, held out against the twin", RunMarkerStage},
+      {"chain-stage-steps", "the needle paper's water-bath test (26 points) with the camera, mount and image documents",
+       RunStageStepsStage},
+      {"chain-grid", "the needle paper's 4 x 5 grid test with the camera and mount documents", RunGridStage},
+      {"chain-pivot", "the needle paper's pivot test with the camera and mount documents", RunPivotStage},
       {"chain-robot-chain", "the marker paper's robot chain through the volume (Table I), with the marker-shape document",
        RunRobotChainStage},
   };

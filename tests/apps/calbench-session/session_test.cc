@@ -18,6 +18,7 @@
 #include "apps/calbench-session/report.h"
 #include "apps/calbench-session/seeds.h"
 #include "apps/calbench-session/session.h"
+#include "libcal/camera/lens_model.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
 
@@ -172,6 +173,7 @@ TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
       << r.failures[0];
   EXPECT_FALSE(r.ok());
   // The marker bench of the session calibrated another twin.
+  fs::remove_all(ctx.out_dir / "chain-robot-chain");  // the stage's folder is new in a session
   fs::create_directories(ctx.out_dir / "marker-shape");
   std::ofstream(ctx.out_dir / "marker-shape" / "marker-shape.json") << "{}";
   nlohmann::json marker = ReadJsonFile((kFixtures / "benches" / "marker-sim.json").string());
@@ -183,6 +185,39 @@ TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
             std::string::npos)
       << r.failures[0];
   EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-robot-chain" / "run"));
+  fs::remove_all(dir);
+}
+
+// The needle benches must be the camera and mount the earlier stages
+// calibrated: another true camera or mount fails the stage, naming both.
+TEST(GridStage, RefusesDocumentsOfAnotherCameraOrMount) {
+  const fs::path dir = TempDir("chain-camera");
+  Context ctx;
+  ctx.fixtures_dir = kFixtures;
+  ctx.out_dir = dir / "session";
+  ctx.operator_name = "test";
+  fs::create_directories(ctx.out_dir / "camera-intrinsics");
+  fs::create_directories(ctx.out_dir / "camera-to-transducer");
+  std::ofstream(ctx.out_dir / "camera-intrinsics" / "camera-intrinsics.json") << "{}";
+  std::ofstream(ctx.out_dir / "camera-to-transducer" / "camera-to-transducer.json") << "{}";
+  const LensModel camera = NeedlePaperCamera();
+  std::vector<double> other = camera.intrinsics();
+  other[0] += 1;  // fx one pixel off
+  const nlohmann::json truth = {{"camera", {{"lensmodel", camera.name()},
+                                            {"intrinsics", other},
+                                            {"imager_size", {camera.imager().width, camera.imager().height}}}}};
+  std::ofstream(ctx.out_dir / "camera-intrinsics" / "ground-truth.json") << truth.dump();
+  nlohmann::json mirror = ReadJsonFile((kFixtures / "benches" / "mirror-sim.json").string());
+  mirror["T_transducer_camera"][0][3] = -37.0;  // 1 mm off in x
+  std::ofstream(ctx.out_dir / "camera-to-transducer" / "mirror-sim.json") << mirror.dump();
+  const StageResult r = RunGridStage(ctx);
+  ASSERT_EQ(r.failures.size(), 2u) << r.lines.size();
+  EXPECT_NE(r.failures[0].find("its true camera (LENSMODEL_OPENCV5"), std::string::npos) << r.failures[0];
+  EXPECT_NE(r.failures[0].find("is not the one the camera-intrinsics stage calibrated"), std::string::npos);
+  EXPECT_NE(r.failures[1].find("its true camera mount T_transducer_camera differs from"), std::string::npos)
+      << r.failures[1];
+  EXPECT_NE(r.failures[1].find("by 1.000 mm"), std::string::npos) << r.failures[1];
+  EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-grid" / "run"));
   fs::remove_all(dir);
 }
 
