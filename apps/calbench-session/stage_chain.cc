@@ -65,7 +65,6 @@ struct ChainStageSpec {
   std::function<std::vector<std::string>(const Context&, const fs::path& bench)> check_bench;
   // The protocol's figures against the twin's truth: lines, numbers, goals.
   std::function<void(const CalibrationDocument& evaluation, const json& truth, StageResult*)> score;
-  std::vector<std::string> settings;  // eval-chain run --set (the session's protocol parameters)
 };
 
 // ---- is a document valid for the chain bench ----------------------------------
@@ -321,7 +320,6 @@ StageResult RunChainStage(const Context& ctx, const ChainStageSpec& spec) {
   if (!result.failures.empty()) return result;
   for (const std::string& f : spec.check_bench(ctx, bench)) result.failures.push_back(f);
   if (!result.failures.empty()) return result;
-  for (const std::string& s : spec.settings) args.insert(args.end(), {"--set", s});
   const ToolRun run = RunTool("eval-chain", args, dir / "eval-chain.log");
   result.files.push_back(run.log);
   if (run.exit_code != 0) {
@@ -338,9 +336,9 @@ StageResult RunChainStage(const Context& ctx, const ChainStageSpec& spec) {
   return result;
 }
 
-}  // namespace
-
 std::vector<EarlierDocument> NeedleDocuments(const Context& c) { return {CameraDocument(c), MountDocument(c)}; }
+
+}  // namespace
 
 StageResult RunStageStepsStage(const Context& ctx) {
   return RunChainStage(ctx, {.protocol = "stage-steps",
@@ -349,8 +347,7 @@ StageResult RunStageStepsStage(const Context& ctx) {
                                return std::vector{CameraDocument(c), MountDocument(c), ImageDocument(c)};
                              },
                              .check_bench = CheckProbe,
-                             .score = ScoreStageSteps,
-                             .settings = {}});
+                             .score = ScoreStageSteps});
 }
 
 StageResult RunGridStage(const Context& ctx) {
@@ -358,8 +355,7 @@ StageResult RunGridStage(const Context& ctx) {
                              .bench = "needle-sim",
                              .documents = NeedleDocuments,
                              .check_bench = CheckNeedleCamera,
-                             .score = ScoreGrid,
-                             .settings = {}});
+                             .score = ScoreGrid});
 }
 
 StageResult RunPivotStage(const Context& ctx) {
@@ -367,8 +363,7 @@ StageResult RunPivotStage(const Context& ctx) {
                              .bench = "needle-sim",
                              .documents = NeedleDocuments,
                              .check_bench = CheckNeedleCamera,
-                             .score = ScorePivot,
-                             .settings = {}});
+                             .score = ScorePivot});
 }
 
 StageResult RunRobotChainStage(const Context& ctx) {
@@ -376,8 +371,7 @@ StageResult RunRobotChainStage(const Context& ctx) {
                              .bench = "robot-chain-sim",
                              .documents = [](const Context& c) { return std::vector{MarkerDocument(c)}; },
                              .check_bench = CheckMarker,
-                             .score = ScoreRobotChain,
-                             .settings = {}});
+                             .score = ScoreRobotChain});
 }
 
 }  // namespace calbench::session

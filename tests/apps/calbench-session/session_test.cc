@@ -157,14 +157,20 @@ TEST(CalbenchSession, MarkerStageCalibratesTheTwinsShapeAgainstItsTruth) {
   fs::remove_all(dir);
 }
 
-// A chain stage without the earlier stage's document, or with one made for
-// another marker, fails saying so (no run, no fallback to the twin's truth).
-TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
-  const fs::path dir = TempDir("chain-refused");
+// A session folder for calling a stage directly.
+Context SessionIn(const fs::path& dir) {
   Context ctx;
   ctx.fixtures_dir = kFixtures;
   ctx.out_dir = dir / "session";
   ctx.operator_name = "test";
+  return ctx;
+}
+
+// A chain stage without the earlier stage's document, or with one made for
+// another marker, fails saying so (no run, no fallback to the twin's truth).
+TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
+  const fs::path dir = TempDir("chain-refused");
+  const Context ctx = SessionIn(dir);
   StageResult r = RunRobotChainStage(ctx);
   ASSERT_EQ(r.failures.size(), 1u);
   EXPECT_NE(r.failures[0].find("the marker-shape stage's document " +
@@ -192,10 +198,7 @@ TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
 // calibrated: another true camera or mount fails the stage, naming both.
 TEST(GridStage, RefusesDocumentsOfAnotherCameraOrMount) {
   const fs::path dir = TempDir("chain-camera");
-  Context ctx;
-  ctx.fixtures_dir = kFixtures;
-  ctx.out_dir = dir / "session";
-  ctx.operator_name = "test";
+  const Context ctx = SessionIn(dir);
   fs::create_directories(ctx.out_dir / "camera-intrinsics");
   fs::create_directories(ctx.out_dir / "camera-to-transducer");
   std::ofstream(ctx.out_dir / "camera-intrinsics" / "camera-intrinsics.json") << "{}";

@@ -83,8 +83,9 @@ void ExpectBudget(const json& budget, double measured_rms_mm) {
 
 // ---- robot-chain ------------------------------------------------------------------
 
-// 24 poses, no ISO 9283 cycles: enough for the joint solve, a few seconds.
-const std::string kRobotCheap = " --set poses=24 --set visit_cycles=0";
+// The bench's 48 poses without the ISO 9283 cycles: ~20 samples, enough for
+// the joint solve, a few seconds.
+const std::string kRobotCheap = " --set visit_cycles=0";
 
 TEST(EvalChainRun, RobotChainLiveFiguresAreThoseOfItsRecordedLog) {
   const fs::path dir = apptest::FreshDir("eval_chain_run", "robot");
@@ -94,7 +95,7 @@ TEST(EvalChainRun, RobotChainLiveFiguresAreThoseOfItsRecordedLog) {
   ASSERT_EQ(r.status, 0) << r.output;
   // Progress per pose, then the tables (through a pipe: flushed in order).
   EXPECT_THAT(r.output, HasSubstr("no --marker-shape: the marker tracker uses the design's nominal shape"));
-  const size_t progress = r.output.find("pose 23/24");
+  const size_t progress = r.output.find("pose 47/48");
   ASSERT_NE(progress, std::string::npos) << r.output;
   EXPECT_LT(progress, r.output.find("TABLE I"));
   EXPECT_THAT(r.output, HasSubstr("Error budget: chain position error"));
@@ -172,7 +173,7 @@ TEST(EvalChainRun, AnInterruptedRunKeepsItsSamplesAndResumes) {
   }
   // Interrupt once a few samples are in.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (apptest::Slurp(out).find("pose 6/24") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+  while (apptest::Slurp(out).find("pose 6/48") == std::string::npos && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   kill(child, SIGINT);
   int raw = 0;
@@ -231,7 +232,7 @@ void ExpectNeedleRun(const std::string& protocol, const std::string& cheap, cons
 }
 
 TEST(EvalChainRun, GridLiveFiguresAreThoseOfItsRecordedLog) {
-  ExpectNeedleRun("grid", " --set 'holes=[[1,2],[3,4],[2,1],[0,4]]'", "grid", "error_rms_mm");
+  ExpectNeedleRun("grid", " --set 'holes=[[1,1],[1,2],[1,3],[2,1],[2,2],[2,3]]'", "grid", "error_rms_mm");
 }
 
 TEST(EvalChainRun, PivotLiveFiguresAreThoseOfItsRecordedLog) {
