@@ -8,6 +8,7 @@
 #include "libcal/io/camera_model_reader.h"
 #include "libcal/io/json_format.h"
 #include "libcal/io/json_geometry.h"
+#include "libcal/io/sha256.h"
 #include "rigs/protocol/bench.h"
 
 namespace calbench::rigs {
@@ -69,7 +70,10 @@ void ReadNeedleDesign(const JsonNode& n, Needle* needle) {
 }
 
 void ReadRender(const JsonNode& n, RenderOptions* r) {
-  RequireMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed"});
+  RequireMembers(n, {"samples_per_axis", "blur_sigma_px", "read_noise_grey", "electrons_per_grey", "seed",
+                     "ray_lattice_step_px"});
+  if (const auto v = n.Find("ray_lattice_step_px"))
+    r->ray_lattice_step_px = v->NumberIn(0.25, 16, "an unprojection lattice step of 0.25 .. 16 px");
   if (const auto v = n.Find("samples_per_axis")) r->samples_per_axis = v->IntIn(1, 16, "1 .. 16 samples per axis");
   if (const auto v = n.Find("blur_sigma_px")) r->blur_sigma_px = v->NumberIn(0, 20, "a blur of 0 .. 20 px");
   if (const auto v = n.Find("read_noise_grey")) r->read_noise_sigma = v->NumberIn(0, 100, "a noise in grey levels");
@@ -132,6 +136,19 @@ NeedleCameraBench ReadNeedleCameraBench(const json& root, const std::string& sou
   } catch (const DocumentError& e) {
     throw BenchError(e.what());
   }
+}
+
+json LoadNeedleBenchFile(const fs::path& file, Bench* bench, NeedleCameraBench* camera) {
+  *bench = LoadBench(file);
+  bench->sha256 = Sha256File(file);
+  json j;
+  try {
+    j = ReadJsonFile(file.string());
+  } catch (const DocumentError& e) {
+    throw BenchError(e.what());
+  }
+  *camera = ReadNeedleCameraBench(j, file.string());
+  return j;
 }
 
 // ---------------------------------------------------------------- the twin
@@ -290,6 +307,43 @@ RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const 
   }
   bench.devices.references.erase(device_name);
   return r;
+}
+
+NeedleFrameDevice::NeedleFrameDevice(std::string name, const NeedleCameraBench& camera,
+                                     const NeedleCameraTracker& tracker, const ChainRunRequest& request,
+                                     std::shared_ptr<Clock> clock)
+    : PositionReference(std::move(name)),
+      tracker_(tracker),
+      request_(request),
+      twin_(camera),
+      frames_(ReadNeedleFrames(request.run_dir)),
+      clock_(std::move(clock)) {
+  for (const json& f : frames_) time_offset_ = std::max(time_offset_, f.at("time_s").get<double>());
+}
+
+json NeedleFrameDevice::BeginFrame(uint64_t k) {
+  json kept = json::array();
+  for (const json& f : frames_)
+    if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
+  frames_ = kept;
+  return {{"step", k}, {"time_s", time_offset_ + clock_->now_s()}};
+}
+
+void NoteSkipped(const json& frame, const std::string& what, std::string* skipped) {
+  *skipped += (skipped->empty() ? "" : "; ") + what + " (step " + std::to_string(frame.at("step").get<int>()) +
+              "): " + frame.at("tracked").at("reason").get<std::string>();
+}
+
+RigidTransform ReadPoseJson(const JsonNode& n) {
+  RequireMembers(n, {"rotation_vector", "translation"});
+  Eigen::Vector3d r, t;
+  n.At("rotation_vector").ArraySize(3);
+  n.At("translation").ArraySize(3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    r[long(i)] = n.At("rotation_vector").At(i).NumberIn(-7, 7, "a rotation vector component (rad)");
+    t[long(i)] = n.At("translation").At(i).NumberIn(-1e5, 1e5, "a translation in mm");
+  }
+  return RigidTransform::FromRotationVector(r, t);
 }
 
 json MergeParameters(const json& defaults, const std::optional<JsonNode>& acquisition, const json& overrides,

@@ -23,7 +23,9 @@
 //                                        member optional; these are the
 //                                        defaults: 1 cm bands over 20 cm)
 //     "render": {"samples_per_axis": 2, "blur_sigma_px": 0.6,
-//                "read_noise_grey": 2.0, "electrons_per_grey": 4, "seed": 1},
+//                "read_noise_grey": 2.0, "electrons_per_grey": 4, "seed": 1,
+//                "ray_lattice_step_px": 1},   (the twin's unprojection lattice:
+//                                        coarser is cheaper to set up)
 //     "clutter": {"distance_mm": 110, "size_mm": [160, 120], "shapes": 40,
 //                 "seed": 1},            a cluttered plane normal to the
 //                                        optical axis behind the scene
@@ -111,6 +113,11 @@ struct NeedleCameraBench {
 // relative to the file's folder). Throws BenchError naming the file and
 // path (also when the section is missing).
 NeedleCameraBench ReadNeedleCameraBench(const nlohmann::json& root, const std::string& source);
+
+// A needle protocol's bench file: its devices (LoadBench, with the file's
+// SHA-256 for resume), its "needle_camera" section, and the parsed JSON for
+// the protocol's own section. Throws BenchError naming the file and path.
+nlohmann::json LoadNeedleBenchFile(const std::filesystem::path& file, Bench* bench, NeedleCameraBench* camera);
 
 // Every member of `node` must be one of `allowed` (a typo must not fall
 // back to a default); throws DocumentError naming the first stranger.
@@ -216,6 +223,34 @@ nlohmann::json Vec3Json(const Eigen::Vector3d& v);
 // folder holding a run. The device is removed from the set afterwards.
 RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
                             const std::string& device_name, std::shared_ptr<PositionReference> device);
+
+// The acquire steps' device of a needle protocol: keeps frames.json's
+// records (read back on resume) and renders and tracks its frames.
+class NeedleFrameDevice : public PositionReference {
+ protected:
+  NeedleFrameDevice(std::string name, const NeedleCameraBench& camera, const NeedleCameraTracker& tracker,
+                    const ChainRunRequest& request, std::shared_ptr<Clock> clock);
+  // Step k's record {step, time_s} (the bench clock, continued across
+  // resumes), after dropping records from k on: a frame of a process that
+  // died before the runner logged it is acquired again.
+  nlohmann::json BeginFrame(uint64_t k);
+
+  const NeedleCameraTracker& tracker_;
+  const ChainRunRequest& request_;
+  NeedleBenchCamera twin_;
+  nlohmann::json frames_;
+
+ private:
+  std::shared_ptr<Clock> clock_;
+  double time_offset_ = 0;
+};
+
+// "what (step k): reason" for a frame whose needle was not found, joined
+// with "; " to the chain log's condition.skipped.
+void NoteSkipped(const nlohmann::json& frame, const std::string& what, std::string* skipped);
+
+// {"rotation_vector": [3], "translation": [3]} (rad, mm).
+RigidTransform ReadPoseJson(const JsonNode& node);
 
 // Parameters: the bench section's "acquisition" object with the request's
 // overrides applied, each key one of defaults' (else a BenchError /

@@ -24,29 +24,13 @@ using testing::TempDir;
 ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
                         const ChainCalibrations& calibrations, const json& parameters,
                         std::vector<std::string>* progress = nullptr) {
-  ChainRunRequest r;
-  r.bench_file = testing::WriteJson(dir / (name + "-bench.json"), bench);
-  r.fixtures_root = CALBENCH_FIXTURES_DIR;
-  r.run_dir = dir / name;
-  r.calibrations = calibrations;
-  r.parameters = parameters;
-  if (progress) r.progress = [progress](const std::string& line) { progress->push_back(line); };
-  return r;
+  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
 }
 
 const json kHoles = {{1, 1}, {1, 2}, {2, 1}, {2, 2}};
 
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return s / double(v.size());
-}
-double Std(const std::vector<double>& v) {
-  const double m = Mean(v);
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / double(v.size() - 1));
-}
+using testing::Mean;
+using testing::Std;
 
 // A Monte Carlo over 3 runs, each with its own calibration (intrinsics
 // drawn from the covariance its document states: fx, fy 2 px, cx, cy 1.5
@@ -122,6 +106,21 @@ TEST(GridRun, ANeedleNotFoundIsASkippedNamedSample) {
   EXPECT_FALSE(frames[1]["tracked"]["found"].get<bool>());
   EXPECT_FALSE(frames[1]["tracked"]["reason"].get<std::string>().empty());
   EXPECT_FALSE(fs::exists(r.chain_log_file));
+}
+
+// The stated outlier rule: a tip farther from its hole than gross_error_mm
+// (here 0.01 mm, so every honest tip is one) is skipped and named.
+TEST(GridRun, ATipFartherFromItsHoleThanTheGrossErrorIsSkippedAndNamed) {
+  TempDir dir;
+  json bench = testing::CheapBench();
+  bench["grid"]["gross_error_mm"] = 0.01;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  std::vector<std::string> progress;
+  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
+  EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
+  EXPECT_TRUE(r.log.grid.empty());
+  ASSERT_EQ(progress.size(), 2u);
+  EXPECT_NE(progress[1].find("hole (1, 2): skipped: gross error: the tracked tip is"), std::string::npos) << progress[1];
 }
 
 // A run killed before the hole's frame and resumed records the
