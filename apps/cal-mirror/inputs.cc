@@ -19,15 +19,6 @@ namespace {
 // the JSON Pointer and what was expected ("bench.json: /render/seed:
 // expected an integer, got string \"1\"").
 
-// Unknown members are errors, as in libcal/io's fixtures: a typo must not
-// silently fall back to a default.
-void CheckMembers(const JsonNode& node, const std::set<std::string>& allowed) {
-  node.RequireObject();
-  for (const auto& [key, value] : node.value().items()) {
-    if (!allowed.count(key)) node.At(key).Fail("unknown member \"" + key + "\"");
-  }
-}
-
 void CheckKind(const JsonNode& root, const std::string& kind) {
   const JsonNode k = root.At("kind");
   if (k.String() != kind) k.FailExpected("\"" + kind + "\"");
