@@ -177,18 +177,33 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       " " + Fixed(table.at("std_phi_rad"), 4) + " " + Fixed(table.at("std_psi_rad"), 4) + " rad; RMS " + Fixed(rms, 3) +
       " mm, max " + Fixed(table.at("max_position_error_mm"), 3) + " mm, 95th pct " +
       Fixed(table.at("p95_position_error_mm"), 3) + " mm");
-  double sum = 0;
+  // The fit absorbs a common tracker offset (it moves T_robot_image), so
+  // Table I measures the tracker's error about its mean: compare with that.
+  std::vector<Eigen::Vector3d> errors;
   for (const json& s : truth.at("samples")) {
     const std::vector<double> e = s.at("tracker_position_error_mm").get<std::vector<double>>();
-    sum += e.at(0) * e.at(0) + e.at(1) * e.at(1) + e.at(2) * e.at(2);
+    errors.emplace_back(e.at(0), e.at(1), e.at(2));
   }
-  const double true_rms = std::sqrt(sum / double(std::max<size_t>(1, truth.at("samples").size())));
-  result->lines.push_back("the twin's true tracker position error: RMS " + Fixed(true_rms, 3) +
-                          " mm; the chain's measured / true " + Fixed(rms / true_rms, 2));
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& e : errors) mean += e;
+  mean /= double(std::max<size_t>(1, errors.size()));
+  double sum = 0, sum_about_mean = 0;
+  for (const auto& e : errors) {
+    sum += e.squaredNorm();
+    sum_about_mean += (e - mean).squaredNorm();
+  }
+  const double n = double(std::max<size_t>(1, errors.size()));
+  const double true_rms = std::sqrt(sum / n), true_rms_about_mean = std::sqrt(sum_about_mean / n);
+  result->lines.push_back("the twin's true tracker position error: RMS " + Fixed(true_rms, 3) + " mm, " +
+                          Fixed(true_rms_about_mean, 3) + " mm about its mean (" + Fixed(mean.norm(), 3) +
+                          " mm, absorbed by the fit); the chain's measured / true " +
+                          Fixed(rms / true_rms_about_mean, 2));
   result->numbers["table_I"] = table;
   result->numbers["true_tracker_rms_mm"] = true_rms;
-  result->goals.push_back({"|chain RMS position error / the twin's true tracker RMS - 1| (Table I vs the known error)",
-                           "x", std::abs(rms / true_rms - 1), Goal::Bound::kBelow, 0.2});
+  result->numbers["true_tracker_rms_about_mean_mm"] = true_rms_about_mean;
+  result->goals.push_back({"|chain RMS position error / the twin's true tracker RMS about its mean - 1| (Table I vs "
+                           "the known error)",
+                           "x", std::abs(rms / true_rms_about_mean - 1), Goal::Bound::kBelow, 0.2});
   // T_robot_image: the robot frame is the document's first.
   const std::string robot = evaluation.frames.at(0).name;
   for (const NamedTransform& t : evaluation.transforms) {
@@ -266,8 +281,14 @@ void ScorePivot(const CalibrationDocument& evaluation, const json& truth, StageR
                           Fixed(tip_rms, 3) + " mm");
   result->numbers["pivot_error_mm"] = error;
   result->numbers["true_tip_rms_mm"] = tip_rms;
-  // A least-squares point of n tips: within the tips' true RMS error.
-  result->goals.push_back({"pivot point vs the true divot", "mm", error, Goal::Bound::kBelow, tip_rms});
+  // The pivot is fixed by the needle's swing: a tip error e moves it by
+  // about e / tilt along the mean axis (the protocol's noise-off test bounds
+  // it by 3 tip RMS / tilt), so that is the goal, not the tip RMS itself.
+  const double tilt = p.at("tilt_rms_rad");
+  result->lines.push_back("the pivot's conditioning: tilt RMS " + Fixed(tilt * 180 / std::numbers::pi, 1) +
+                          " deg, so the tips' error moves it by up to ~" + Fixed(tip_rms / tilt, 3) + " mm");
+  result->goals.push_back(
+      {"pivot point vs the true divot (3 x tip RMS / tilt)", "mm", error, Goal::Bound::kBelow, 3 * tip_rms / tilt});
 }
 
 // ---- the error budget beside the measured error ----------------------------------
