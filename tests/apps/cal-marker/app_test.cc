@@ -476,8 +476,9 @@ const fs::path& RecordedVolumeRun() {
     const fs::path dir = FreshDir("cal-marker-test", "volume-run");
     std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/marker-volume-sim.json");
     const nlohmann::json bench = nlohmann::json::parse(in);  // the shipped bench, in a smaller box
+    // The bench's own box: in a smaller one the deepest locations (z 65 mm,
+    // where the beam is widest) keep too few tracked frames for the shape fit.
     nlohmann::json small = bench;
-    small["marker"]["ridges"]["volume_twin"]["roi_voxels"] = {64, 40, 80};  // 55 % of the bench's box
     rigs::MarkerRig rig = rigs::LoadMarkerRigJson(small, "marker-volume-sim", CALBENCH_FIXTURES_DIR);
     rigs::MarkerParams p = rig.acquisition;
     p.turns = 2;
@@ -562,7 +563,7 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   const fs::path bad = dir / "volumes";
   Copy(run / "volumes", bad);
   std::ofstream(bad / "calibration-03" / "manifest.json") << "{\"kind\": \"marker-volume-location\", ";
-  EditManifest(bad / "calibration-04", [](nlohmann::json& j) { j["volume"]["size"] = {64, 40, 79}; });
+  EditManifest(bad / "calibration-04", [](nlohmann::json& j) { j["volume"]["size"] = {80, 48, 95}; });
   fs::remove(bad / "calibration-01" / "frame-020.mha");
   fs::resize_file(bad / "calibration-01" / "frame-021.mha", 500);
   const fs::path out = dir / "marker-shape.json";
@@ -571,7 +572,7 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   EXPECT_THAT(r.output, HasSubstr("calibration-03: SKIPPED"));
   EXPECT_THAT(r.output, HasSubstr("calibration-03/manifest.json"));
   EXPECT_THAT(r.output, HasSubstr("calibration-04 ("));
-  EXPECT_THAT(r.output, HasSubstr("size 64 x 40 x 80 voxels, the manifest says 64 x 40 x 79"));
+  EXPECT_THAT(r.output, HasSubstr("size 80 x 48 x 96 voxels, the manifest says 80 x 48 x 95"));
   EXPECT_THAT(r.output, HasSubstr("2 unusable volume files (first: frame 20"));
   EXPECT_THAT(r.output, HasSubstr("frame-020.mha"));
   const CalibrationDocument doc = ReadDocument(out);

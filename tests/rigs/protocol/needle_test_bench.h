@@ -100,10 +100,12 @@ namespace calbench::rigs::testing {
 // and without the clutter plane (a plain background; the
 // extraction's robustness to clutter is libcal/needle's tests' subject, and
 // at one sample per pixel the cluttered frames lose edges): the tests'
-// cheap frames.
+// cheap frames. Their edge points are noisier than the shipped render's
+// 0.15 px: the budget states 0.3 px for them.
 inline nlohmann::json CheapBench() {
   nlohmann::json bench = NeedleSimBench();
   bench["needle_camera"]["render"]["samples_per_axis"] = 1;
+  bench["needle_camera"]["tracker"]["edge_sigma_px"] = 0.3;
   bench["needle_camera"]["render"]["ray_lattice_step_px"] = 4;
   bench["needle_camera"].erase("clutter");
   return bench;
