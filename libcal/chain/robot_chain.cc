@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -61,6 +62,26 @@ Vector6 ResidualSigma(std::span<const RobotChainSample> samples, const RigidTran
   for (const RobotChainSample& s : samples) ss += ChainResidual(s, X, Z).cwiseAbs2();
   Vector6 sigma = (ss / double(samples.size())).cwiseSqrt();
   for (int k = 0; k < 6; ++k) sigma[k] = std::max(sigma[k], k < 3 ? 1e-7 : 1e-5);
+  return sigma;
+}
+
+// The same noise from the median absolute component (1.4826 x MAD about
+// the fit's zero): the outlier test's scale. The RMS would let a few gross
+// samples (a ridge combination one spacing off: a roll error of radians)
+// inflate the scale they are tested against and pass (masking).
+Vector6 RobustResidualSigma(std::span<const RobotChainSample> samples, const RigidTransform& X,
+                            const RigidTransform& Z) {
+  std::array<std::vector<double>, 6> components;
+  for (const RobotChainSample& s : samples) {
+    const Vector6 r = ChainResidual(s, X, Z);
+    for (int k = 0; k < 6; ++k) components[std::size_t(k)].push_back(std::abs(r[k]));
+  }
+  Vector6 sigma;
+  for (int k = 0; k < 6; ++k) {
+    std::vector<double>& c = components[std::size_t(k)];
+    std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
+    sigma[k] = std::max(1.4826 * c[c.size() / 2], k < 3 ? 1e-7 : 1e-5);
+  }
   return sigma;
 }
 
@@ -213,7 +234,7 @@ ChainSolution SolveJoint(std::span<const RobotChainSample> samples, const JointS
   for (int pass = 0; pass < 2; ++pass) {
     const Refined r = Refine(used, X, Z, sigma, options.huber, false);
     X = r.X, Z = r.Z;
-    sigma = ResidualSigma(used, X, Z);
+    sigma = RobustResidualSigma(used, X, Z);
   }
   // Outliers: rejected by index, then the fit repeated on the rest.
   std::vector<RobotChainSample> inliers;

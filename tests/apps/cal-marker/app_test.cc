@@ -473,7 +473,10 @@ TEST(CalMarkerCalibrate, RecordsOnTheBenchThenCalibrates) {
 // below (~300 volumes); each test copies what it breaks.
 const fs::path& RecordedVolumeRun() {
   static const fs::path run = [] {
-    const fs::path dir = FreshDir("cal-marker-test", "volume-run");
+    // A folder per test: ctest runs each test in its own process, in
+    // parallel, and each records its own run.
+    const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    const fs::path dir = FreshDir("cal-marker-test", "volume-run-" + test);
     std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/marker-volume-sim.json");
     const nlohmann::json bench = nlohmann::json::parse(in);  // the shipped bench, in a smaller box
     // The bench's own box: in a smaller one the deepest locations (z 65 mm,
