@@ -139,26 +139,20 @@ void PivotFigures(const ChainLog& log, const chain::PivotResult& r, ChainFigures
 // The budget as bars (figures.h has no bar chart: each bar is a thick
 // vertical line from 0): one per source, then the predicted total and the
 // measured RMS beside it.
-report::PlotSpec BudgetBars(const chain::ErrorBudget& b) {
-  report::PlotSpec p;
-  p.title = "Error budget: predicted RMS per source and in all, beside the measured (the table names the error)";
-  p.x.label = "source (1.." + std::to_string(b.terms.size()) + " as in the budget table; then predicted, measured)";
-  p.y.label = "RMS error (mm)";
-  p.x.min = 0.3;
-  p.x.max = double(b.terms.size()) + 2.7;
-  p.y.min = 0;
-  double top = std::max(b.predicted_rms_mm, b.measured_rms_mm);
-  for (const chain::BudgetTerm& t : b.terms) top = std::max(top, t.rms_mm);
-  p.y.max = 1.25 * top + 0.05 * double(b.terms.size() + 2) * top;  // room for the legend above the bars
-  const auto bar = [&](const std::string& name, double x, double value, report::Rgb colour) {
-    p.series.push_back({name + " " + Fixed(value, 3) + " mm", {x, x}, {0, value}, {}, report::Mark::kLine, colour, 26});
-  };
+// A source's name without its parenthesised detail (the budget table on the
+// page gives it in full).
+std::string ShortSource(const std::string& source) { return source.substr(0, source.find(" (")); }
+
+report::BarChartSpec BudgetBars(const chain::ErrorBudget& b) {
+  report::BarChartSpec p;
+  p.title = "Error budget: predicted RMS per source, in all, and measured";
+  p.value_label = "RMS error (mm)";
+  p.unit = "mm";
   const report::Rgb calibration{31, 119, 180}, noise{127, 127, 127}, predicted{255, 127, 14}, measured{214, 39, 40};
-  for (size_t i = 0; i < b.terms.size(); ++i)
-    bar(std::to_string(i + 1) + " " + b.terms[i].source, double(i + 1), b.terms[i].rms_mm,
-        b.terms[i].common ? calibration : noise);
-  bar("predicted", double(b.terms.size() + 1), b.predicted_rms_mm, predicted);
-  bar("measured", double(b.terms.size() + 2), b.measured_rms_mm, measured);
+  for (const chain::BudgetTerm& t : b.terms)
+    p.bars.push_back({ShortSource(t.source), t.rms_mm, t.common ? calibration : noise});
+  p.bars.push_back({"predicted (all sources)", b.predicted_rms_mm, predicted});
+  p.bars.push_back({"measured", b.measured_rms_mm, measured});
   return p;
 }
 
@@ -170,7 +164,7 @@ ChainFigures MakeChainFigures(const ChainLog& log, const ChainEvaluation& e) {
   if (e.stage) StageFigures(log, *e.stage, f);
   if (e.grid) GridFigures(log, *e.grid, f);
   if (e.pivot) PivotFigures(log, *e.pivot, f);
-  if (e.budget) f.plots.push_back({"error_budget.png", BudgetBars(*e.budget)});
+  if (e.budget) f.bars.push_back({"error_budget.png", BudgetBars(*e.budget)});
   return f;
 }
 
@@ -195,6 +189,8 @@ report::ReportWritten WriteChainReport(const std::filesystem::path& dir, const C
     page.AddFigure(name, spec.title, [spec](const std::filesystem::path& png) { report::WriteVectorFieldPng(png, spec); });
   for (const auto& [name, spec] : f.maps)
     page.AddFigure(name, spec.title, [spec](const std::filesystem::path& png) { report::WriteHeatMapPng(png, spec); });
+  for (const auto& [name, spec] : f.bars)
+    page.AddFigure(name, spec.title, [spec](const std::filesystem::path& png) { report::WriteBarChartPng(png, spec); });
   return page.Write(dir, {.force = force});
 }
 

@@ -21,6 +21,7 @@ struct ChainFigures {
   std::vector<std::pair<std::string, report::PlotSpec>> plots;
   std::vector<std::pair<std::string, report::VectorFieldSpec>> fields;
   std::vector<std::pair<std::string, report::HeatMapSpec>> maps;
+  std::vector<std::pair<std::string, report::BarChartSpec>> bars;
 };
 ChainFigures MakeChainFigures(const chain::ChainLog& log, const chain::ChainEvaluation& evaluation);
 

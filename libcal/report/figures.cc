@@ -39,6 +39,7 @@
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkSphereSource.h>
+#include <vtkStringArray.h>
 #include <vtkTable.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
@@ -50,8 +51,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iomanip>
 #include <limits>
 #include <set>
+#include <sstream>
 
 namespace fs = std::filesystem;
 
@@ -593,6 +596,43 @@ void WriteHistogramPng(const fs::path& png, const HistogramSpec& spec) {
     curve->SetLabel(spec.expected_name);
   }
   ApplyAxis(chart->GetAxis(vtkAxis::LEFT), Axis{spec.y_label, 0.0, std::nullopt, false}, ry, 0.08);
+  RenderChart(chart, spec.size, png);
+}
+
+// ---- bar chart ----------------------------------------------------------------------
+
+void WriteBarChartPng(const fs::path& png, const BarChartSpec& spec) {
+  RequireDisplay(png);
+  CheckSize(png, spec.size);
+  if (spec.bars.empty()) throw FigureError(png.string() + ": the bar chart has no bars");
+  Range rx{0, 0};
+  for (const Bar& b : spec.bars) {
+    if (!std::isfinite(b.value) || b.value < 0)
+      throw FigureError(png.string() + ": bar \"" + b.label + "\" has no finite non-negative value");
+    rx.Add(b.value);
+  }
+  vtkNew<vtkChartXY> chart;
+  StyleChart(chart, spec.title);
+  chart->SetShowLegend(false);
+  ApplyAxis(chart->GetAxis(vtkAxis::BOTTOM), Axis{spec.value_label, 0.0, std::nullopt, false}, rx, 0.08);
+  // Bar i at y = n - i (the first on top), as a thick segment from 0.
+  const int n = int(spec.bars.size());
+  vtkAxis* left = chart->GetAxis(vtkAxis::LEFT);
+  ApplyAxis(left, Axis{"", 0.4, n + 0.6, false}, Range{0.4, n + 0.6}, 0);
+  vtkNew<vtkDoubleArray> ticks;
+  vtkNew<vtkStringArray> labels;
+  const float width = float(std::clamp(0.55 * (spec.size.height - 140) / n, 4.0, 40.0));
+  for (int i = 0; i < n; ++i) {
+    const Bar& b = spec.bars[std::size_t(i)];
+    const double y = n - i;
+    ticks->InsertNextValue(y);
+    std::ostringstream text;
+    text << b.label << "  " << std::setprecision(3) << b.value << (spec.unit.empty() ? "" : " ") << spec.unit;
+    labels->InsertNextValue(text.str());
+    AddSegments(chart, {{{0, y}, {b.value, y}}}, b.color.value_or(PaletteColor(std::size_t(i))), width, "");
+  }
+  left->SetCustomTickPositions(ticks, labels);
+  left->SetGridVisible(false);
   RenderChart(chart, spec.size, png);
 }
 

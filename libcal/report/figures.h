@@ -94,6 +94,25 @@ struct HistogramSpec {
 
 void WriteHistogramPng(const std::filesystem::path& png, const HistogramSpec& spec);
 
+// ---- horizontal bar chart (one bar per named quantity) -----------------------
+
+struct Bar {
+  std::string label;  // drawn beside the bar with its value: "tracker 0.313 mm"
+  double value = 0;   // >= 0
+  std::optional<Rgb> color;
+};
+
+struct BarChartSpec {
+  std::string title;
+  std::string value_label;  // the values' axis, with units: "RMS error (mm)"
+  std::string unit;         // appended to each bar's value in its label ("mm")
+  std::vector<Bar> bars;    // drawn top to bottom in this order
+  FigureSize size;
+};
+
+// Category labels sit on the left axis, so long names need no legend.
+void WriteBarChartPng(const std::filesystem::path& png, const BarChartSpec& spec);
+
 // ---- 2-D vector field (residual quivers) ------------------------------------
 
 struct Arrow {

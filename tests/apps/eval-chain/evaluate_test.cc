@@ -241,19 +241,17 @@ TEST(EvalChain, BudgetFigureShowsEverySourceBesideTheMeasured) {
   std::vector<double> known;
   const chain::ChainLog log = StageLog(&known);
   const ChainFigures f = MakeChainFigures(log, chain::EvaluateChainLog(log, {.folds = 0, .budget = KnownBudget()}));
-  const auto it = std::find_if(f.plots.begin(), f.plots.end(), [](const auto& p) { return p.first == "error_budget.png"; });
-  ASSERT_NE(it, f.plots.end());
-  const std::vector<report::Series>& bars = it->second.series;
+  const auto it = std::find_if(f.bars.begin(), f.bars.end(), [](const auto& p) { return p.first == "error_budget.png"; });
+  ASSERT_NE(it, f.bars.end());
+  const std::vector<report::Bar>& bars = it->second.bars;
   ASSERT_EQ(bars.size(), 5u);
   const double heights[] = {0.3, 0.4, 1.2, 1.3, 1.1};
-  for (size_t i = 0; i < 5; ++i) {
-    EXPECT_DOUBLE_EQ(bars[i].y.at(1), heights[i]) << bars[i].name;
-    EXPECT_DOUBLE_EQ(bars[i].x.at(0), double(i + 1));
-  }
-  EXPECT_THAT(bars[4].name, HasSubstr("measured"));
+  for (size_t i = 0; i < 5; ++i) EXPECT_DOUBLE_EQ(bars[i].value, heights[i]) << bars[i].label;
+  EXPECT_THAT(bars[3].label, HasSubstr("predicted"));
+  EXPECT_THAT(bars[4].label, HasSubstr("measured"));
   // Without a budget, no such figure.
   const ChainFigures none = MakeChainFigures(log, chain::EvaluateChainLog(log, {.folds = 0}));
-  EXPECT_TRUE(std::none_of(none.plots.begin(), none.plots.end(), [](const auto& p) { return p.first == "error_budget.png"; }));
+  EXPECT_TRUE(std::none_of(none.bars.begin(), none.bars.end(), [](const auto& p) { return p.first == "error_budget.png"; }));
 }
 
 }  // namespace

@@ -89,6 +89,25 @@ TEST_F(FiguresTest, HistogramWithExpectedDensity) {
   EXPECT_NEAR(s.coloured_centroid.x(), 0.5, 0.08);  // centred noise, centred bars
 }
 
+// The first bar is drawn on top: a long first bar and short others put the
+// colour in the upper left.
+TEST_F(FiguresTest, BarChartDrawsTheFirstBarOnTop) {
+  BarChartSpec spec;
+  spec.title = "Budget";
+  spec.value_label = "RMS error (mm)";
+  spec.unit = "mm";
+  spec.bars = {{"a long source name that needs no legend", 1.0, Rgb{214, 39, 40}},
+               {"b", 0.05, Rgb{214, 39, 40}},
+               {"c", 0.05, Rgb{214, 39, 40}}};
+  const fs::path png = OutDir() / "bars.png";
+  WriteBarChartPng(png, spec);
+  const PngSummary s = ExpectDrawnFigure(png);
+  EXPECT_LT(s.coloured_centroid.y(), 0.45);
+  EXPECT_GT(s.coloured_centroid.x(), 0.45);
+  spec.bars.push_back({"negative", -1});
+  EXPECT_THROW(WriteBarChartPng(OutDir() / "bad.png", spec), FigureError);
+}
+
 TEST_F(FiguresTest, VectorFieldStatesItsMagnification) {
   VectorFieldSpec spec;
   spec.title = "Residuals";
