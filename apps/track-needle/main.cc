@@ -6,7 +6,9 @@
 // the paper's Monte-Carlo sensitivity study instead (Fig. 12).
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <optional>
 
@@ -34,8 +36,92 @@ struct Options {
   bool refine = false, force = false;
   bool sensitivity = false;
   int trials = 500;
-  std::string out;
+  std::string out, sweep;
 };
+
+// The study's tables (README "Sensitivity"), one CSV block per --sweep:
+// study (every curve with its geometry and every error measure), readings
+// (the tilt curve under the other readings of the set-up), placements
+// (every fixed camera placement that sees the tilt curve), calibration
+// (Fig. 12e's 1 deg errors at 60 mm, both pivots, the least over placements).
+void PrintRows(const std::string& label, const std::vector<SensitivityRow>& rows) {
+  for (const SensitivityRow& r : rows) {
+    std::cout << label << "," << r.scenario << "," << r.value << "," << r.target_depth_mm << ","
+              << r.camera_to_edges_mm << "," << r.edges_to_target_mm << "," << r.edges_outside_imager << ","
+              << r.rms_direction_deg << "," << r.rms_error_mm << "," << r.rms_line_distance_mm << ","
+              << r.rms_tip_error_mm << "," << r.failures << "\n";
+  }
+  const auto least = std::min_element(rows.begin(), rows.end(), [](const SensitivityRow& a, const SensitivityRow& b) {
+    return a.rms_error_mm < b.rms_error_mm;
+  });
+  if (least != rows.end() && rows.front().scenario == "tilt" && rows.back().scenario == "tilt") {
+    std::cout << "# " << label << ": least intersection error at " << least->value << " deg\n";
+  }
+}
+
+void PrintCounts(const std::string& name, const std::vector<int>& counts) {
+  std::cout << name;
+  for (int c : counts) std::cout << "," << c;
+  std::cout << "\n";
+}
+
+void RunSweep(const std::string& sweep, const LensModel& camera, const SensitivityOptions& so) {
+  std::cout << std::setprecision(4);
+  const RigidTransform fixed = SensitivityCameraPose(so.geometry, *so.camera);
+  if (sweep == "study" || sweep == "readings") {
+    std::cout << "reading,scenario,value,target_depth_mm,camera_to_edges_mm,edges_to_target_mm,"
+                 "edges_outside_imager,direction_deg,intersection_mm,line_distance_mm,tip_mm,failures\n";
+  }
+  if (sweep == "study") PrintRows("fixed-fitted", RunSensitivityStudy(camera, so));
+  if (sweep == "readings") {
+    PrintRows("fixed-fitted", TiltCurve(camera, so, [&](const NeedleConfiguration&) { return fixed; }));
+    const RigidTransform near =
+        SensitivityCameraPose(so.geometry, CameraViewingMiddleEdge(so.geometry, so.base, so.base, 40));
+    PrintRows("fixed-40mm", TiltCurve(camera, so, [&](const NeedleConfiguration&) { return near; }));
+    const double distance = EvaluateConfiguration(camera, so.geometry, fixed, so.base, so.base, 0, {}, 1, 0)
+                                .camera_to_edges_mm;
+    PrintRows("following", TiltCurve(camera, so, [&](const NeedleConfiguration& c) {
+                    return SensitivityCameraPose(so.geometry,
+                                                 CameraViewingMiddleEdge(so.geometry, so.base, c, distance));
+                  }));
+    SensitivityOptions markings = so;
+    markings.geometry.pivot = NeedlePivot::kMarkings;
+    markings.camera.reset();
+    const RigidTransform refit = SensitivityCameraPose(markings.geometry, StudyCameraPlacement(camera, markings));
+    PrintRows("markings-pivot", TiltCurve(camera, markings, [&](const NeedleConfiguration&) { return refit; }));
+  }
+  if (sweep == "placements") {
+    for (double max_distance : {130.0, 170.0}) {
+      const PlacementSurvey s = SurveyCameraPlacements(camera, so, max_distance, 4);
+      std::cout << "# " << s.placements << " fixed placements (4 mm grid) see the tilt curve, farthest edge <= "
+                << max_distance << " mm; least err(65)/least err(others) " << s.least_ratio_last_to_others << "\n"
+                << "least_at_tilt_deg";
+      for (double t : s.tilts_deg) std::cout << "," << t;
+      std::cout << "\n";
+      PrintCounts("intersection", s.least_intersection);
+      PrintCounts("line_distance", s.least_line_distance);
+      PrintCounts("tip", s.least_tip);
+    }
+  }
+  if (sweep == "calibration") {
+    std::cout << "axis,depth_mm,image_origin_mm,camera_centre_mm,least_camera_centre_mm,at_height_mm,at_elevation_mm\n";
+    const char* names[] = {"alpha", "beta", "gamma"};
+    NeedleConfiguration deep = so.base;
+    deep.depth_mm = 60;
+    for (int axis = 0; axis < 3; ++axis) {
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(so.calibration_error_deg * M_PI / 180, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+      auto at = [&](CalibrationErrorPivot pivot) {
+        return EvaluateConfiguration(camera, so.geometry, fixed, so.base, deep, 0, {R, pivot}, 1, 0).rms_error_mm;
+      };
+      const PlacementError least =
+          CalibrationErrorOverPlacements(camera, so, axis, 60, CalibrationErrorPivot::kCameraCentre);
+      std::cout << names[axis] << ",60," << at(CalibrationErrorPivot::kImageOrigin) << ","
+                << at(CalibrationErrorPivot::kCameraCentre) << "," << least.error_mm << ","
+                << least.placement.height_mm << "," << least.placement.elevation_mm << "\n";
+    }
+  }
+}
 
 int RunSensitivity(const Options& o) {
   SensitivityOptions so;
@@ -45,9 +131,15 @@ int RunSensitivity(const Options& o) {
   std::optional<LensModel> lens;
   if (!o.calibration.camera.empty()) lens = LoadCameraIntrinsics(o.calibration.camera).first;
   const LensModel camera = lens ? *lens : SensitivityPinholeCamera();
+  so.camera = StudyCameraPlacement(camera, so);
   std::cout << "sensitivity: " << so.trials << " trials per value, sigma " << so.edge_sigma_px << " px, camera "
-            << camera.name() << "\n"
+            << camera.name() << " " << so.camera->height_mm << " mm above the skin, " << so.camera->elevation_mm
+            << " mm out of the image plane (the closest that sees the tilt curve)\n"
             << std::flush;
+  if (!o.sweep.empty()) {
+    RunSweep(o.sweep, camera, so);
+    return 0;
+  }
   const std::vector<SensitivityRow> rows = RunSensitivityStudy(camera, so);
   const std::string csv = SensitivityCsv(rows);
   std::cout << csv << std::flush;
@@ -161,9 +253,14 @@ int main(int argc, char** argv) {
   app.add_option("--log", o.log, "log file: .csv or .jsonl");
   app.add_option("--report", o.report, "write a report folder");
   app.add_flag("--force", o.force, "replace an existing log or report (the old report is kept as a backup)");
-  app.add_flag("--sensitivity", o.sensitivity, "run the Monte-Carlo sensitivity study (Fig. 12)");
+  CLI::Option* sensitivity =
+      app.add_flag("--sensitivity", o.sensitivity, "run the Monte-Carlo sensitivity study (Fig. 12)");
   app.add_option("--trials", o.trials, "--sensitivity: trials per value")->check(CLI::PositiveNumber);
   app.add_option("--out", o.out, "--sensitivity: folder for sensitivity.csv and report/");
+  app.add_option("--sweep", o.sweep,
+                 "--sensitivity: print one of the README's tables instead: study, readings, placements, calibration")
+      ->check(CLI::IsMember({"study", "readings", "placements", "calibration"}))
+      ->needs(sensitivity);
   CLI11_PARSE(app, argc, argv);
 
   const int sources = (!o.images.empty()) + (!o.points.empty()) + (!o.device.empty()) + (o.simulate > 0);

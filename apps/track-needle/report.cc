@@ -183,7 +183,10 @@ report::HtmlReport SensitivityReport(const std::vector<SensitivityRow>& rows, co
                     ". Base case: target depth " + Fixed(o.base.depth_mm, 0) + " mm, tilt " +
                     Fixed(o.base.tilt_deg, 0) + " deg, yaw " + Fixed(o.base.yaw_deg, 0) + " deg, " +
                     std::to_string(o.base.num_points) + " edge points; camera " +
-                    Fixed(o.geometry.camera_distance_mm, 0) + " mm from the edges, optical axis " +
+                    (o.camera ? Fixed(o.camera->height_mm, 0) + " mm above the skin and " +
+                                    Fixed(o.camera->elevation_mm, 0) + " mm out of the image plane"
+                              : std::string("placed to see the tilt curve")) +
+                    ", optical axis " +
                     Fixed(o.geometry.camera_to_plane_deg, 0) +
                     " deg to the image plane. Error: distance of the estimated from the true intersection of the "
                     "needle with the ultrasound image plane (RMS).");
