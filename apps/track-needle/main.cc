@@ -91,10 +91,11 @@ void RunSweep(const std::string& sweep, const LensModel& camera, const Sensitivi
     PrintRows("markings-pivot", TiltCurve(camera, markings, [&](const NeedleConfiguration&) { return refit; }));
   }
   if (sweep == "placements") {
-    for (double max_distance : {130.0, 170.0}) {
+    for (double max_distance : {130.0, 170.0, 250.0}) {
       const PlacementSurvey s = SurveyCameraPlacements(camera, so, max_distance, 4);
       std::cout << "# " << s.placements << " fixed placements (4 mm grid) see the tilt curve, farthest edge <= "
-                << max_distance << " mm; least err(65)/least err(others) " << s.least_ratio_last_to_others << "\n"
+                << max_distance << " mm; least err(65)/least err(others) " << s.least_ratio_last_to_others
+                << "; where 65 deg is the least, its error is >= " << s.last_error_where_least_mm << " mm\n"
                 << "least_at_tilt_deg";
       for (double t : s.tilts_deg) std::cout << "," << t;
       std::cout << "\n";

@@ -296,6 +296,7 @@ PlacementSurvey SurveyCameraPlacements(const LensModel& lens, const SensitivityO
   survey.least_line_distance.assign(n, 0);
   survey.least_tip.assign(n, 0);
   survey.least_ratio_last_to_others = INFINITY;
+  survey.last_error_where_least_mm = INFINITY;
   const std::vector<NeedleTruth> truths = TruthsOf(o.geometry, o.base, TiltConfigurations(o));
   for (double h = 0; h <= 220 + 1e-9; h += grid_mm) {
     for (double e = -80; e <= 220 + 1e-9; e += grid_mm) {
@@ -305,7 +306,11 @@ PlacementSurvey SurveyCameraPlacements(const LensModel& lens, const SensitivityO
       const RigidTransform T = SensitivityCameraPose(o.geometry, placement);
       const std::vector<SensitivityRow> curve = TiltCurve(lens, o, [&](const NeedleConfiguration&) { return T; });
       ++survey.placements;
-      ++survey.least_intersection[IndexOfLeast(curve, &SensitivityRow::rms_error_mm)];
+      const size_t least = IndexOfLeast(curve, &SensitivityRow::rms_error_mm);
+      ++survey.least_intersection[least];
+      if (least + 1 == n) {
+        survey.last_error_where_least_mm = std::min(survey.last_error_where_least_mm, curve.back().rms_error_mm);
+      }
       ++survey.least_line_distance[IndexOfLeast(curve, &SensitivityRow::rms_line_distance_mm)];
       ++survey.least_tip[IndexOfLeast(curve, &SensitivityRow::rms_tip_error_mm)];
       const std::vector<SensitivityRow> others(curve.begin(), curve.end() - 1);

@@ -187,6 +187,9 @@ struct PlacementSurvey {
   std::vector<double> tilts_deg;
   std::vector<int> least_intersection, least_line_distance, least_tip;  // counts per tilt
   double least_ratio_last_to_others = 0;  // min over placements of err(last tilt) / min err(others), intersection
+  // The smallest intersection error at the last tilt among the placements
+  // where it is the least (infinity if none): a minimum or noise.
+  double last_error_where_least_mm = 0;
 };
 PlacementSurvey SurveyCameraPlacements(const LensModel& lens, const SensitivityOptions& options,
                                        double max_distance_mm, double grid_mm);

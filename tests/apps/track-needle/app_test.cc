@@ -335,5 +335,27 @@ TEST_F(TrackNeedleApp, SensitivityWritesTheCurvesAndTheirPlots) {
   }
 }
 
+// --sweep prints the README's sensitivity tables: the tilt curve under each
+// reading (6 rows each, a summary line naming the least), and refuses to run
+// without --sensitivity. The numbers themselves are tested in
+// tests/libcal/needle/sensitivity_test.cc.
+TEST_F(TrackNeedleApp, SensitivitySweepPrintsTheReadingsTable) {
+  Result r = RunApp("--sensitivity --trials 20 --sweep readings");
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* reading : {"fixed-fitted", "fixed-40mm", "following", "markings-pivot"}) {
+    int rows = 0;
+    for (size_t at = r.output.find(std::string("\n") + reading + ",tilt,"); at != std::string::npos;
+         at = r.output.find(std::string("\n") + reading + ",tilt,", at + 1)) {
+      ++rows;
+    }
+    EXPECT_EQ(rows, 6) << reading << "\n" << r.output;
+    EXPECT_NE(r.output.find(std::string("# ") + reading + ": least intersection error at "), std::string::npos)
+        << reading;
+  }
+  r = RunApp("--sweep readings");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--sensitivity"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace calbench
