@@ -299,28 +299,19 @@ class GridFrameDevice final : public NeedleFrameDevice {
  public:
   GridFrameDevice(GridRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                   const ChainRunRequest& request)
-      : NeedleFrameDevice(kGridFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
-        rig_(rig),
-        protocol_(protocol) {}
-
-  double measure(uint64_t k) override {
-    require_active("grab a camera frame");
-    const json& tags = protocol_.steps.at(k).tags;
-    json record = BeginFrame(k);
-    record["kind"] = tags.at("kind");
-    double measured = 0;
-    if (tags.at("kind") == "plate") {
-      measured = Plate(k, &record);
-    } else {
-      measured = Hole(k, tags, &record);
-    }
-    frames_.push_back(record);
-    WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
-    return measured;
-  }
+      : NeedleFrameDevice(kGridFrameDevice, "grab a camera frame", protocol, rig.camera, tracker, request,
+                          rig.bench.devices.clock),
+        rig_(rig) {}
 
  private:
-  double Plate(uint64_t k, json* record) {
+  Measured Record(uint64_t k, const json& tags, json* record) override {
+    (*record)["kind"] = tags.at("kind");
+    return tags.at("kind") == "plate" ? Plate(k, record) : Hole(k, tags, record);
+  }
+
+  chain::ChainLog ChainLogOf(const json& frames) const override { return LogFromFrames(rig_, frames); }
+
+  Measured Plate(uint64_t k, json* record) {
     const NeedleBenchCamera::Shot shot = twin_.Render(PlateScene(rig_, true), std::nullopt, k);
     const std::string frame = "plate frame (step " + std::to_string(k) + ")";
     const GridDevice& d = rig_.device;
@@ -338,12 +329,11 @@ class GridFrameDevice final : public NeedleFrameDevice {
     for (const Eigen::Vector2d& q : *corners) px.push_back({q.x(), q.y()});
     (*record)["corners_px"] = px;
     (*record)["plate"] = {{"rotation_vector", Vec3Json(T.rotation_vector())}, {"translation", Vec3Json(T.translation())}};
-    if (request_.progress) request_.progress("plate located: " + std::to_string(corners->size()) + " corners, " +
-                                             "plate origin at " + std::to_string(T.translation().norm()) + " mm");
-    return double(corners->size());
+    return {double(corners->size()), "plate located: " + std::to_string(corners->size()) + " corners, " +
+                                         "plate origin at " + std::to_string(T.translation().norm()) + " mm"};
   }
 
-  double Hole(uint64_t k, const json& tags, json* record) {
+  Measured Hole(uint64_t k, const json& tags, json* record) {
     const int r = tags.at("row"), c = tags.at("col");
     const GridParams& p = rig_.params;
     // The operator's placement error in the plate plane, keyed to the step.
@@ -360,17 +350,9 @@ class GridFrameDevice final : public NeedleFrameDevice {
     (*record)["col"] = c;
     (*record)["tracked"] = TrackedJson(tracked);
     (*record)["truth"] = {{"tip", Vec3Json(tip)}, {"hole", Vec3Json(hole)}};
-    if (request_.progress) {
-      const std::size_t total = (protocol_.steps.size() - 3) / 5;
-      std::ostringstream line;
-      line << "sample " << tags.at("index").get<int>() + 1 << "/" << total << ": " << name << ": ";
-      if (tracked.found)
-        line << tracked.edge_points_px.size() << " edges, tip " << tracked.pose.tip_camera.transpose() << " mm";
-      else
-        line << "skipped: " << tracked.reason;
-      request_.progress(line.str());
-    }
-    return tracked.found ? 1 : 0;
+    const std::size_t total = (protocol_.steps.size() - 3) / 5;
+    return {tracked.found ? 1.0 : 0.0, "sample " + std::to_string(tags.at("index").get<int>() + 1) + "/" +
+                                           std::to_string(total) + ": " + name + ": " + DescribeTracked(tracked)};
   }
 
   // A tip farther from its hole (as the located plate puts it) than
@@ -392,7 +374,6 @@ class GridFrameDevice final : public NeedleFrameDevice {
   }
 
   GridRig& rig_;
-  const Protocol& protocol_;
 };
 
 // ---------------------------------------------------------------- budget

@@ -296,24 +296,41 @@ RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const 
   return r;
 }
 
-NeedleFrameDevice::NeedleFrameDevice(std::string name, const NeedleCameraBench& camera,
-                                     const NeedleCameraTracker& tracker, const ChainRunRequest& request,
-                                     std::shared_ptr<Clock> clock)
+NeedleFrameDevice::NeedleFrameDevice(std::string name, std::string action, const Protocol& protocol,
+                                     const NeedleCameraBench& camera, const NeedleCameraTracker& tracker,
+                                     const ChainRunRequest& request, std::shared_ptr<Clock> clock)
     : PositionReference(std::move(name)),
+      protocol_(protocol),
       tracker_(tracker),
       request_(request),
       twin_(camera),
       frames_(ReadNeedleFrames(request.run_dir)),
+      action_(std::move(action)),
       clock_(std::move(clock)) {
   for (const json& f : frames_) time_offset_ = std::max(time_offset_, f.at("time_s").get<double>());
 }
 
-json NeedleFrameDevice::BeginFrame(uint64_t k) {
+double NeedleFrameDevice::measure(uint64_t k) {
+  require_active(action_.c_str());
   json kept = json::array();
   for (const json& f : frames_)
     if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
-  frames_ = kept;
-  return {{"step", k}, {"time_s", time_offset_ + clock_->now_s()}};
+  frames_ = std::move(kept);
+  json record = {{"step", k}, {"time_s", time_offset_ + clock_->now_s()}};
+  const Measured m = Record(k, protocol_.steps.at(k).tags, &record);
+  frames_.push_back(std::move(record));
+  WriteNeedleRunFiles(request_.run_dir, ChainLogOf(frames_), frames_, NeedleChainLogFile(request_.run_dir).string());
+  if (request_.progress && !m.progress.empty()) request_.progress(m.progress);
+  return m.value;
+}
+
+std::string DescribeTracked(const track_needle::FrameResult& r) {
+  std::ostringstream line;
+  if (r.found)
+    line << r.edge_points_px.size() << " edges, tip " << r.pose.tip_camera.transpose() << " mm";
+  else
+    line << "skipped: " << r.reason;
+  return line.str();
 }
 
 void NoteSkipped(const json& frame, const std::string& what, std::string* skipped) {

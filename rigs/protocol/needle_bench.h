@@ -74,6 +74,7 @@
 #include "rigs/camera/simulated_camera.h"
 #include "rigs/protocol/bench.h"
 #include "rigs/protocol/chain_run.h"
+#include "rigs/protocol/protocol.h"
 #include "rigs/tracking/needle_tracking.h"
 
 namespace calbench::rigs {
@@ -221,25 +222,47 @@ RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const 
                             const std::string& device_name, std::shared_ptr<PositionReference> device);
 
 // The acquire steps' device of a needle protocol: keeps frames.json's
-// records (read back on resume) and renders and tracks its frames.
+// records (read back on resume) and runs the frame every needle protocol
+// shares around what the protocol measures (Record). measure(k): refused
+// unless active; step k's record {step, time_s} begun (the bench clock,
+// continued across resumes) after dropping the records from k on (a frame
+// of a process that died before the runner logged it is acquired again);
+// Record; the record kept and the run files rewritten (frames.json, and
+// the chain log ChainLogOf gives); then Record's progress line. Returns
+// Record's value, the run log's sample "measured".
 class NeedleFrameDevice : public PositionReference {
- protected:
-  NeedleFrameDevice(std::string name, const NeedleCameraBench& camera, const NeedleCameraTracker& tracker,
-                    const ChainRunRequest& request, std::shared_ptr<Clock> clock);
-  // Step k's record {step, time_s} (the bench clock, continued across
-  // resumes), after dropping records from k on: a frame of a process that
-  // died before the runner logged it is acquired again.
-  nlohmann::json BeginFrame(uint64_t k);
+ public:
+  double measure(uint64_t k) final;
 
+ protected:
+  // action: what the device does, for the message when it is not active.
+  NeedleFrameDevice(std::string name, std::string action, const Protocol& protocol, const NeedleCameraBench& camera,
+                    const NeedleCameraTracker& tracker, const ChainRunRequest& request, std::shared_ptr<Clock> clock);
+
+  struct Measured {
+    double value = 0;      // the run log's sample "measured"
+    std::string progress;  // the progress line (empty: none)
+  };
+  // What acquire step k (tags: the step's) measures, into its record.
+  virtual Measured Record(uint64_t k, const nlohmann::json& tags, nlohmann::json* record) = 0;
+  // The chain log of the records (the samples so far).
+  virtual chain::ChainLog ChainLogOf(const nlohmann::json& frames) const = 0;
+
+  const Protocol& protocol_;
   const NeedleCameraTracker& tracker_;
   const ChainRunRequest& request_;
   NeedleBenchCamera twin_;
-  nlohmann::json frames_;
+  nlohmann::json frames_;  // the records, in step order
 
  private:
+  std::string action_;
   std::shared_ptr<Clock> clock_;
   double time_offset_ = 0;
 };
+
+// A progress line's account of a tracked frame: "N edges, tip x y z mm",
+// or "skipped: " and the reason.
+std::string DescribeTracked(const track_needle::FrameResult& r);
 
 // "what (step k): reason" for a frame whose needle was not found, joined
 // with "; " to the chain log's condition.skipped.

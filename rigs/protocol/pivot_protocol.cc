@@ -200,14 +200,12 @@ class PivotFrameDevice final : public NeedleFrameDevice {
  public:
   PivotFrameDevice(PivotRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                    const ChainRunRequest& request)
-      : NeedleFrameDevice(kPivotFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
-        rig_(rig),
-        protocol_(protocol) {}
+      : NeedleFrameDevice(kPivotFrameDevice, "grab a camera frame", protocol, rig.camera, tracker, request,
+                          rig.bench.devices.clock),
+        rig_(rig) {}
 
-  double measure(uint64_t k) override {
-    require_active("grab a camera frame");
-    const json& tags = protocol_.steps.at(k).tags;
-    json record = BeginFrame(k);
+ private:
+  Measured Record(uint64_t k, const json& tags, json* record) override {
     const PivotParams& p = rig_.params;
     const Eigen::Vector3d wobble(HashGaussian(p.wobble_seed, 1, k), HashGaussian(p.wobble_seed, 2, k),
                                  HashGaussian(p.wobble_seed, 3, k));
@@ -217,28 +215,19 @@ class PivotFrameDevice final : public NeedleFrameDevice {
     const int index = tags.at("index");
     const track_needle::FrameResult tracked =
         tracker_.Track("frame " + std::to_string(index) + " (step " + std::to_string(k) + ")", shot.image);
-    record["index"] = index;
-    record["tracked"] = TrackedJson(tracked);
-    record["truth"] = {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}};
-    frames_.push_back(record);
-    WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
-    if (request_.progress) {
-      std::ostringstream line;
-      line << "sample " << index + 1 << "/" << p.tilts_deg.size() * std::size_t(p.azimuths) << ": tilt "
-           << tags.at("tilt").get<double>() / kDeg << " deg, azimuth " << tags.at("azimuth").get<double>() / kDeg
-           << " deg: ";
-      if (tracked.found)
-        line << tracked.edge_points_px.size() << " edges, tip " << tracked.pose.tip_camera.transpose() << " mm";
-      else
-        line << "skipped: " << tracked.reason;
-      request_.progress(line.str());
-    }
-    return tracked.found ? 1 : 0;
+    (*record)["index"] = index;
+    (*record)["tracked"] = TrackedJson(tracked);
+    (*record)["truth"] = {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}};
+    std::ostringstream line;
+    line << "sample " << index + 1 << "/" << p.tilts_deg.size() * std::size_t(p.azimuths) << ": tilt "
+         << tags.at("tilt").get<double>() / kDeg << " deg, azimuth " << tags.at("azimuth").get<double>() / kDeg
+         << " deg: " << DescribeTracked(tracked);
+    return {tracked.found ? 1.0 : 0.0, line.str()};
   }
 
- private:
+  chain::ChainLog ChainLogOf(const json& frames) const override { return LogFromFrames(rig_, frames); }
+
   PivotRig& rig_;
-  const Protocol& protocol_;
 };
 
 // ---------------------------------------------------------------- budget

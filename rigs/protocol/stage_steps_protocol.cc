@@ -270,31 +270,20 @@ struct Rig {
   Phantom bath;  // no faces: water
 };
 
-class StageStepsDevice final : public PositionReference {
+class StageStepsDevice final : public NeedleFrameDevice {
  public:
-  StageStepsDevice(Rig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker, fs::path run_dir,
-                   std::function<void(const std::string&)> progress, json frames, int total)
-      : PositionReference(kSampleDevice),
+  StageStepsDevice(Rig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
+                   const ChainRunRequest& request, int total)
+      : NeedleFrameDevice(kSampleDevice, "acquire a stage-steps sample", protocol, rig.camera_bench, tracker, request,
+                          rig.bench.devices.clock),
         rig_(rig),
-        protocol_(protocol),
-        tracker_(tracker),
-        camera_(rig.camera_bench),
-        run_dir_(std::move(run_dir)),
-        progress_(std::move(progress)),
-        frames_(std::move(frames)),
         total_(total) {}
 
-  double measure(uint64_t k) override {
-    require_active("acquire a stage-steps sample");
-    const json& tags = protocol_.steps.at(k).tags;
-    const int index = tags.at("index").get<int>();
-    // A sample of this step (or later) from a process that died before the
-    // run log recorded it: acquired again, identically (keyed to k).
-    json kept = json::array();
-    for (const json& f : frames_)
-      if (f.at("step").get<uint64_t>() < k) kept.push_back(f);
-    frames_ = std::move(kept);
+ private:
+  chain::ChainLog ChainLogOf(const json& frames) const override { return LogOf(rig_.setup, frames); }
 
+  Measured Record(uint64_t k, const json& tags, json* record) override {
+    const int index = tags.at("index").get<int>();
     const StageStepsSetup& s = rig_.setup;
     const double lateral = rig_.bench.carriages.at(s.lateral_stage)->position();
     const double depth = rig_.bench.carriages.at(s.depth_stage)->position();
@@ -310,7 +299,7 @@ class StageStepsDevice final : public PositionReference {
     std::optional<Needle> seen;
     if (!s.camera_blocked_at.contains(index))
       seen = rig_.camera_bench.NeedleAt(T_camera_transducer * tip, T_camera_transducer.rotation() * s.direction);
-    const NeedleBenchCamera::Shot shot = camera_.Render(Scene{}, seen, k);
+    const NeedleBenchCamera::Shot shot = twin_.Render(Scene{}, seen, k);
     const std::string camera_file = "frames/" + Stem("camera", index) + ".png";
     WritePng(camera_file, shot.image);
     track_needle::CheckImageSize(tracker_.calibration(), shot.image.width, shot.image.height, camera_file);
@@ -328,14 +317,13 @@ class StageStepsDevice final : public PositionReference {
     const PointSegmentation seg =
         SegmentNeedlePoint(frame.image, Eigen::Vector2d(us.spacing_u_mm, us.spacing_v_mm), s.segmentation);
 
-    json record = {{"index", index},
-                   {"step", k},
-                   {"series", tags.at("series")},
-                   {"lateral_commanded", rig_.bench.devices.axis(s.lateral_stage).position()},
-                   {"depth_commanded", rig_.bench.devices.axis(s.depth_stage).position()},
-                   {"time_s", std::max(rig_.bench.devices.clock->now_s(), LastTime())},
-                   {"camera_image", camera_file},
-                   {"bmode_image", bmode_file}};
+    json& r = *record;
+    r["index"] = index;
+    r["series"] = tags.at("series");
+    r["lateral_commanded"] = rig_.bench.devices.axis(s.lateral_stage).position();
+    r["depth_commanded"] = rig_.bench.devices.axis(s.depth_stage).position();
+    r["camera_image"] = camera_file;
+    r["bmode_image"] = bmode_file;
     std::string reason;
     json t = {{"found", tracked.found}};
     if (!tracked.found) {
@@ -373,36 +361,30 @@ class StageStepsDevice final : public PositionReference {
       g["background_grey"] = seg.background_grey;
       g["blob_area_mm2"] = seg.blob_area_mm2;
     }
-    record["tracked"] = t;
-    record["segmented"] = g;
-    record["status"] = reason.empty() ? "complete" : "refused";
+    r["tracked"] = t;
+    r["segmented"] = g;
+    r["status"] = reason.empty() ? "complete" : "refused";
     double error = -1;
     if (reason.empty()) {
       error = (VecOf(t.at("intersection_mm")) - seg.image_mm).norm();
-      record["error_mm"] = error;
+      r["error_mm"] = error;
     } else {
-      record["reason"] = reason;
+      r["reason"] = reason;
     }
-    record["truth"] = Truth(needle, frame, t, g, lateral, depth);
-    record["truth"]["edge_point_errors_px"] = EdgePointErrors(tracked, shot.needle);
-    frames_.push_back(record);
-    WriteNeedleRunFiles(run_dir_, LogOf(s, frames_), frames_, NeedleChainLogFile(run_dir_).string());
-    if (progress_) {
-      std::ostringstream line;
-      line.precision(3);
-      line << "sample " << index + 1 << "/" << total_ << ": ";
-      if (reason.empty())
-        line << "error " << error << " mm";
-      else
-        line << "REFUSED: " << reason;
-      progress_(line.str());
-    }
-    return error;
+    r["truth"] = Truth(needle, frame, t, g, lateral, depth);
+    r["truth"]["edge_point_errors_px"] = EdgePointErrors(tracked, shot.needle);
+    std::ostringstream line;
+    line.precision(3);
+    line << "sample " << index + 1 << "/" << total_ << ": ";
+    if (reason.empty())
+      line << "error " << error << " mm";
+    else
+      line << "REFUSED: " << reason;
+    return {error, line.str()};
   }
 
- private:
   void WritePng(const std::string& relative, const ImageU8& image) const {
-    const fs::path path = run_dir_ / relative, partial = run_dir_ / (relative + ".partial.png");
+    const fs::path path = request_.run_dir / relative, partial = request_.run_dir / (relative + ".partial.png");
     WriteImage(partial.string(), image);
     fs::rename(partial, path);
   }
@@ -422,8 +404,6 @@ class StageStepsDevice final : public PositionReference {
     }
     return out;
   }
-
-  double LastTime() const { return frames_.empty() ? 0.0 : frames_.back().at("time_s").get<double>(); }
 
   // The simulation's truth: where the needle's axis crosses the image
   // plane, and the true errors of the two measurements.
@@ -446,12 +426,6 @@ class StageStepsDevice final : public PositionReference {
   }
 
   Rig& rig_;
-  const Protocol& protocol_;
-  const NeedleCameraTracker& tracker_;
-  NeedleBenchCamera camera_;
-  fs::path run_dir_;
-  std::function<void(const std::string&)> progress_;
-  json frames_;
   int total_;
 };
 
@@ -624,9 +598,7 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
                      (request.resume ? "resuming " : "starting ") + request.run_dir.string());
   ChainRunResult result;
   result.run = RunNeedleProtocol(request, rig.bench, protocol, kSampleDevice,
-                                 std::make_shared<StageStepsDevice>(rig, protocol, tracker, request.run_dir,
-                                                                    request.progress, LoggedFrames(request.run_dir),
-                                                                    total));
+                                 std::make_shared<StageStepsDevice>(rig, protocol, tracker, request, total));
 
   // Everything below from the files the run wrote: a resumed run and an
   // uninterrupted one give the same figures.

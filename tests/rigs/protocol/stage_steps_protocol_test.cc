@@ -260,32 +260,40 @@ TEST(StageSteps, MonteCarloReproducesTheTrueErrorAndTheBudgetPredictsIt) {
   EXPECT_NEAR(rms(predicted), rms(measured), 0.2 * rms(measured));
 }
 
-// Two points: a run too short to evaluate, enough to resume.
-json TwoPoints() { return {{"lateral_positions", 2}, {"lateral_step_mm", 2}, {"depths", {50}}}; }
-
 json WithoutTimes(json frames) {
   for (json& f : frames) f.erase("time_s");
   return frames;
 }
 
+// Killed in point 0's settle, then in point 2's acquisition, after two
+// logged samples: the resumed process's bench clock starts again (homing,
+// the moves back and a 5 s settle: ~25 s), below the last sample's time
+// (~30 s); the run's times go on from it (a chain log's times increase).
 TEST(StageSteps, ResumeAfterAKillGivesTheFiguresOfAnUninterruptedRun) {
   TempDir dir;
-  const json bench = SmallBench();
+  json bench = SmallBench();
+  // The rays unprojected on a 4 px lattice (the lens is smooth): each of the
+  // four processes sets its camera up in 1/16 of the time.
+  bench["needle_camera"]["render"]["ray_lattice_step_px"] = 4;
   const fs::path file = WriteBench(dir / "", bench);
   const ChainCalibrations cal = WriteCalibrations(dir / "cal", bench, 0);
+  const json three_points = {{"lateral_positions", 3}, {"lateral_step_mm", 2}, {"depths", {50}}, {"dwell_s", 5}};
   ChainRunRequest a = Request(file, dir / "a", cal);
-  a.parameters = TwoPoints();
+  a.parameters = three_points;
   const ChainRunResult whole = RunStageStepsProtocol(a);
   // Steps: 0, 1 home, 2 depth move, then per point move, settle, acquire,
-  // checkpoint (3 + 4 i): killed in point 0's settle, then in point 1's
-  // acquisition.
+  // checkpoint (3 + 4 i).
   ChainRunRequest b = Request(file, dir / "b", cal);
-  b.parameters = TwoPoints();
+  b.parameters = three_points;
   RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 4);
   b.resume = true;
-  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 9);
+  RunAndKillAt([&](RunControl& c) { b.control = &c; RunStageStepsProtocol(b); }, 13);
   b.control = nullptr;
   const ChainRunResult resumed = RunStageStepsProtocol(b);
+  const json times = Frames(dir / "b");
+  ASSERT_EQ(times.size(), 3u);
+  for (std::size_t i = 1; i < times.size(); ++i)
+    EXPECT_GT(times[i]["time_s"].get<double>(), times[i - 1]["time_s"].get<double>()) << "sample " << i;
   EXPECT_EQ(resumed.run.status, whole.run.status) << resumed.run.message;
   EXPECT_EQ(resumed.run.message, whole.run.message);
   // Each point acquired once, to the same numbers (the twins' noise is
