@@ -19,13 +19,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using testing::NeedleRunRequest;
 using testing::TempDir;
-
-ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
-                        const ChainCalibrations& calibrations, const json& parameters,
-                        std::vector<std::string>* progress = nullptr) {
-  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
-}
 
 const json kHoles = {{1, 1}, {1, 2}, {2, 1}, {2, 2}};
 
@@ -46,17 +41,12 @@ using testing::Std;
 //    over the runs.
 TEST(GridRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
   TempDir dir;
-  const json bench = testing::CheapBench();
-  std::vector<double> truth, evaluated, measured_sq, predicted;
+  testing::NeedleMonteCarloFigures figures;
   for (int run = 0; run < 3; ++run) {
-    Eigen::MatrixXd covariance;
-    const LensModel drawn = testing::DrawIntrinsics(NeedlePaperCamera(), {2, 2, 1.5, 1.5}, 100 + run, &covariance);
-    const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / ("cal" + std::to_string(run)), drawn,
-                                                                   testing::TrueMount(bench), covariance);
-    json b = bench;
-    b["needle_camera"]["render"]["seed"] = 1 + run;
-    const ChainRunResult r = RunGridProtocol(Request(
-        dir, "run" + std::to_string(run), b, cal, {{"holes", kHoles}, {"placement_seed", 5 + run}}));
+    const testing::NeedleMonteCarloRun mc = testing::NeedleMonteCarloSetUp(dir, run, 100 + run, 1 + run);
+    const json parameters = {{"holes", kHoles}, {"placement_seed", 5 + run}};
+    const ChainRunResult r =
+        RunGridProtocol(NeedleRunRequest(dir, "run" + std::to_string(run), mc.bench, mc.calibrations, parameters));
     ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
     ASSERT_GE(r.log.grid.size(), 3u) << "holes skipped: " << r.log.conditions.dump();
     const chain::ChainEvaluation live = chain::EvaluateChainLog(r.log);
@@ -66,21 +56,18 @@ TEST(GridRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
     EXPECT_EQ(live.grid->error.max, recorded.grid->error.max);
     ASSERT_EQ(file.grid.size(), r.log.grid.size());
     for (std::size_t i = 0; i < file.grid.size(); ++i) EXPECT_EQ(file.grid[i].tip, r.log.grid[i].tip);
-    truth.push_back(r.truth.at("error_rms_mm").get<double>());
-    evaluated.push_back(live.grid->error.rms);
     ASSERT_TRUE(r.budget.has_value());
-    EXPECT_EQ(r.budget->measured_rms_mm, live.grid->error.rms);
-    measured_sq.push_back(live.grid->error.rms * live.grid->error.rms);
-    predicted.push_back(r.budget->predicted_rms_mm);
+    figures.Add(r.truth.at("error_rms_mm").get<double>(), live.grid->error.rms, *r.budget);
   }
+  const std::vector<double>& truth = figures.truth;
+  const std::vector<double>& evaluated = figures.evaluated;
   for (std::size_t i = 0; i < truth.size(); ++i)
     std::cout << "grid run " << i << ": true RMS " << truth[i] << " mm, evaluated " << evaluated[i] << " mm, predicted "
-              << predicted[i] << " mm\n";
+              << figures.predicted[i] << " mm\n";
   const double standard_error = Std(evaluated) / std::sqrt(double(evaluated.size()));
   EXPECT_LT(std::abs(Mean(evaluated) - Mean(truth)), 2 * standard_error)
       << "evaluated " << Mean(evaluated) << " mm, true " << Mean(truth) << " mm";
-  const double measured = std::sqrt(Mean(measured_sq));
-  EXPECT_NEAR(Mean(predicted), measured, 0.2 * measured) << "predicted " << Mean(predicted) << " mm";
+  testing::ExpectTheBudgetPredictsThePooledRms(figures);
 }
 
 // A needle the tracker cannot find (here it leaves the image upwards after
@@ -94,7 +81,7 @@ TEST(GridRun, ANeedleNotFoundIsASkippedNamedSample) {
   bench["grid"]["needle_angle_deg"] = 80;
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   std::vector<std::string> progress;
-  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{0, 1}, {0, 3}}}}, &progress));
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{0, 1}, {0, 3}}}}, &progress));
   EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
   EXPECT_TRUE(r.log.grid.empty());
   EXPECT_FALSE(r.budget.has_value());
@@ -116,7 +103,7 @@ TEST(GridRun, ATipFartherFromItsHoleThanTheGrossErrorIsSkippedAndNamed) {
   bench["grid"]["gross_error_mm"] = 0.01;
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   std::vector<std::string> progress;
-  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
   EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
   EXPECT_TRUE(r.log.grid.empty());
   ASSERT_EQ(progress.size(), 2u);
@@ -131,9 +118,9 @@ TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
   const json bench = testing::CheapBench();
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   const json holes = {{1, 2}};
-  const ChainRunResult whole = RunGridProtocol(Request(dir, "whole", bench, cal, {{"holes", holes}}));
+  const ChainRunResult whole = RunGridProtocol(NeedleRunRequest(dir, "whole", bench, cal, {{"holes", holes}}));
   ASSERT_EQ(whole.run.status, RunStatus::completed) << whole.run.message;
-  ChainRunRequest request = Request(dir, "killed", bench, cal, {{"holes", holes}});
+  ChainRunRequest request = NeedleRunRequest(dir, "killed", bench, cal, {{"holes", holes}});
   // Steps: home, lift, plate, then per hole checkpoint, seat, settle, acquire (step 6), lift.
   testing::RunAndKillAt(
       [&](RunControl& control) {
@@ -154,16 +141,7 @@ TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
 }
 
 std::string BenchErrorOf(const json& bench, const json& parameters = json::object()) {
-  TempDir dir;
-  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
-  try {
-    RunGridProtocol(Request(dir, "run", bench, cal, parameters));
-  } catch (const BenchError& e) {
-    return std::string("bench: ") + e.what();
-  } catch (const ProtocolError& e) {
-    return std::string("protocol: ") + e.what();
-  }
-  return "";
+  return testing::NeedleRefusalOf(RunGridProtocol, bench, parameters);
 }
 
 // Refused before anything moves, naming the file and path.

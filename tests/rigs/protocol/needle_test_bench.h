@@ -17,10 +17,16 @@
 #include <vector>
 #include <cmath>
 
+#include <gtest/gtest.h>
+
 #include "libcal/camera/lens_model.h"
+#include "libcal/chain/error_budget.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/provenance.h"
+#include "rigs/protocol/bench.h"
 #include "rigs/protocol/chain_run.h"
+#include "rigs/protocol/protocol.h"
+#include "tests/rigs/protocol/test_bench.h"
 
 namespace calbench::rigs::testing {
 
@@ -116,9 +122,8 @@ inline nlohmann::json CheapBench() {
 namespace calbench::rigs::testing {
 
 // A request for a run named `name` in dir (its bench file written there).
-inline ChainRunRequest NeedleRunRequest(const std::filesystem::path& dir, const std::string& name,
-                                        const nlohmann::json& bench, const ChainCalibrations& calibrations,
-                                        const nlohmann::json& parameters,
+inline ChainRunRequest NeedleRunRequest(const TempDir& dir, const std::string& name, const nlohmann::json& bench,
+                                        const ChainCalibrations& calibrations, const nlohmann::json& parameters,
                                         std::vector<std::string>* progress = nullptr) {
   ChainRunRequest r;
   r.bench_file = dir / (name + "-bench.json");
@@ -129,6 +134,25 @@ inline ChainRunRequest NeedleRunRequest(const std::filesystem::path& dir, const 
   r.parameters = parameters;
   if (progress) r.progress = [progress](const std::string& line) { progress->push_back(line); };
   return r;
+}
+
+// What a needle protocol (RunGridProtocol, RunPivotProtocol) refuses
+// `bench` with before anything moves: "bench: " and a BenchError's
+// message, or "protocol: " and a ProtocolError's; "" when it runs. The
+// tracker's documents are exact (the bench's own camera and mount).
+template <typename Run>
+std::string NeedleRefusalOf(Run run, const nlohmann::json& bench,
+                            const nlohmann::json& parameters = nlohmann::json::object()) {
+  TempDir dir;
+  const ChainCalibrations cal = WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), TrueMount(bench));
+  try {
+    run(NeedleRunRequest(dir, "run", bench, cal, parameters));
+  } catch (const BenchError& e) {
+    return std::string("bench: ") + e.what();
+  } catch (const ProtocolError& e) {
+    return std::string("protocol: ") + e.what();
+  }
+  return "";
 }
 
 inline double Mean(const std::vector<double>& v) {
@@ -142,6 +166,54 @@ inline double Std(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return std::sqrt(s / double(v.size() - 1));
+}
+
+// One run of a needle protocol's Monte Carlo over calibrations: the cheap
+// bench with its render (sensor noise) seeded by render_seed, and the
+// tracker's intrinsics document drawn with intrinsics_seed from the
+// covariance it states (fx, fy 2 px, cx, cy 1.5 px; distortion and the
+// camera-to-transducer document exact), written to dir/cal<run>.
+struct NeedleMonteCarloRun {
+  nlohmann::json bench;
+  ChainCalibrations calibrations;
+};
+inline NeedleMonteCarloRun NeedleMonteCarloSetUp(const TempDir& dir, int run, unsigned intrinsics_seed,
+                                                 int render_seed) {
+  NeedleMonteCarloRun r;
+  r.bench = CheapBench();
+  Eigen::MatrixXd covariance;
+  const LensModel drawn = DrawIntrinsics(NeedlePaperCamera(), {2, 2, 1.5, 1.5}, intrinsics_seed, &covariance);
+  r.calibrations = WriteNeedleCalibrations(dir / ("cal" + std::to_string(run)), drawn, TrueMount(r.bench), covariance);
+  r.bench["needle_camera"]["render"]["seed"] = render_seed;
+  return r;
+}
+
+// The Monte Carlo's figures, one per run: the twin's truth, the live run's
+// evaluated figure, the budget's prediction.
+struct NeedleMonteCarloFigures {
+  std::vector<double> truth, evaluated, predicted;
+
+  // Also checks that the budget measured the evaluated figure.
+  void Add(double true_figure, double evaluated_figure, const chain::ErrorBudget& budget) {
+    EXPECT_EQ(budget.measured_rms_mm, evaluated_figure);
+    truth.push_back(true_figure);
+    evaluated.push_back(evaluated_figure);
+    predicted.push_back(budget.predicted_rms_mm);
+  }
+
+  // The evaluated RMS pooled over the runs.
+  double PooledRms() const {
+    std::vector<double> squares;
+    for (double e : evaluated) squares.push_back(e * e);
+    return std::sqrt(Mean(squares));
+  }
+};
+
+// The budget's predicted RMS, averaged over the runs, within 20 % of the
+// measured RMS pooled over them.
+inline void ExpectTheBudgetPredictsThePooledRms(const NeedleMonteCarloFigures& f) {
+  const double measured = f.PooledRms();
+  EXPECT_NEAR(Mean(f.predicted), measured, 0.2 * measured) << "predicted " << Mean(f.predicted) << " mm";
 }
 
 }  // namespace calbench::rigs::testing

@@ -18,13 +18,8 @@ namespace calbench::rigs {
 namespace {
 
 using nlohmann::json;
+using testing::NeedleRunRequest;
 using testing::TempDir;
-
-ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
-                        const ChainCalibrations& calibrations, const json& parameters,
-                        std::vector<std::string>* progress = nullptr) {
-  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
-}
 
 // Two tilts x 4 azimuths: 8 frames, rotations about two axes, the needles
 // ~13 deg RMS about their mean (the paper's 14.8 deg). The extraction
@@ -50,18 +45,13 @@ using testing::Std;
 //    residuals) is within 20 % of the measured RMS pooled over the runs.
 TEST(PivotRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
   TempDir dir;
-  const json bench = testing::CheapBench();
-  std::vector<double> truth, evaluated, measured_sq, predicted;
+  testing::NeedleMonteCarloFigures figures;
   for (int run = 0; run < 3; ++run) {
-    Eigen::MatrixXd covariance;
-    const LensModel drawn = testing::DrawIntrinsics(NeedlePaperCamera(), {2, 2, 1.5, 1.5}, 200 + run, &covariance);
-    const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / ("cal" + std::to_string(run)), drawn,
-                                                                   testing::TrueMount(bench), covariance);
-    json b = bench;
-    b["needle_camera"]["render"]["seed"] = 11 + run;
+    const testing::NeedleMonteCarloRun mc = testing::NeedleMonteCarloSetUp(dir, run, 200 + run, 11 + run);
     json p = kFrames;
     p["wobble_seed"] = 7 + run;
-    const ChainRunResult r = RunPivotProtocol(Request(dir, "run" + std::to_string(run), b, cal, p));
+    const ChainRunResult r =
+        RunPivotProtocol(NeedleRunRequest(dir, "run" + std::to_string(run), mc.bench, mc.calibrations, p));
     ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
     ASSERT_GE(r.log.pivot.size(), std::size_t(chain::kMinPivotPoses)) << r.log.conditions.dump();
     const chain::ChainEvaluation live = chain::EvaluateChainLog(r.log);
@@ -69,21 +59,18 @@ TEST(PivotRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
     EXPECT_EQ(live.pivot->rms, recorded.pivot->rms);
     EXPECT_EQ(live.pivot->line_rms, recorded.pivot->line_rms);
     EXPECT_EQ(live.pivot->pivot_in_tracker, recorded.pivot->pivot_in_tracker);
-    truth.push_back(r.truth.at("tip_error_scatter_rms_mm").get<double>());
-    evaluated.push_back(live.pivot->rms);
     ASSERT_TRUE(r.budget.has_value());
-    EXPECT_EQ(r.budget->measured_rms_mm, live.pivot->rms);
-    measured_sq.push_back(live.pivot->rms * live.pivot->rms);
-    predicted.push_back(r.budget->predicted_rms_mm);
+    figures.Add(r.truth.at("tip_error_scatter_rms_mm").get<double>(), live.pivot->rms, *r.budget);
   }
+  const std::vector<double>& truth = figures.truth;
+  const std::vector<double>& evaluated = figures.evaluated;
   const double spread = Std(evaluated);
   for (std::size_t i = 0; i < truth.size(); ++i) {
     std::cout << "pivot run " << i << ": true tip-error scatter " << truth[i] << " mm, pivot RMS " << evaluated[i]
-              << " mm, predicted " << predicted[i] << " mm\n";
+              << " mm, predicted " << figures.predicted[i] << " mm\n";
     EXPECT_LT(std::abs(evaluated[i] - truth[i]), 2 * spread + 0.02) << "run " << i << ", spread " << spread;
   }
-  const double measured = std::sqrt(Mean(measured_sq));
-  EXPECT_NEAR(Mean(predicted), measured, 0.2 * measured) << "predicted " << Mean(predicted) << " mm";
+  testing::ExpectTheBudgetPredictsThePooledRms(figures);
 }
 
 // Noise off (no sensor noise, no tip play; the axes' backlash and jitter
@@ -99,7 +86,7 @@ TEST(PivotRun, NoiseOffRecoversTheTruePivotToTheTrackersAccuracy) {
   json p = kFrames;
   p["sensor_noise"] = false;
   p["tip_wobble_mm"] = 0;
-  const ChainRunResult r = RunPivotProtocol(Request(dir, "run", bench, cal, p));
+  const ChainRunResult r = RunPivotProtocol(NeedleRunRequest(dir, "run", bench, cal, p));
   ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
   ASSERT_GE(r.log.pivot.size(), std::size_t(chain::kMinPivotPoses)) << r.log.conditions.dump();
   const chain::ChainEvaluation e = chain::EvaluateChainLog(r.log);
@@ -113,16 +100,7 @@ TEST(PivotRun, NoiseOffRecoversTheTruePivotToTheTrackersAccuracy) {
   EXPECT_LT((e.pivot->line_pivot - truth).norm(), 3 * accuracy / e.pivot->tilt_rms_rad);
 }
 
-std::string ErrorOf(const json& bench) {
-  TempDir dir;
-  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
-  try {
-    RunPivotProtocol(Request(dir, "run", bench, cal, json::object()));
-  } catch (const BenchError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string ErrorOf(const json& bench) { return testing::NeedleRefusalOf(RunPivotProtocol, bench); }
 
 // Devices the section names but the bench does not have (or of the wrong
 // type), and a bench without the section, are named before anything moves.
