@@ -1,5 +1,6 @@
 #include "rigs/protocol/grid_protocol.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -73,9 +74,14 @@ GridDevice LoadGridDevice(const fs::path& file) {
   try {
     const json j = ReadJsonFile(file.string());
     const JsonNode root(j, file.string());
+    // The kind first: another device's fixture is named as one, not by the
+    // members a grid has not.
+    const std::optional<JsonNode> kind = root.Find("kind");
+    if (!kind) root.Fail("no \"kind\": not a grid device fixture (\"kind\": \"needle-grid\"); name a grid's id");
+    if (kind->value() != "needle-grid")
+      kind->Fail("expected \"needle-grid\", got " + DescribeValue(kind->value()) + ": not a grid device fixture");
     CheckMembers(root, {"id", "kind", "units", "description", "notes", "holes", "marker_board", "plate",
                           "tolerance_1sigma"});
-    if (root.At("kind").String() != "needle-grid") root.At("kind").FailExpected("\"needle-grid\"");
     GridDevice d;
     d.id = root.At("id").NonEmptyString();
     const JsonNode holes = root.At("holes");
@@ -144,6 +150,25 @@ Protocol MakeGridProtocol(const GridParams& p, const chain::GridLayout& layout, 
 
 namespace {
 
+// The ids of the needle-grid fixtures in a devices folder ("(none)").
+std::string GridFixtureIds(const fs::path& folder) {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(folder, ec)) {
+    if (e.path().extension() != ".json") continue;
+    try {
+      const json j = ReadJsonFile(e.path().string());
+      if (j.is_object() && j.value("kind", "") == "needle-grid") ids.push_back(e.path().stem().string());
+    } catch (const DocumentError&) {
+      // Not a readable fixture: not one to offer.
+    }
+  }
+  std::sort(ids.begin(), ids.end());
+  std::string out;
+  for (const std::string& id : ids) out += (out.empty() ? "" : ", ") + id;
+  return out.empty() ? "(none)" : out;
+}
+
 struct GridRig {
   Bench bench;
   NeedleCameraBench camera;
@@ -167,14 +192,12 @@ GridRig LoadGridRig(const ChainRunRequest& request) {
                        "acquisition"});
     const JsonNode device = g.At("device");
     const fs::path file = request.fixtures_root / "devices" / (device.NonEmptyString() + ".json");
-    if (!fs::exists(file)) device.Fail("no grid device fixture " + file.string());
+    if (!fs::exists(file))
+      device.Fail("no grid device fixture " + file.string() + "; name one of the needle-grid fixtures there: " +
+                  GridFixtureIds(file.parent_path()));
     rig.device = LoadGridDevice(file);
     rig.T_camera_plate = ReadRotationVectorPose(g.At("T_camera_plate"));
-    const JsonNode axis = g.At("insertion_axis");
-    rig.axis = axis.NonEmptyString();
-    if (!rig.bench.devices.axes.count(rig.axis) ||
-        dynamic_cast<const RotaryAxis*>(rig.bench.devices.axes.at(rig.axis).get()))
-      axis.Fail("\"" + rig.axis + "\" is not a linear_axis of this bench's devices");
+    rig.axis = ReadBenchAxis(rig.bench, g.At("insertion_axis"), NeedleAxisKind::kLinear, false);
     rig.seat = g.At("seat_position").Number();
     rig.lift = g.At("lift_position").Number();
     const double angle = g.At("needle_angle_deg").NumberIn(5, 85, "an angle to the optical axis in deg") * kDeg;

@@ -125,6 +125,27 @@ NeedleCameraBench ReadNeedleCameraBench(const json& root, const std::string& sou
   }
 }
 
+std::string ReadBenchAxis(const Bench& bench, const JsonNode& n, NeedleAxisKind kind, bool simulated) {
+  const auto of_kind = [&](const std::string& name) {
+    if (!bench.devices.axes.contains(name)) return false;
+    const bool rotary = dynamic_cast<const RotaryAxis*>(bench.devices.axes.at(name).get()) != nullptr;
+    return rotary == (kind == NeedleAxisKind::kRotary);
+  };
+  const auto is = [&](const std::string& name) {
+    return of_kind(name) && (!simulated || bench.carriages.contains(name));
+  };
+  const std::string type = kind == NeedleAxisKind::kRotary ? "rotary_axis" : "linear_axis";
+  const std::string name = n.NonEmptyString();
+  if (is(name)) return name;
+  std::string names;
+  for (const auto& [other, axis] : bench.devices.axes)
+    if (is(other)) names += (names.empty() ? "" : ", ") + other;
+  const std::string which = std::string(simulated ? "simulated " : "") + type;
+  n.Fail("\"" + name + "\" is not a " + which + " of this bench's devices" +
+         (of_kind(name) ? " (the needle twin needs its true position)" : "") + "; name one of its " + which +
+         " devices: " + (names.empty() ? "(none)" : names));
+}
+
 json LoadNeedleBenchFile(const fs::path& file, Bench* bench, NeedleCameraBench* camera) {
   *bench = LoadBench(file);
   bench->sha256 = Sha256File(file);

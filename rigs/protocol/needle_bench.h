@@ -115,6 +115,13 @@ struct NeedleCameraBench {
 // path (also when the section is missing).
 NeedleCameraBench ReadNeedleCameraBench(const nlohmann::json& root, const std::string& source);
 
+enum class NeedleAxisKind { kLinear, kRotary };
+// The axis a needle protocol's section names at n: an axis of the bench's
+// devices of that kind, and (simulated) one whose carriage the twin
+// simulates (it needs the true position). Fails naming n, the axis and
+// the bench's axes of that kind, to choose from.
+std::string ReadBenchAxis(const Bench& bench, const JsonNode& n, NeedleAxisKind kind, bool simulated);
+
 // A needle protocol's bench file: its devices (LoadBench, with the file's
 // SHA-256 for resume), its "needle_camera" section, and the parsed JSON for
 // the protocol's own section. Throws BenchError naming the file and path.

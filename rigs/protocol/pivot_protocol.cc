@@ -138,14 +138,6 @@ struct PivotRig {
   }
 };
 
-std::string ReadRotaryAxis(const Bench& bench, const JsonNode& n) {
-  const std::string name = n.NonEmptyString();
-  if (!bench.devices.axes.count(name) || !dynamic_cast<const RotaryAxis*>(bench.devices.axes.at(name).get()))
-    n.Fail("\"" + name + "\" is not a rotary_axis of this bench's devices");
-  if (!bench.carriages.count(name)) n.Fail("\"" + name + "\" is not simulated: the needle twin needs its true angle");
-  return name;
-}
-
 PivotRig LoadPivotRig(const ChainRunRequest& request) {
   PivotRig rig;
   const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
@@ -157,8 +149,8 @@ PivotRig LoadPivotRig(const ChainRunRequest& request) {
       if (const auto v = b->Find("distance_mm")) rig.backdrop_distance_mm = v->NumberIn(1, 1e4, "a distance in mm");
       if (const auto v = b->Find("albedo")) rig.backdrop_albedo = v->NumberIn(0.02, 0.98, "an albedo");
     }
-    rig.azimuth_axis = ReadRotaryAxis(rig.bench, s.At("azimuth_axis"));
-    rig.tilt_axis = ReadRotaryAxis(rig.bench, s.At("tilt_axis"));
+    rig.azimuth_axis = ReadBenchAxis(rig.bench, s.At("azimuth_axis"), NeedleAxisKind::kRotary, true);
+    rig.tilt_axis = ReadBenchAxis(rig.bench, s.At("tilt_axis"), NeedleAxisKind::kRotary, true);
     if (rig.azimuth_axis == rig.tilt_axis) s.At("tilt_axis").Fail("the tilt and azimuth axes must be two devices");
     rig.T_camera_pivot = ReadRotationVectorPose(s.At("T_camera_pivot"));
     rig.params = PivotParamsFromJson(

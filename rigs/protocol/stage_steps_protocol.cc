@@ -103,12 +103,8 @@ StageStepsSetup ReadSetup(const JsonNode& s, const Bench& bench) {
   CheckMembers(s, {"lateral_stage", "depth_stage", "reference_positions", "lateral_direction", "depth_direction",
                      "needle", "probe", "scanner", "medium", "segmentation", "acquisition", "sim"});
   StageStepsSetup r;
-  for (const auto& [key, name] : {std::pair{"lateral_stage", &r.lateral_stage}, {"depth_stage", &r.depth_stage}}) {
-    const JsonNode n = s.At(key);
-    *name = n.NonEmptyString();
-    if (!bench.carriages.contains(*name))
-      n.Fail("\"" + *name + "\" is not a simulated linear axis of the bench's devices");
-  }
+  r.lateral_stage = ReadBenchAxis(bench, s.At("lateral_stage"), NeedleAxisKind::kLinear, true);
+  r.depth_stage = ReadBenchAxis(bench, s.At("depth_stage"), NeedleAxisKind::kLinear, true);
   if (r.lateral_stage == r.depth_stage) s.At("depth_stage").Fail("the depth stage must be another axis than the lateral one");
   const JsonNode ref = s.At("reference_positions");
   CheckMembers(ref, {"lateral", "depth"});

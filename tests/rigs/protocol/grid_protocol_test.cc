@@ -140,6 +140,31 @@ TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
   EXPECT_LT((resumed.log.T_camera_plate.matrix() - whole.log.T_camera_plate.matrix()).norm(), 1e-12);
 }
 
+// The insertion slide stops answering mid-run (its E-stop trips after 30 mm
+// of motor steps: homing from 5 mm, the lift, the first hole's seat and
+// lift are done, the second hole's seat is not): the run fails naming the
+// slide, the plate and the first hole's frame kept, its sample in the
+// chain log.
+TEST(GridRun, AnInsertionSlideThatStopsAnsweringFailsTheRunNamingItAndKeepsTheSample) {
+  TempDir dir;
+  json bench = testing::CheapBench();
+  bench["devices"]["grid_insertion"]["sim"]["estop_after_steps"] = 400 * 30;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{1, 1}, {1, 2}}}}));
+  EXPECT_EQ(r.run.status, RunStatus::failed);
+  EXPECT_NE(r.run.message.find("grid_insertion"), std::string::npos) << r.run.message;
+  EXPECT_NE(r.run.message.find("E-stop"), std::string::npos) << r.run.message;
+  const json frames = ReadNeedleFrames(dir / "run");
+  ASSERT_EQ(frames.size(), 2u) << frames.dump();
+  EXPECT_EQ(frames[0]["kind"], "plate");
+  EXPECT_EQ(frames[1]["row"], 1);
+  EXPECT_EQ(frames[1]["col"], 1);
+  ASSERT_TRUE(frames[1]["tracked"]["found"].get<bool>()) << frames[1]["tracked"].dump();
+  const chain::ChainLog log = chain::ReadChainLog(r.chain_log_file);
+  ASSERT_EQ(log.grid.size(), 1u);
+  EXPECT_EQ(log.grid[0].tip, Vec3Of(frames[1]["tracked"]["tip"]));
+}
+
 std::string BenchErrorOf(const json& bench, const json& parameters = json::object()) {
   return testing::NeedleRefusalOf(RunGridProtocol, bench, parameters);
 }
@@ -154,9 +179,22 @@ TEST(GridRun, BadBenchesAndParametersAreNamedBeforeAnythingMoves) {
   bench["grid"]["insertion_axis"] = "no_such_slide";
   EXPECT_NE(BenchErrorOf(bench).find("no_such_slide"), std::string::npos) << BenchErrorOf(bench);
   EXPECT_NE(BenchErrorOf(bench).find("/grid/insertion_axis"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("name one of its linear_axis devices: grid_insertion"), std::string::npos)
+      << BenchErrorOf(bench);
+  bench["grid"]["insertion_axis"] = "pivot_tilt";  // a rotary axis
+  EXPECT_NE(BenchErrorOf(bench).find("\"pivot_tilt\" is not a linear_axis"), std::string::npos) << BenchErrorOf(bench);
+  // A fixture id that is not there: the grids that are, to choose from.
   bench = testing::NeedleSimBench();
   bench["grid"]["device"] = "grid-9x9";
-  EXPECT_NE(BenchErrorOf(bench).find("grid-9x9"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("grid-9x9.json"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("/grid/device"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("name one of the needle-grid fixtures there: grid-4x5-10mm"), std::string::npos)
+      << BenchErrorOf(bench);
+  // A fixture of another kind (a stepper driver's): named, with the kind
+  // expected.
+  bench["grid"]["device"] = "drv8825";
+  EXPECT_NE(BenchErrorOf(bench).find("drv8825.json"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("needle-grid"), std::string::npos) << BenchErrorOf(bench);
   bench = testing::NeedleSimBench();
   EXPECT_NE(BenchErrorOf(bench, {{"holes", {{4, 0}}}}).find("hole (4, 0) is outside the 4 x 5 grid"), std::string::npos)
       << BenchErrorOf(bench, {{"holes", {{4, 0}}}});

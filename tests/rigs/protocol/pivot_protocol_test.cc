@@ -111,13 +111,32 @@ TEST(PivotRun, MissingSectionAndDevicesAreNamed) {
   bench = testing::NeedleSimBench();
   bench["pivot"]["tilt_axis"] = "cradle";
   EXPECT_NE(ErrorOf(bench).find("/pivot/tilt_axis"), std::string::npos) << ErrorOf(bench);
-  EXPECT_NE(ErrorOf(bench).find("\"cradle\" is not a rotary_axis"), std::string::npos) << ErrorOf(bench);
+  EXPECT_NE(ErrorOf(bench).find("\"cradle\" is not a simulated rotary_axis"), std::string::npos) << ErrorOf(bench);
+  EXPECT_NE(ErrorOf(bench).find("name one of its simulated rotary_axis devices: pivot_azimuth, pivot_tilt"),
+            std::string::npos)
+      << ErrorOf(bench);
   bench = testing::NeedleSimBench();
   bench["pivot"]["azimuth_axis"] = "grid_insertion";  // a linear axis
   EXPECT_NE(ErrorOf(bench).find("/pivot/azimuth_axis"), std::string::npos) << ErrorOf(bench);
   bench = testing::NeedleSimBench();
   bench["pivot"]["acquisition"]["tilts"] = {8};
   EXPECT_NE(ErrorOf(bench).find("/pivot/acquisition/tilts"), std::string::npos) << ErrorOf(bench);
+}
+
+// The tilt cradle stops answering while it homes (its E-stop trips after
+// 100 motor steps, 0.04 rad, of the 0.2 rad to its home switch): the run
+// fails naming the cradle and the reason, before any frame.
+TEST(PivotRun, ATiltAxisThatStopsAnsweringFailsTheRunNamingIt) {
+  TempDir dir;
+  json bench = testing::CheapBench();
+  bench["devices"]["pivot_tilt"]["sim"]["estop_after_steps"] = 100;
+  const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
+  const ChainRunResult r = RunPivotProtocol(NeedleRunRequest(dir, "run", bench, cal, kFrames));
+  EXPECT_EQ(r.run.status, RunStatus::failed);
+  EXPECT_NE(r.run.message.find("pivot_tilt"), std::string::npos) << r.run.message;
+  EXPECT_NE(r.run.message.find("E-stop"), std::string::npos) << r.run.message;
+  EXPECT_TRUE(ReadNeedleFrames(dir / "run").empty());
+  EXPECT_TRUE(r.log.pivot.empty());
 }
 
 }  // namespace

@@ -377,7 +377,9 @@ TEST(StageSteps, MissingOrWrongInputIsRefusedBeforeAnythingMoves) {
   json bad = bench;
   bad["stage_steps"]["depth_stage"] = "z_stage";
   EXPECT_THAT([&] { RunStageStepsProtocol(Request(WriteBench(dir / "", bad), dir / "run3", cal)); },
-              ::testing::ThrowsMessage<BenchError>(AllOf(HasSubstr("/stage_steps/depth_stage"), HasSubstr("z_stage"))));
+              ::testing::ThrowsMessage<BenchError>(AllOf(HasSubstr("/stage_steps/depth_stage"), HasSubstr("z_stage"),
+                                                         HasSubstr("name one of its simulated linear_axis devices: "
+                                                                   "depth_stage, lateral_stage"))));
 }
 
 // The shipped bench as it is (26 points, the full render, exact
