@@ -1,5 +1,6 @@
 #include "rigs/protocol/grid_protocol.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -73,9 +74,14 @@ GridDevice LoadGridDevice(const fs::path& file) {
   try {
     const json j = ReadJsonFile(file.string());
     const JsonNode root(j, file.string());
+    // The kind first: another device's fixture is named as one, not by the
+    // members a grid has not.
+    const std::optional<JsonNode> kind = root.Find("kind");
+    if (!kind) root.Fail("no \"kind\": not a grid device fixture (\"kind\": \"needle-grid\"); name a grid's id");
+    if (kind->value() != "needle-grid")
+      kind->Fail("expected \"needle-grid\", got " + DescribeValue(kind->value()) + ": not a grid device fixture");
     CheckMembers(root, {"id", "kind", "units", "description", "notes", "holes", "marker_board", "plate",
                           "tolerance_1sigma"});
-    if (root.At("kind").String() != "needle-grid") root.At("kind").FailExpected("\"needle-grid\"");
     GridDevice d;
     d.id = root.At("id").NonEmptyString();
     const JsonNode holes = root.At("holes");
@@ -144,6 +150,25 @@ Protocol MakeGridProtocol(const GridParams& p, const chain::GridLayout& layout, 
 
 namespace {
 
+// The ids of the needle-grid fixtures in a devices folder ("(none)").
+std::string GridFixtureIds(const fs::path& folder) {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(folder, ec)) {
+    if (e.path().extension() != ".json") continue;
+    try {
+      const json j = ReadJsonFile(e.path().string());
+      if (j.is_object() && j.value("kind", "") == "needle-grid") ids.push_back(e.path().stem().string());
+    } catch (const DocumentError&) {
+      // Not a readable fixture: not one to offer.
+    }
+  }
+  std::sort(ids.begin(), ids.end());
+  std::string out;
+  for (const std::string& id : ids) out += (out.empty() ? "" : ", ") + id;
+  return out.empty() ? "(none)" : out;
+}
+
 struct GridRig {
   Bench bench;
   NeedleCameraBench camera;
@@ -167,14 +192,12 @@ GridRig LoadGridRig(const ChainRunRequest& request) {
                        "acquisition"});
     const JsonNode device = g.At("device");
     const fs::path file = request.fixtures_root / "devices" / (device.NonEmptyString() + ".json");
-    if (!fs::exists(file)) device.Fail("no grid device fixture " + file.string());
+    if (!fs::exists(file))
+      device.Fail("no grid device fixture " + file.string() + "; name one of the needle-grid fixtures there: " +
+                  GridFixtureIds(file.parent_path()));
     rig.device = LoadGridDevice(file);
     rig.T_camera_plate = ReadRotationVectorPose(g.At("T_camera_plate"));
-    const JsonNode axis = g.At("insertion_axis");
-    rig.axis = axis.NonEmptyString();
-    if (!rig.bench.devices.axes.count(rig.axis) ||
-        dynamic_cast<const RotaryAxis*>(rig.bench.devices.axes.at(rig.axis).get()))
-      axis.Fail("\"" + rig.axis + "\" is not a linear_axis of this bench's devices");
+    rig.axis = ReadBenchAxis(rig.bench, g.At("insertion_axis"), NeedleAxisKind::kLinear, false);
     rig.seat = g.At("seat_position").Number();
     rig.lift = g.At("lift_position").Number();
     const double angle = g.At("needle_angle_deg").NumberIn(5, 85, "an angle to the optical axis in deg") * kDeg;
@@ -299,28 +322,19 @@ class GridFrameDevice final : public NeedleFrameDevice {
  public:
   GridFrameDevice(GridRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                   const ChainRunRequest& request)
-      : NeedleFrameDevice(kGridFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
-        rig_(rig),
-        protocol_(protocol) {}
-
-  double measure(uint64_t k) override {
-    require_active("grab a camera frame");
-    const json& tags = protocol_.steps.at(k).tags;
-    json record = BeginFrame(k);
-    record["kind"] = tags.at("kind");
-    double measured = 0;
-    if (tags.at("kind") == "plate") {
-      measured = Plate(k, &record);
-    } else {
-      measured = Hole(k, tags, &record);
-    }
-    frames_.push_back(record);
-    WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
-    return measured;
-  }
+      : NeedleFrameDevice(kGridFrameDevice, "grab a camera frame", protocol, rig.camera, tracker, request,
+                          rig.bench.devices.clock),
+        rig_(rig) {}
 
  private:
-  double Plate(uint64_t k, json* record) {
+  Measured Record(uint64_t k, const json& tags, json* record) override {
+    (*record)["kind"] = tags.at("kind");
+    return tags.at("kind") == "plate" ? Plate(k, record) : Hole(k, tags, record);
+  }
+
+  chain::ChainLog ChainLogOf(const json& frames) const override { return LogFromFrames(rig_, frames); }
+
+  Measured Plate(uint64_t k, json* record) {
     const NeedleBenchCamera::Shot shot = twin_.Render(PlateScene(rig_, true), std::nullopt, k);
     const std::string frame = "plate frame (step " + std::to_string(k) + ")";
     const GridDevice& d = rig_.device;
@@ -338,12 +352,11 @@ class GridFrameDevice final : public NeedleFrameDevice {
     for (const Eigen::Vector2d& q : *corners) px.push_back({q.x(), q.y()});
     (*record)["corners_px"] = px;
     (*record)["plate"] = {{"rotation_vector", Vec3Json(T.rotation_vector())}, {"translation", Vec3Json(T.translation())}};
-    if (request_.progress) request_.progress("plate located: " + std::to_string(corners->size()) + " corners, " +
-                                             "plate origin at " + std::to_string(T.translation().norm()) + " mm");
-    return double(corners->size());
+    return {double(corners->size()), "plate located: " + std::to_string(corners->size()) + " corners, " +
+                                         "plate origin at " + std::to_string(T.translation().norm()) + " mm"};
   }
 
-  double Hole(uint64_t k, const json& tags, json* record) {
+  Measured Hole(uint64_t k, const json& tags, json* record) {
     const int r = tags.at("row"), c = tags.at("col");
     const GridParams& p = rig_.params;
     // The operator's placement error in the plate plane, keyed to the step.
@@ -360,17 +373,9 @@ class GridFrameDevice final : public NeedleFrameDevice {
     (*record)["col"] = c;
     (*record)["tracked"] = TrackedJson(tracked);
     (*record)["truth"] = {{"tip", Vec3Json(tip)}, {"hole", Vec3Json(hole)}};
-    if (request_.progress) {
-      const std::size_t total = (protocol_.steps.size() - 3) / 5;
-      std::ostringstream line;
-      line << "sample " << tags.at("index").get<int>() + 1 << "/" << total << ": " << name << ": ";
-      if (tracked.found)
-        line << tracked.edge_points_px.size() << " edges, tip " << tracked.pose.tip_camera.transpose() << " mm";
-      else
-        line << "skipped: " << tracked.reason;
-      request_.progress(line.str());
-    }
-    return tracked.found ? 1 : 0;
+    const std::size_t total = (protocol_.steps.size() - 3) / 5;
+    return {tracked.found ? 1.0 : 0.0, "sample " + std::to_string(tags.at("index").get<int>() + 1) + "/" +
+                                           std::to_string(total) + ": " + name + ": " + DescribeTracked(tracked)};
   }
 
   // A tip farther from its hole (as the located plate puts it) than
@@ -392,7 +397,6 @@ class GridFrameDevice final : public NeedleFrameDevice {
   }
 
   GridRig& rig_;
-  const Protocol& protocol_;
 };
 
 // ---------------------------------------------------------------- budget

@@ -138,14 +138,6 @@ struct PivotRig {
   }
 };
 
-std::string ReadRotaryAxis(const Bench& bench, const JsonNode& n) {
-  const std::string name = n.NonEmptyString();
-  if (!bench.devices.axes.count(name) || !dynamic_cast<const RotaryAxis*>(bench.devices.axes.at(name).get()))
-    n.Fail("\"" + name + "\" is not a rotary_axis of this bench's devices");
-  if (!bench.carriages.count(name)) n.Fail("\"" + name + "\" is not simulated: the needle twin needs its true angle");
-  return name;
-}
-
 PivotRig LoadPivotRig(const ChainRunRequest& request) {
   PivotRig rig;
   const json j = LoadNeedleBenchFile(request.bench_file, &rig.bench, &rig.camera);
@@ -157,8 +149,8 @@ PivotRig LoadPivotRig(const ChainRunRequest& request) {
       if (const auto v = b->Find("distance_mm")) rig.backdrop_distance_mm = v->NumberIn(1, 1e4, "a distance in mm");
       if (const auto v = b->Find("albedo")) rig.backdrop_albedo = v->NumberIn(0.02, 0.98, "an albedo");
     }
-    rig.azimuth_axis = ReadRotaryAxis(rig.bench, s.At("azimuth_axis"));
-    rig.tilt_axis = ReadRotaryAxis(rig.bench, s.At("tilt_axis"));
+    rig.azimuth_axis = ReadBenchAxis(rig.bench, s.At("azimuth_axis"), NeedleAxisKind::kRotary, true);
+    rig.tilt_axis = ReadBenchAxis(rig.bench, s.At("tilt_axis"), NeedleAxisKind::kRotary, true);
     if (rig.azimuth_axis == rig.tilt_axis) s.At("tilt_axis").Fail("the tilt and azimuth axes must be two devices");
     rig.T_camera_pivot = ReadRotationVectorPose(s.At("T_camera_pivot"));
     rig.params = PivotParamsFromJson(
@@ -200,14 +192,12 @@ class PivotFrameDevice final : public NeedleFrameDevice {
  public:
   PivotFrameDevice(PivotRig& rig, const Protocol& protocol, const NeedleCameraTracker& tracker,
                    const ChainRunRequest& request)
-      : NeedleFrameDevice(kPivotFrameDevice, rig.camera, tracker, request, rig.bench.devices.clock),
-        rig_(rig),
-        protocol_(protocol) {}
+      : NeedleFrameDevice(kPivotFrameDevice, "grab a camera frame", protocol, rig.camera, tracker, request,
+                          rig.bench.devices.clock),
+        rig_(rig) {}
 
-  double measure(uint64_t k) override {
-    require_active("grab a camera frame");
-    const json& tags = protocol_.steps.at(k).tags;
-    json record = BeginFrame(k);
+ private:
+  Measured Record(uint64_t k, const json& tags, json* record) override {
     const PivotParams& p = rig_.params;
     const Eigen::Vector3d wobble(HashGaussian(p.wobble_seed, 1, k), HashGaussian(p.wobble_seed, 2, k),
                                  HashGaussian(p.wobble_seed, 3, k));
@@ -217,28 +207,19 @@ class PivotFrameDevice final : public NeedleFrameDevice {
     const int index = tags.at("index");
     const track_needle::FrameResult tracked =
         tracker_.Track("frame " + std::to_string(index) + " (step " + std::to_string(k) + ")", shot.image);
-    record["index"] = index;
-    record["tracked"] = TrackedJson(tracked);
-    record["truth"] = {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}};
-    frames_.push_back(record);
-    WriteNeedleRunFiles(request_.run_dir, LogFromFrames(rig_, frames_), frames_, "<live run>");
-    if (request_.progress) {
-      std::ostringstream line;
-      line << "sample " << index + 1 << "/" << p.tilts_deg.size() * std::size_t(p.azimuths) << ": tilt "
-           << tags.at("tilt").get<double>() / kDeg << " deg, azimuth " << tags.at("azimuth").get<double>() / kDeg
-           << " deg: ";
-      if (tracked.found)
-        line << tracked.edge_points_px.size() << " edges, tip " << tracked.pose.tip_camera.transpose() << " mm";
-      else
-        line << "skipped: " << tracked.reason;
-      request_.progress(line.str());
-    }
-    return tracked.found ? 1 : 0;
+    (*record)["index"] = index;
+    (*record)["tracked"] = TrackedJson(tracked);
+    (*record)["truth"] = {{"tip", Vec3Json(tip)}, {"direction", Vec3Json(direction)}};
+    std::ostringstream line;
+    line << "sample " << index + 1 << "/" << p.tilts_deg.size() * std::size_t(p.azimuths) << ": tilt "
+         << tags.at("tilt").get<double>() / kDeg << " deg, azimuth " << tags.at("azimuth").get<double>() / kDeg
+         << " deg: " << DescribeTracked(tracked);
+    return {tracked.found ? 1.0 : 0.0, line.str()};
   }
 
- private:
+  chain::ChainLog ChainLogOf(const json& frames) const override { return LogFromFrames(rig_, frames); }
+
   PivotRig& rig_;
-  const Protocol& protocol_;
 };
 
 // ---------------------------------------------------------------- budget

@@ -19,13 +19,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using testing::NeedleRunRequest;
 using testing::TempDir;
-
-ChainRunRequest Request(const TempDir& dir, const std::string& name, const json& bench,
-                        const ChainCalibrations& calibrations, const json& parameters,
-                        std::vector<std::string>* progress = nullptr) {
-  return testing::NeedleRunRequest(dir / "", name, bench, calibrations, parameters, progress);
-}
 
 const json kHoles = {{1, 1}, {1, 2}, {2, 1}, {2, 2}};
 
@@ -46,17 +41,12 @@ using testing::Std;
 //    over the runs.
 TEST(GridRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
   TempDir dir;
-  const json bench = testing::CheapBench();
-  std::vector<double> truth, evaluated, measured_sq, predicted;
+  testing::NeedleMonteCarloFigures figures;
   for (int run = 0; run < 3; ++run) {
-    Eigen::MatrixXd covariance;
-    const LensModel drawn = testing::DrawIntrinsics(NeedlePaperCamera(), {2, 2, 1.5, 1.5}, 100 + run, &covariance);
-    const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / ("cal" + std::to_string(run)), drawn,
-                                                                   testing::TrueMount(bench), covariance);
-    json b = bench;
-    b["needle_camera"]["render"]["seed"] = 1 + run;
-    const ChainRunResult r = RunGridProtocol(Request(
-        dir, "run" + std::to_string(run), b, cal, {{"holes", kHoles}, {"placement_seed", 5 + run}}));
+    const testing::NeedleMonteCarloRun mc = testing::NeedleMonteCarloSetUp(dir, run, 100 + run, 1 + run);
+    const json parameters = {{"holes", kHoles}, {"placement_seed", 5 + run}};
+    const ChainRunResult r =
+        RunGridProtocol(NeedleRunRequest(dir, "run" + std::to_string(run), mc.bench, mc.calibrations, parameters));
     ASSERT_EQ(r.run.status, RunStatus::completed) << r.run.message;
     ASSERT_GE(r.log.grid.size(), 3u) << "holes skipped: " << r.log.conditions.dump();
     const chain::ChainEvaluation live = chain::EvaluateChainLog(r.log);
@@ -66,21 +56,18 @@ TEST(GridRun, MonteCarloReproducesTheTrueTipErrorAndTheBudget) {
     EXPECT_EQ(live.grid->error.max, recorded.grid->error.max);
     ASSERT_EQ(file.grid.size(), r.log.grid.size());
     for (std::size_t i = 0; i < file.grid.size(); ++i) EXPECT_EQ(file.grid[i].tip, r.log.grid[i].tip);
-    truth.push_back(r.truth.at("error_rms_mm").get<double>());
-    evaluated.push_back(live.grid->error.rms);
     ASSERT_TRUE(r.budget.has_value());
-    EXPECT_EQ(r.budget->measured_rms_mm, live.grid->error.rms);
-    measured_sq.push_back(live.grid->error.rms * live.grid->error.rms);
-    predicted.push_back(r.budget->predicted_rms_mm);
+    figures.Add(r.truth.at("error_rms_mm").get<double>(), live.grid->error.rms, *r.budget);
   }
+  const std::vector<double>& truth = figures.truth;
+  const std::vector<double>& evaluated = figures.evaluated;
   for (std::size_t i = 0; i < truth.size(); ++i)
     std::cout << "grid run " << i << ": true RMS " << truth[i] << " mm, evaluated " << evaluated[i] << " mm, predicted "
-              << predicted[i] << " mm\n";
+              << figures.predicted[i] << " mm\n";
   const double standard_error = Std(evaluated) / std::sqrt(double(evaluated.size()));
   EXPECT_LT(std::abs(Mean(evaluated) - Mean(truth)), 2 * standard_error)
       << "evaluated " << Mean(evaluated) << " mm, true " << Mean(truth) << " mm";
-  const double measured = std::sqrt(Mean(measured_sq));
-  EXPECT_NEAR(Mean(predicted), measured, 0.2 * measured) << "predicted " << Mean(predicted) << " mm";
+  testing::ExpectTheBudgetPredictsThePooledRms(figures);
 }
 
 // A needle the tracker cannot find (here it leaves the image upwards after
@@ -94,7 +81,7 @@ TEST(GridRun, ANeedleNotFoundIsASkippedNamedSample) {
   bench["grid"]["needle_angle_deg"] = 80;
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   std::vector<std::string> progress;
-  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{0, 1}, {0, 3}}}}, &progress));
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{0, 1}, {0, 3}}}}, &progress));
   EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
   EXPECT_TRUE(r.log.grid.empty());
   EXPECT_FALSE(r.budget.has_value());
@@ -116,7 +103,7 @@ TEST(GridRun, ATipFartherFromItsHoleThanTheGrossErrorIsSkippedAndNamed) {
   bench["grid"]["gross_error_mm"] = 0.01;
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   std::vector<std::string> progress;
-  const ChainRunResult r = RunGridProtocol(Request(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{1, 2}}}}, &progress));
   EXPECT_EQ(r.run.status, RunStatus::completed) << r.run.message;
   EXPECT_TRUE(r.log.grid.empty());
   ASSERT_EQ(progress.size(), 2u);
@@ -131,9 +118,9 @@ TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
   const json bench = testing::CheapBench();
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
   const json holes = {{1, 2}};
-  const ChainRunResult whole = RunGridProtocol(Request(dir, "whole", bench, cal, {{"holes", holes}}));
+  const ChainRunResult whole = RunGridProtocol(NeedleRunRequest(dir, "whole", bench, cal, {{"holes", holes}}));
   ASSERT_EQ(whole.run.status, RunStatus::completed) << whole.run.message;
-  ChainRunRequest request = Request(dir, "killed", bench, cal, {{"holes", holes}});
+  ChainRunRequest request = NeedleRunRequest(dir, "killed", bench, cal, {{"holes", holes}});
   // Steps: home, lift, plate, then per hole checkpoint, seat, settle, acquire (step 6), lift.
   testing::RunAndKillAt(
       [&](RunControl& control) {
@@ -153,17 +140,33 @@ TEST(GridRun, ResumeAfterAKillRecordsWhatAnUninterruptedRunRecords) {
   EXPECT_LT((resumed.log.T_camera_plate.matrix() - whole.log.T_camera_plate.matrix()).norm(), 1e-12);
 }
 
-std::string BenchErrorOf(const json& bench, const json& parameters = json::object()) {
+// The insertion slide stops answering mid-run (its E-stop trips after 30 mm
+// of motor steps: homing from 5 mm, the lift, the first hole's seat and
+// lift are done, the second hole's seat is not): the run fails naming the
+// slide, the plate and the first hole's frame kept, its sample in the
+// chain log.
+TEST(GridRun, AnInsertionSlideThatStopsAnsweringFailsTheRunNamingItAndKeepsTheSample) {
   TempDir dir;
+  json bench = testing::CheapBench();
+  bench["devices"]["grid_insertion"]["sim"]["estop_after_steps"] = 400 * 30;
   const ChainCalibrations cal = testing::WriteNeedleCalibrations(dir / "cal", NeedlePaperCamera(), testing::TrueMount(bench));
-  try {
-    RunGridProtocol(Request(dir, "run", bench, cal, parameters));
-  } catch (const BenchError& e) {
-    return std::string("bench: ") + e.what();
-  } catch (const ProtocolError& e) {
-    return std::string("protocol: ") + e.what();
-  }
-  return "";
+  const ChainRunResult r = RunGridProtocol(NeedleRunRequest(dir, "run", bench, cal, {{"holes", {{1, 1}, {1, 2}}}}));
+  EXPECT_EQ(r.run.status, RunStatus::failed);
+  EXPECT_NE(r.run.message.find("grid_insertion"), std::string::npos) << r.run.message;
+  EXPECT_NE(r.run.message.find("E-stop"), std::string::npos) << r.run.message;
+  const json frames = ReadNeedleFrames(dir / "run");
+  ASSERT_EQ(frames.size(), 2u) << frames.dump();
+  EXPECT_EQ(frames[0]["kind"], "plate");
+  EXPECT_EQ(frames[1]["row"], 1);
+  EXPECT_EQ(frames[1]["col"], 1);
+  ASSERT_TRUE(frames[1]["tracked"]["found"].get<bool>()) << frames[1]["tracked"].dump();
+  const chain::ChainLog log = chain::ReadChainLog(r.chain_log_file);
+  ASSERT_EQ(log.grid.size(), 1u);
+  EXPECT_EQ(log.grid[0].tip, Vec3Of(frames[1]["tracked"]["tip"]));
+}
+
+std::string BenchErrorOf(const json& bench, const json& parameters = json::object()) {
+  return testing::NeedleRefusalOf(RunGridProtocol, bench, parameters);
 }
 
 // Refused before anything moves, naming the file and path.
@@ -176,9 +179,22 @@ TEST(GridRun, BadBenchesAndParametersAreNamedBeforeAnythingMoves) {
   bench["grid"]["insertion_axis"] = "no_such_slide";
   EXPECT_NE(BenchErrorOf(bench).find("no_such_slide"), std::string::npos) << BenchErrorOf(bench);
   EXPECT_NE(BenchErrorOf(bench).find("/grid/insertion_axis"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("name one of its linear_axis devices: grid_insertion"), std::string::npos)
+      << BenchErrorOf(bench);
+  bench["grid"]["insertion_axis"] = "pivot_tilt";  // a rotary axis
+  EXPECT_NE(BenchErrorOf(bench).find("\"pivot_tilt\" is not a linear_axis"), std::string::npos) << BenchErrorOf(bench);
+  // A fixture id that is not there: the grids that are, to choose from.
   bench = testing::NeedleSimBench();
   bench["grid"]["device"] = "grid-9x9";
-  EXPECT_NE(BenchErrorOf(bench).find("grid-9x9"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("grid-9x9.json"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("/grid/device"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("name one of the needle-grid fixtures there: grid-4x5-10mm"), std::string::npos)
+      << BenchErrorOf(bench);
+  // A fixture of another kind (a stepper driver's): named, with the kind
+  // expected.
+  bench["grid"]["device"] = "drv8825";
+  EXPECT_NE(BenchErrorOf(bench).find("drv8825.json"), std::string::npos) << BenchErrorOf(bench);
+  EXPECT_NE(BenchErrorOf(bench).find("needle-grid"), std::string::npos) << BenchErrorOf(bench);
   bench = testing::NeedleSimBench();
   EXPECT_NE(BenchErrorOf(bench, {{"holes", {{4, 0}}}}).find("hole (4, 0) is outside the 4 x 5 grid"), std::string::npos)
       << BenchErrorOf(bench, {{"holes", {{4, 0}}}});
