@@ -141,11 +141,15 @@ TEST(CalbenchSession, WedgeStageCalibratesTheTwinAgainstItsTruth) {
 // against the twin's truth, with its error budget beside the measured.
 TEST(CalbenchSession, MarkerStageCalibratesTheTwinsShapeAgainstItsTruth) {
   const fs::path dir = TempDir("marker");
-  // Seed 1, the main job's. Known limitation (issue 15's note): at --seed 2
-  // the robot chain's T_robot_image is 94 in squared Mahalanobis distance
-  // (3 sigma: 20), because the marker tracker's roll errors (0.1-0.4 rad)
-  // are correlated from pose to pose and the covariance assumes them
-  // independent; seeds 1, 3, 4, 5 give 9.0, 4.4, 11.7, 18.5.
+  // Seed 1, the main job's. Known limitation (issue 15, open; the README's
+  // "Closed-chain evaluation" states it): at --seed 2 the robot chain's
+  // T_robot_image is 94 in squared Mahalanobis distance (3 sigma: 20.06), so
+  // the stage's 3-sigma goal fails there; seeds 1, 3, 4, 5 give 9.0, 4.4,
+  // 11.7, 18.5. The covariance takes the samples as independent; only 22 of
+  // the 60 poses are inliers at seed 2, and the tracker's roll error (up to
+  // 0.4 rad) drifts along the trajectory, shifting the origin with it. A
+  // GLS whitening, Newey-West sandwich covariances and one observation per
+  // repeated visit were tried and each made seeds 1-5 worse at that size.
   const AppRun r = RunApp("--only marker-shape,chain-robot-chain --seed 1 --out " + (dir / "session").string());
   EXPECT_EQ(r.code, 0) << r.output;
   const nlohmann::json j = ReadJsonFile((dir / "session/report.json").string());
