@@ -19,3 +19,5 @@ foreach(t needle_bench grid_protocol pivot_protocol)
 endforeach()
 calbench_test(rigs_protocol_stage_steps_protocol_test SOURCES stage_steps_protocol_test.cc
               DEPS rigs_protocol_stage_steps cal_io)
+# Why the needle benches' frames are (not) tracked: truth vs tracker (issue 15).
+calbench_test(rigs_protocol_needle_view_diag_test SOURCES needle_view_diag_test.cc DEPS rigs_protocol_needle cal_io)
