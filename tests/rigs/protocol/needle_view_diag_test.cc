@@ -11,19 +11,25 @@
 //               finds no needle (or fewer edges): the extraction's;
 //   assignment  the tracker's edges are true edges but numbered from the
 //               wrong one (the tip a whole number of spacings off).
-// The first test checks the shipped benches' geometry (no rendering); the
-// second renders the shipped grid's holes cheaply, tracks them and prints
-// the table. Set CALBENCH_NEEDLE_DIAG_FRAMES to a folder to get every
+// Each rendered frame is also extracted with the true centreline given as
+// the previous frame's line: found then, the initial line (Hough / wide
+// search) or the tip rule was the failure; not found, a later stage.
+// The first tests check the shipped benches' geometry (no rendering); the
+// rendered ones track a few frames cheaply (all, as the session rendered
+// them, with CALBENCH_NEEDLE_DIAG_FULL) and print the table. Set CALBENCH_NEEDLE_DIAG_FRAMES to a folder to get every
 // failing frame as PNG (raw, and annotated: true edges white ticks, the
 // extraction's cluster centres black squares).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "libcal/camera/opencv_api.h"
@@ -48,6 +54,7 @@ struct NeedleShot {
   std::string name;
   Eigen::Vector3d tip, direction;
   std::uint64_t step = 0;
+  std::vector<Eigen::Vector3d> other_holes;  // grid: the plate's other holes (camera frame), dark dots beside the needle
 };
 
 json ReadBench(const std::string& name) {
@@ -75,7 +82,10 @@ std::vector<NeedleShot> GridShots(const json& bench) {
       const std::uint64_t k = 6 + 5 * std::uint64_t(shots.size());
       const Eigen::Vector3d off(sigma * HashGaussian(seed, 1, k), sigma * HashGaussian(seed, 2, k), 0);
       shots.push_back({"hole (" + std::to_string(r) + ", " + std::to_string(c) + ")",
-                       T_camera_plate * (device.layout.hole(r, c) + off), direction, k});
+                       T_camera_plate * (device.layout.hole(r, c) + off), direction, k, {}});
+      for (int r2 = 0; r2 < device.layout.rows; ++r2)
+        for (int c2 = 0; c2 < device.layout.cols; ++c2)
+          if (r2 != r || c2 != c) shots.back().other_holes.push_back(T_camera_plate * device.layout.hole(r2, c2));
     }
   }
   return shots;
@@ -101,7 +111,7 @@ std::vector<NeedleShot> StageStepsShots(const json& bench, const RigidTransform&
       name << "point " << shots.size() + 1 << " (lateral " << lateral << ", depth " << depth.get<double>() << ")";
       shots.push_back({name.str(), T_camera_transducer * tip,
                        T_camera_transducer.rotation() * vec(s.at("needle").at("direction")).normalized(),
-                       5 + 4 * std::uint64_t(shots.size()) + series});  // the protocol's steps
+                       5 + 4 * std::uint64_t(shots.size()) + series, {}});  // the protocol's steps
     }
     ++series;
   }
@@ -299,7 +309,8 @@ std::string Indices(const std::vector<int>& v) {
 }
 
 Diagnosis Diagnose(const ViewTruth& t, const NeedleCameraBench& camera, const track_needle::FrameResult& tracked,
-                   const NeedleExtraction& x, const NeedleShot& shot, bool from_tip) {
+                   const NeedleExtraction& x, const NeedleShot& shot, bool from_tip,
+                   const std::optional<NeedleExtraction>& with_true_line) {
   std::ostringstream d;
   const std::string bench_cause = BenchCause(t, camera);
   double min_contrast = 1e9;
@@ -315,6 +326,13 @@ Diagnosis Diagnose(const ViewTruth& t, const NeedleCameraBench& camera, const tr
     << " px, " << t.resolvable << " resolvable at the peak distance, contrast >= "
     << std::setprecision(0) << min_contrast << " grey), " << t.ray_angle_deg << " deg to the ray; ";
   const std::vector<int> clusters = MatchEdges(t, x.diagnostics.cluster_centres);
+  double border = 1e9;  // the run's edges' distance to the imager's border
+  const ImagerSize im = camera.true_lens.imager();
+  for (int i = t.run_first; i <= last; ++i) {
+    const Eigen::Vector2d& q = t.edges[std::size_t(i)].pixel;
+    border = std::min({border, q.x(), q.y(), im.width - 1 - q.x(), im.height - 1 - q.y()});
+  }
+  d << "the edge nearest the imager's border " << std::setprecision(0) << border << " px from it; ";
   d << "extraction (" << x.diagnostics.initial_source << " line, " << x.diagnostics.lines_on_needle << "/"
     << x.diagnostics.lines_tried << " lines on the needle): " << (x.found ? "found" : x.no_needle_reason)
     << ", cluster centres on true edges [" << Indices(clusters) << "]";
@@ -343,10 +361,37 @@ Diagnosis Diagnose(const ViewTruth& t, const NeedleCameraBench& camera, const tr
     const int step = m.size() > 1 && m[1] < m[0] ? -1 : 1;
     bool consecutive = true;
     for (std::size_t i = 0; i < m.size(); ++i) consecutive = consecutive && m[i] >= 0 && m[i] == m[0] + step * int(i);
-    if (!consecutive || (from_tip && (tip_error > 5 || m[0] != 0))) return {"assignment", d.str()};
+    if (!consecutive || (from_tip && (tip_error > 5 || m[0] != 0))) {
+      if (with_true_line && with_true_line->found)
+        d << "; given the true line as the previous frame's: edges on true edges ["
+          << Indices(MatchEdges(t, with_true_line->Points())) << "]";
+      return {"assignment", d.str()};
+    }
     return {"tracked", d.str()};
   }
   d << "; tracker: " << tracked.reason;
+  if (!shot.other_holes.empty() && t.run_count >= 2) {
+    // How close the other holes' dark dots come to the needle's image
+    // (within its marked part in view): the random lines reach +-40 px.
+    const Eigen::Vector2d a = t.edges[std::size_t(t.run_first)].pixel;
+    const Eigen::Vector2d b = t.edges[std::size_t(t.run_first + t.run_count - 1)].pixel;
+    double nearest = 1e9;
+    int within_40 = 0;
+    for (const Eigen::Vector3d& h : shot.other_holes) {
+      const Eigen::Vector2d q = camera.true_lens.Project(h);
+      const double f = std::clamp((q - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      const double dist = (q - (a + f * (b - a))).norm();
+      nearest = std::min(nearest, dist);
+      within_40 += dist < 40;
+    }
+    d << "; other holes within 40 px of the needle's marked part: " << within_40 << " (nearest "
+      << std::setprecision(0) << nearest << " px)";
+  }
+  if (with_true_line) {
+    d << "; given the true line as the previous frame's: "
+      << (with_true_line->found ? "found, edges on true edges [" + Indices(MatchEdges(t, with_true_line->Points())) + "]"
+                                : with_true_line->no_needle_reason);
+  }
   if (!x.found) {
     d << "; initial lines tried:";
     for (const std::string& a : x.diagnostics.attempts) d << " [" << a << "]";
@@ -405,7 +450,16 @@ struct RenderedDiag {
       const track_needle::FrameResult tracked =
           from_tip ? tracker.Track(s.name, shot.image)
                    : track_needle::TrackExtraction(s.name, x, tracker.calibration(), tracker.settings().track);
-      const Diagnosis d = Diagnose(t, camera, tracked, x, s, from_tip);
+      // The same frame with the true centreline as the previous frame's
+      // line (tip to hub): tells a lost initial line (or tip rule) from a
+      // failure further on.
+      std::optional<NeedleExtraction> with_true_line;
+      if (t.run_count >= 2) {
+        const Eigen::Vector2d a = t.edges[std::size_t(t.run_first)].pixel;
+        const Eigen::Vector2d b = t.edges[std::size_t(t.run_first + t.run_count - 1)].pixel;
+        with_true_line = ExtractNeedleFeatures(shot.image, tracker.settings().extraction, ImageLine2{a, (b - a).normalized()});
+      }
+      const Diagnosis d = Diagnose(t, camera, tracked, x, s, from_tip, with_true_line);
       ++counts[d.cls];
       std::cout << s.name << ": " << d.cls << ": " << d.detail << "\n";
       if (out && d.cls != "tracked") {
