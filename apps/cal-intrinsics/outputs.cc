@@ -29,7 +29,9 @@ void CheckOne(const OutputPath& o, bool force) {
   const fs::file_status s = fs::symlink_status(p, ec);
   if (!fs::exists(s)) return;
   if (fs::is_directory(fs::status(p, ec))) fail("is a directory; give a file name");
-  if (!force) fail("exists; pass --force to replace it (the old file is kept as a backup)");
+  if (!force)
+    fail("exists; pass --force to replace it (the old file is kept as " + Printable(p.filename().string()) +
+         ".bak-<UTC time>)");
   if (!fs::is_regular_file(fs::status(p, ec))) fail("exists and is not a regular file");
 }
 

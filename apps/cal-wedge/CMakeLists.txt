@@ -2,5 +2,5 @@
 # support library holds everything but main(), for the app's tests.
 calbench_module(cal_wedge_app_support
   SOURCES calibrate.cc report.cc
-  DEPS rigs_protocol_wedge cal_ultrasound cal_camera cal_io cal_report)
+  DEPS app_common rigs_protocol_wedge cal_ultrasound cal_camera cal_io cal_report)
 calbench_app(cal-wedge SOURCES main.cc DEPS cal_wedge_app_support rigs_display)

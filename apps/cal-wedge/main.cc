@@ -18,23 +18,23 @@
 // work and written atomically; an existing file is replaced only with
 // --force (kept as .bak-<UTC time>).
 //
-// Exit status: 0 written; 1 bad input, refused data, a device failure
-// (nothing written); 2 usage error; 3 the document is written but the
-// report folder could not be (as cal-mirror).
+// Exit status: 0 written; 1 bad input, refused data, a device failure, a
+// closed stdout (nothing written); 2 usage error; 3 the document is written
+// but the report folder could not be (as cal-mirror); 130 Ctrl-C (the work
+// stops at the next frame, nothing written; an acquisition keeps its frames
+// for --resume). apps/common/app.h: the progress and error conventions.
 #include <CLI/CLI.hpp>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <string>
 
 #include "apps/cal-wedge/calibrate.h"
 #include "apps/cal-wedge/report.h"
+#include "apps/common/app.h"
 #include "libcal/io/provenance.h"
 #include "rigs/display/render_display.h"
 #include "rigs/protocol/bench.h"
@@ -44,12 +44,9 @@ namespace {
 
 using namespace calbench;
 using namespace calbench::wedge;
+using app::Num;
+using app::Say;
 namespace fs = std::filesystem;
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Options {
   std::string run, bench, run_dir, phantom, output, report, operator_name;
@@ -57,29 +54,6 @@ struct Options {
   int positions = 0;
   bool resume = false, estimate_speed = false, skip_bad = false, force = false;
 };
-
-void Say(const std::string& text) {
-  std::printf("%s\n", text.c_str());
-  std::fflush(stdout);
-}
-
-std::string Num(double v, int digits = 3) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
-
-void CheckOutputPath(const fs::path& out, bool force) {
-  const std::string name = "-o " + out.string();
-  const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-  if (fs::is_directory(out)) throw UsageError(name + ": is a directory; give the document's file name");
-  if (!fs::is_directory(dir)) throw UsageError(name + ": folder " + dir.string() + " does not exist");
-  if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw UsageError(name + ": cannot write in folder " + dir.string() + ": " + std::strerror(errno));
-  if (fs::exists(fs::symlink_status(out)) && !force)
-    throw UsageError(name + ": the file exists; pass --force to replace it (the old one is kept as " +
-                     out.filename().string() + ".bak-<UTC time>)");
-}
 
 Phantom LoadPhantomArg(const std::string& arg) {
   const fs::path file = fs::is_regular_file(arg) ? fs::path(arg)
@@ -104,10 +78,15 @@ void Acquire(const Options& o) {
   const rigs::RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, o.operator_name, bench_file,
                            rig.bench.sha256};
   rigs::RunControl control;
+  const app::PauseRunOnInterrupt pause(control.pause_requested);
   Say("acquiring " + std::to_string(params.positions) + " frames on " + rig.bench.name + " into " + o.run_dir +
       (o.resume ? " (resumed)" : ""));
   const rigs::RunResult r = o.resume ? rigs::ResumeWedgeRun(rig, params, o.run_dir, info, control)
                                      : rigs::StartWedgeRun(rig, params, o.run_dir, info, control);
+  if (r.status == rigs::RunStatus::aborted)
+    app::StopIfInterrupted("during the acquisition, at step " + std::to_string(r.next_step) +
+                           ": the frames acquired are kept in " + o.run_dir + " (continue with --resume); "
+                           "no document written");
   if (r.status != rigs::RunStatus::completed)
     throw WedgeInputError("acquisition " + std::string(rigs::ToString(r.status)) + " at step " +
                           std::to_string(r.next_step) + ": " + r.message + "; the frames acquired are kept in " +
@@ -133,16 +112,8 @@ const char* kWeakFaceAdvice =
     "the phantom so that each face's echo crosses the image";
 
 int RunTool(const Options& o) {
-  CheckOutputPath(o.output, o.force);
-  std::optional<rigs::RenderDisplay> display;
-  if (!o.report.empty()) {
-    try {
-      report::CheckReportFolder(o.report, o.force);
-    } catch (const report::ReportFolderError& e) {
-      throw UsageError("--report " + std::string(e.what()));
-    }
-    display.emplace();
-  }
+  app::CheckOutputFile("-o", o.output, o.force);
+  const std::optional<rigs::RenderDisplay> display = app::PrepareReportFolder(o.report, o.force);
   if (!o.bench.empty()) Acquire(o);
   const fs::path run_dir = o.bench.empty() ? fs::path(o.run) : fs::path(o.run_dir);
 
@@ -158,6 +129,7 @@ int RunTool(const Options& o) {
   std::vector<WedgeImage> images;
   std::vector<std::string> used, refused;
   for (const wedge::Frame& f : run.frames) {
+    app::StopIfInterrupted("while segmenting " + f.name + ": no document written");
     FrameSegmentation s = SegmentFrame(phantom, f, nominal);
     PrintSegmentation(s);
     if (s.segmentation.ok) {
@@ -197,11 +169,10 @@ int RunTool(const Options& o) {
   if (weak) Say(kWeakFaceAdvice);
   const SpeedOfSoundCheck& check = c.speed_check;
   if (check.disagrees && !o.estimate_speed)
-    std::printf("warning: the residuals disagree with the scanner's speed of sound %.1f m/s: a fit of the axial "
-                "scale gives %.1f +- %.1f m/s (RMS point-to-face %.3f mm instead of %.3f mm); check the medium's "
-                "temperature, or rerun with --estimate-speed-of-sound\n",
-                run.assumed_speed_of_sound, check.fitted_m_s, check.sigma_m_s, check.rms_fitted_mm,
-                check.rms_nominal_mm);
+    Say("warning: the residuals disagree with the scanner's speed of sound " + Num(run.assumed_speed_of_sound, 1) +
+        " m/s: a fit of the axial scale gives " + Num(check.fitted_m_s, 1) + " +- " + Num(check.sigma_m_s, 1) +
+        " m/s (RMS point-to-face " + Num(check.rms_fitted_mm) + " mm instead of " + Num(check.rms_nominal_mm) +
+        " mm); check the medium's temperature, or rerun with --estimate-speed-of-sound");
   if (o.estimate_speed)
     Say("speed of sound estimated: " + Num(r.speed_of_sound_m_s, 1) + " +- " + Num(check.sigma_m_s, 1) +
         " m/s (scanner assumes " + Num(run.assumed_speed_of_sound, 1) + ")");
@@ -219,19 +190,15 @@ int RunTool(const Options& o) {
   req.fixture_ids = {phantom.id};
   req.command_line = o.command_line;
   const CalibrationDocument doc = MakeImageToTransducerDocument(phantom, run, c, images, used, MakeProvenance(req));
+  app::StopIfInterrupted("before the document was written: no document written");
   const WriteResult w = WriteDocument(o.output, doc, {.force = o.force});
   Say("image-to-transducer: " + w.path.string());
   if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");
-  if (!o.report.empty()) {
-    try {
-      const report::ReportWritten rw = WriteWedgeReport(o.report, phantom, run, segmentations, c, o.force);
-      Say("report page: " + (rw.dir / "index.html").string());
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "cal-wedge: cannot write the report folder: %s\n(the document %s is written)\n", e.what(),
-                   o.output.c_str());
-      return 3;
-    }
-  }
+  if (!o.report.empty() &&
+      !app::WriteReport(
+          "cal-wedge", [&] { return WriteWedgeReport(o.report, phantom, run, segmentations, c, o.force); },
+          "the document " + o.output + " is written"))
+    return 3;
   return 0;
 }
 
@@ -267,13 +234,5 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  try {
-    return RunTool(o);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "cal-wedge: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cal-wedge: %s\nnothing written\n", e.what());
-    return 1;
-  }
+  return app::RunReportingErrors("cal-wedge", [&] { return RunTool(o); });
 }

@@ -4,16 +4,13 @@
 #include <cmath>
 #include <cstdio>
 
+#include "apps/common/app.h"
 #include "libcal/report/figures.h"
 
 namespace calbench::wedge {
 namespace {
 
-std::string Num(double v, int digits = 3) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
+using app::Num;
 
 Eigen::Isometry3d Iso(const RigidTransform& T) {
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();

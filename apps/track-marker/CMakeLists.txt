@@ -2,5 +2,5 @@
 # support library holds everything but main(), for the app's tests.
 calbench_module(track_marker_app_support
   SOURCES sequence.cc output.cc report.cc
-  DEPS cal_marker cal_ultrasound cal_io cal_report)
+  DEPS app_common cal_marker cal_ultrasound cal_io cal_report)
 calbench_app(track-marker SOURCES main.cc DEPS track_marker_app_support rigs_ultrasound rigs_display)

@@ -27,20 +27,20 @@
 // Exit status: 0 the run is written (volumes that could not be measured are
 // named in it); 1 the run failed (no input, unreadable shape or
 // calibration, not a single pose, the output not written); 2 usage error;
-// 3 the poses are written but the report folder could not be.
+// 3 the poses are written but the report folder could not be; 130 Ctrl-C
+// (stops before the next volume, nothing written). A closed stdout stops the
+// run with exit 1 (apps/common/app.h).
 #include <CLI/CLI.hpp>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "apps/common/app.h"
 #include "apps/track-marker/output.h"
 #include "apps/track-marker/report.h"
 #include "apps/track-marker/sequence.h"
@@ -56,12 +56,10 @@ namespace {
 
 using namespace calbench;
 using namespace calbench::trackmarker;
+using app::Num;
+using app::Say;
+using app::UsageError;
 namespace fs = std::filesystem;
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Options {
   std::vector<std::string> volumes;
@@ -78,29 +76,6 @@ struct Options {
   bool force = false;
   std::uint64_t seed = 1;
 };
-
-void Say(const std::string& text) {
-  std::printf("%s\n", text.c_str());
-  std::fflush(stdout);
-}
-
-std::string Num(double v, int digits = 3) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
-
-void CheckOutputPath(const fs::path& out, bool force) {
-  const std::string name = "-o " + out.string();
-  const fs::path dir = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-  if (fs::is_directory(out)) throw UsageError(name + ": is a directory; give the output file's name");
-  if (!fs::is_directory(dir)) throw UsageError(name + ": folder " + dir.string() + " does not exist");
-  if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw UsageError(name + ": cannot write in folder " + dir.string() + ": " + std::strerror(errno));
-  if (fs::exists(fs::symlink_status(out)) && !force)
-    throw UsageError(name + ": the file exists; pass --force to replace it (the old one is kept as " +
-                     out.filename().string() + ".bak-<UTC time>)");
-}
 
 // A fixture id (under fixtures/<folder>) or a file.
 fs::path FixtureFile(const std::string& arg, const std::string& folder, const std::string& what) {
@@ -124,16 +99,8 @@ std::string Describe(const TrackedVolume& r) {
 }
 
 int RunTool(const Options& o) {
-  CheckOutputPath(o.output, o.force);
-  std::optional<rigs::RenderDisplay> display;
-  if (!o.report.empty()) {
-    try {
-      report::CheckReportFolder(o.report, o.force);
-    } catch (const report::ReportFolderError& e) {
-      throw UsageError("--report " + std::string(e.what()));
-    }
-    display.emplace();
-  }
+  app::CheckOutputFile("-o", o.output, o.force);
+  const std::optional<rigs::RenderDisplay> display = app::PrepareReportFolder(o.report, o.force);
   if (!o.twin_save.empty() && !fs::is_directory(o.twin_save))
     throw UsageError("--twin-save " + o.twin_save + ": not a folder");
 
@@ -186,6 +153,8 @@ int RunTool(const Options& o) {
   std::vector<std::optional<VolumeTruthRow>> truth;
   std::optional<TrackedVolume> shown;
   for (int k = 0; k < count; ++k) {
+    app::StopIfInterrupted("at volume " + std::to_string(k) + " of " + std::to_string(count) + ": " + o.output +
+                           " not written (the poses are written at the end)");
     const double time = k / rate;
     const bool keep = !shown;  // the first measured volume's slice goes into the report
     TrackedVolume r;
@@ -217,6 +186,7 @@ int RunTool(const Options& o) {
 
   int posed = 0, jumps = 0;
   for (const TrackedVolume& r : results) posed += r.T_im_M ? 1 : 0, jumps += r.status == TrackStatus::kJump ? 1 : 0;
+  app::StopIfInterrupted("before the poses were written: " + o.output + " not written");
   const WriteResult w = WriteFileAtomically(o.output, FormatTrack(results, truth, FormatOf(o.output)), {.force = o.force});
   Say("poses: " + w.path.string() + " (" + std::to_string(posed) + " of " + std::to_string(count) +
       " volumes with a pose, " + std::to_string(jumps) + " jumps)");
@@ -226,19 +196,13 @@ int RunTool(const Options& o) {
     Say("against the truth: position RMS " + Num(e.position_rms_mm) + " mm (max " + Num(e.position_max_mm) +
         " mm), theta RMS " + Num(e.theta_rms_rad, 4) + " rad, axis RMS " + Num(e.axis_rms_rad, 4) + " rad over " +
         std::to_string(e.count) + " volumes");
-  if (!o.report.empty()) {
-    try {
-      const report::HtmlReport page =
-          TrackReport("track-marker: " + tracker->shape().name() + " over " + std::to_string(count) + " volumes",
-                      results, truth, shown ? &*shown : nullptr);
-      const report::ReportWritten rw = page.Write(o.report, {.force = o.force});
-      Say("report page: " + (rw.dir / "index.html").string());
-    } catch (const std::exception& ex) {
-      std::fprintf(stderr, "track-marker: cannot write the report folder: %s\n(the poses %s are written)\n", ex.what(),
-                   o.output.c_str());
-      return 3;
-    }
-  }
+  const auto write_report = [&] {
+    return TrackReport("track-marker: " + tracker->shape().name() + " over " + std::to_string(count) + " volumes",
+                       results, truth, shown ? &*shown : nullptr)
+        .Write(o.report, {.force = o.force});
+  };
+  if (!o.report.empty() && !app::WriteReport("track-marker", write_report, "the poses " + o.output + " are written"))
+    return 3;
   if (posed == 0) {
     std::fprintf(stderr, "track-marker: no volume gave a marker pose (the reasons per volume are in %s)\n",
                  o.output.c_str());
@@ -297,13 +261,5 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  try {
-    return RunTool(o);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "track-marker: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "track-marker: %s\nnothing written\n", e.what());
-    return 1;
-  }
+  return app::RunReportingErrors("track-marker", [&] { return RunTool(o); });
 }

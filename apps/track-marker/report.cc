@@ -6,16 +6,13 @@
 #include <map>
 #include <numbers>
 
+#include "apps/common/app.h"
 #include "libcal/report/figures.h"
 
 namespace calbench::trackmarker {
 namespace {
 
-std::string Num(double v, int digits = 3) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
+using app::Num;
 
 // Fig. 17b: the slice (grey levels), the axis (v = 0) and the ridges found
 // (diamonds on the surface contour at l_i).

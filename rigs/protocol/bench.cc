@@ -326,20 +326,53 @@ std::filesystem::path ResolveBenchFile(const std::string& arg,
                    "; a path needs a '/' or the .json suffix)");
 }
 
-Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) {
+BenchFile ReadBenchFile(const std::filesystem::path& file) {
   if (std::filesystem::is_directory(file))
     throw BenchError(file.string() + ": is a directory, not a bench file");
-  // The bounded reader: hostile nesting, huge strings and numbers beyond a
-  // double are refused with the line, column and JSON Pointer.
-  json j;
+  BenchFile f;
+  f.source = file.string();
   try {
-    j = ReadJsonFile(file.string());
+    f.json = ReadJsonFile(f.source);
   } catch (const DocumentError& e) {
     throw BenchError(e.what());
   }
-  Bench b = LoadBenchJson(j, file.string(), o);
-  b.sha256 = Sha256File(file);
+  f.sha256 = Sha256File(file);
+  return f;
+}
+
+Bench LoadBench(const BenchFile& file, const BenchOptions& o) {
+  Bench b = LoadBenchJson(file.json, file.source, o);
+  b.sha256 = file.sha256;
   return b;
+}
+
+Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) { return LoadBench(ReadBenchFile(file), o); }
+
+std::filesystem::path RunLogIn(const std::filesystem::path& run_dir) { return run_dir / "run.jsonl"; }
+
+void CheckRunFolder(const std::filesystem::path& run_dir, bool resume) {
+  const bool logged = std::filesystem::exists(RunLogIn(run_dir));
+  if (!resume && logged)
+    throw ProtocolError(run_dir.string() +
+                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  if (resume && !logged)
+    throw ProtocolError(run_dir.string() + ": holds no run to resume (no run.jsonl); start a new run there instead");
+}
+
+RunResult RunWithDevice(bool resume, const Protocol& protocol, DeviceSet& devices, const RunInfo& info,
+                        const std::filesystem::path& run_dir, RunControl& control,
+                        std::shared_ptr<PositionReference> device) {
+  const std::string name = device->name();
+  devices.references[name] = std::move(device);
+  try {
+    const RunResult r = resume ? ResumeRun(protocol, devices, info, RunLogIn(run_dir), control)
+                               : StartRun(protocol, devices, info, RunLogIn(run_dir), control);
+    devices.references.erase(name);
+    return r;
+  } catch (...) {
+    devices.references.erase(name);
+    throw;
+  }
 }
 
 }  // namespace calbench::rigs

@@ -39,9 +39,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "libcal/io/document_error.h"
 #include "rigs/camera/capture_camera.h"
+#include "rigs/motion/reference.h"
 #include "rigs/motion/sim_stage.h"
 #include "rigs/protocol/device_set.h"
+#include "rigs/protocol/runner.h"
 
 namespace calbench::rigs {
 
@@ -88,9 +91,80 @@ struct BenchOptions {
 std::filesystem::path ResolveBenchFile(const std::string& arg,
                                        const std::filesystem::path& fixtures_root);
 
+// A bench file read once: its JSON through the bounded reader (hostile
+// nesting, huge strings and numbers beyond a double are refused with the
+// line, column and JSON Pointer), the name errors give it, and the SHA-256
+// of its bytes (a run's start record holds it; a resume on a changed bench
+// is refused). Throws BenchError naming the file (also for a directory).
+struct BenchFile {
+  nlohmann::json json;
+  std::string source;
+  std::string sha256;
+};
+BenchFile ReadBenchFile(const std::filesystem::path& file);
+
 Bench LoadBench(const std::filesystem::path& file, const BenchOptions& options = {});
+// The devices of a bench file already read (its sha256 included).
+Bench LoadBench(const BenchFile& file, const BenchOptions& options = {});
 // Same from parsed JSON; `source` names it in errors.
 Bench LoadBenchJson(const nlohmann::json& j, const std::string& source,
                     const BenchOptions& options = {});
+
+// A protocol's rig (any struct with a Bench `bench`) from its bench file:
+// read_json(json, source) builds it from the parsed file (the protocol's
+// LoadXRigJson), then the rig's bench carries the file's SHA-256.
+template <typename ReadJson>
+auto LoadBenchRig(const std::filesystem::path& file, ReadJson&& read_json) {
+  const BenchFile f = ReadBenchFile(file);
+  auto rig = read_json(f.json, f.source);
+  rig.bench.sha256 = f.sha256;
+  return rig;
+}
+
+// A protocol's section of a bench file ("marker", "wedge", ...) beside its
+// "devices": read(section) reads it with JsonNode; the DocumentError that
+// names the file and JSON path is thrown as the BenchError of every loader.
+template <typename Read>
+void ReadBenchSection(const nlohmann::json& j, const std::string& source, const char* section, Read&& read) {
+  try {
+    read(JsonNode(j, source).At(section));
+  } catch (const DocumentError& e) {
+    throw BenchError(e.what());
+  }
+}
+
+// A fixture a bench section names by id: <fixtures_root>/<folder>/<id>.json,
+// read by read(file) (and its path put in *file). One that cannot be read
+// fails at the id's JSON path: "<what> fixture "<id>" not usable: <why>".
+template <typename Read>
+auto ReadBenchFixture(const JsonNode& id, const std::filesystem::path& fixtures_root, const char* folder,
+                      const char* what, Read&& read, std::filesystem::path* file = nullptr) {
+  const std::string name = id.NonEmptyString();
+  const std::filesystem::path path = fixtures_root / folder / (name + ".json");
+  if (file) *file = path;
+  try {
+    return read(path);
+  } catch (const std::exception& e) {
+    id.Fail(std::string(what) + " fixture \"" + name + "\" not usable: " + e.what());
+  }
+}
+
+// ------------------------------------------------- a protocol's run folder
+
+// <run_dir>/run.jsonl: the run log of every bench protocol's run folder.
+std::filesystem::path RunLogIn(const std::filesystem::path& run_dir);
+
+// Before anything is written into run_dir: a start refuses a folder that
+// already holds a run log, a resume one that holds none (ProtocolError
+// naming the folder and what to do).
+void CheckRunFolder(const std::filesystem::path& run_dir, bool resume);
+
+// StartRun (resume false) or ResumeRun of the run log in run_dir, with the
+// protocol's acquire device among devices.references under its name for
+// this call only (it refers to the caller's protocol; removed also when the
+// run throws).
+RunResult RunWithDevice(bool resume, const Protocol& protocol, DeviceSet& devices, const RunInfo& info,
+                        const std::filesystem::path& run_dir, RunControl& control,
+                        std::shared_ptr<PositionReference> device);
 
 }  // namespace calbench::rigs

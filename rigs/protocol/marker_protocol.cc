@@ -10,7 +10,6 @@
 #include "libcal/io/json_geometry.h"
 #include "libcal/io/document_error.h"
 #include "libcal/io/provenance.h"
-#include "libcal/io/sha256.h"
 #include "libcal/marker/volume_recording.h"
 #include "rigs/marker/volume_ridge_source.h"
 
@@ -120,7 +119,7 @@ MarkerParams ReadAcquisition(const std::optional<JsonNode>& n) {
 MarkerTwinConfig ReadTwin(const std::optional<JsonNode>& n) {
   MarkerTwinConfig c;
   if (!n) return c;
-  n->RequireObject();
+  CheckMembers(*n, {"seed", "manufacturing_peak_mm", "acoustic_peak_mm"});
   if (const auto v = n->Find("seed")) c.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
   if (const auto v = n->Find("manufacturing_peak_mm")) c.manufacturing_peak_mm = v->NumberIn(0, 5, "a peak error in mm");
   if (const auto v = n->Find("acoustic_peak_mm")) c.acoustic_peak_mm = v->NumberIn(0, 5, "a peak shift in mm");
@@ -129,12 +128,13 @@ MarkerTwinConfig ReadTwin(const std::optional<JsonNode>& n) {
 
 SimRidgeSourceConfig ReadRidgeSource(const JsonNode& n) {
   SimRidgeSourceConfig c;
+  CheckMembers(n, {"name", "backend", "ridge_noise_mm", "axis_noise_rad", "sleeve_radius_mm", "seed", "sim"});
   if (const auto v = n.Find("ridge_noise_mm")) c.ridge_noise_mm = v->NumberIn(0, 10, "a ridge noise in mm");
   if (const auto v = n.Find("axis_noise_rad")) c.axis_noise_rad = v->NumberIn(0, 0.5, "an axis noise in rad");
   if (const auto v = n.Find("sleeve_radius_mm")) c.sleeve_radius_mm = v->NumberIn(0, 50, "a sleeve radius in mm");
   if (const auto v = n.Find("seed")) c.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
   if (const auto sim = n.Find("sim")) {
-    sim->RequireObject();
+    CheckMembers(*sim, {"absent", "stop_answering_after", "dropout"});
     if (const auto v = sim->Find("absent")) c.absent = v->Bool();
     if (const auto v = sim->Find("stop_answering_after"))
       c.stop_answering_after = v->IntIn(0, 1 << 30, "a count of frames (0 = never)");
@@ -150,7 +150,9 @@ SimRidgeSourceConfig ReadRidgeSource(const JsonNode& n) {
 //                 "surface_radius_mm": 1.7, "max_residual_mm": 0.4,
 //                 "prior_sigma_mm": 2}, each optional but the object.
 VolumeRidgeSourceConfig ReadVolumeRidgeSource(const JsonNode& n, const MarkerTwin& twin, const fs::path& fixtures_root) {
-  n.RequireObject();
+  CheckMembers(n, {"probe", "depth_mm", "elevation_opening_deg", "elevation_aperture_mm", "elevation_near_fwhm_mm",
+                   "roi_voxels", "instrument_seed", "scan_seed", "noise", "stated_ridge_noise_mm",
+                   "min_ridge_height_mm", "max_residual_mm", "prior_sigma_mm", "surface_radius_mm"});
   std::string probe_id = "x4-volume";
   if (const auto v = n.Find("probe")) probe_id = v->NonEmptyString();
   const fs::path probe_file = fixtures_root / "transducers" / (probe_id + ".json");
@@ -187,7 +189,8 @@ VolumeRidgeSourceConfig ReadVolumeRidgeSource(const JsonNode& n, const MarkerTwi
 }
 
 void ReadMarkerSection(MarkerRig& rig, const JsonNode& m, const fs::path& fixtures_root) {
-  m.RequireObject();
+  CheckMembers(m, {"shape", "robot", "roll_axis", "T_base_image", "T_wrist_shaft", "marker_offset_mm", "twin", "ridges",
+                   "acquisition"});
   const JsonNode robot = m.At("robot");
   rig.robot = robot.NonEmptyString();
   if (!rig.bench.devices.robots.count(rig.robot))
@@ -204,14 +207,9 @@ void ReadMarkerSection(MarkerRig& rig, const JsonNode& m, const fs::path& fixtur
 
   const JsonNode shape = m.At("shape");
   rig.shape_id = shape.NonEmptyString();
-  rig.shape_file = fixtures_root / "markers" / (rig.shape_id + ".json");
-  MarkerShape design = [&] {
-    try {
-      return ReadMarkerShapeFile(rig.shape_file.string());
-    } catch (const std::exception& e) {
-      shape.Fail("marker shape fixture \"" + rig.shape_id + "\" not usable: " + e.what());
-    }
-  }();
+  MarkerShape design = ReadBenchFixture(
+      shape, fixtures_root, "markers", "marker shape", [](const fs::path& f) { return ReadMarkerShapeFile(f.string()); },
+      &rig.shape_file);
   rig.placement.T_base_image = ReadRotationVectorPose(m.At("T_base_image"));
   rig.placement.T_wrist_shaft = ReadRotationVectorPose(m.At("T_wrist_shaft"));
   if (const auto v = m.Find("marker_offset_mm")) rig.marker_offset_mm = v->NumberIn(-100, 100, "an offset in mm");
@@ -225,6 +223,7 @@ void ReadMarkerSection(MarkerRig& rig, const JsonNode& m, const fs::path& fixtur
   if (backend == "sim") {
     rig.ridges = std::make_shared<SimRidgeSource>(name, rig.twin, ReadRidgeSource(ridges));
   } else if (backend == "volume-twin") {
+    CheckMembers(ridges, {"name", "backend", "volume_twin"});
     rig.ridges = std::make_shared<VolumeRidgeSource>(
         name, rig.twin, ReadVolumeRidgeSource(ridges.At("volume_twin"), *rig.twin, fixtures_root));
   } else {
@@ -243,24 +242,14 @@ void ReadMarkerSection(MarkerRig& rig, const JsonNode& m, const fs::path& fixtur
 MarkerRig LoadMarkerRigJson(const json& j, const std::string& source, const fs::path& fixtures_root) {
   MarkerRig rig;
   rig.bench = LoadBenchJson(j, source);
-  try {
-    ReadMarkerSection(rig, JsonNode(j, source).At("marker"), fixtures_root);
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
+  ReadBenchSection(j, source, "marker", [&](const JsonNode& m) { ReadMarkerSection(rig, m, fixtures_root); });
   return rig;
 }
 
 MarkerRig LoadMarkerRig(const fs::path& bench_file, const fs::path& fixtures_root) {
-  json j;
-  try {
-    j = ReadJsonFile(bench_file.string());
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
-  MarkerRig rig = LoadMarkerRigJson(j, bench_file.string(), fixtures_root);
-  rig.bench.sha256 = Sha256File(bench_file);
-  return rig;
+  return LoadBenchRig(bench_file, [&](const json& j, const std::string& source) {
+    return LoadMarkerRigJson(j, source, fixtures_root);
+  });
 }
 
 // ---------------------------------------------------------------- protocol
@@ -312,7 +301,7 @@ Protocol MakeMarkerProtocol(const MarkerParams& p, const std::string& roll_axis,
   return proto;
 }
 
-fs::path MarkerRunLog(const fs::path& run_dir) { return run_dir / "run.jsonl"; }
+fs::path MarkerRunLog(const fs::path& run_dir) { return RunLogIn(run_dir); }
 fs::path MarkerRunRecording(const fs::path& run_dir) { return run_dir / "ridges.json"; }
 fs::path MarkerRunVolumes(const fs::path& run_dir) { return run_dir / "volumes"; }
 
@@ -504,24 +493,17 @@ Provenance RunProvenance(const MarkerRig& rig, const RunInfo& info) {
   return MakeProvenance(request);
 }
 
-enum class Mode { start, resume };
-
 RunResult Run(MarkerRig& rig, const MarkerParams& params, const fs::path& run_dir, const RunInfo& info,
-              RunControl& control, const MarkerProgress& progress, Mode mode) {
+              RunControl& control, const MarkerProgress& progress, bool resume) {
   const Protocol protocol = MakeMarkerProtocol(params, rig.roll_axis, rig.bench.devices.axis(rig.roll_axis));
-  if (mode == Mode::start && fs::exists(MarkerRunLog(run_dir)))
-    throw ProtocolError(run_dir.string() +
-                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  CheckRunFolder(run_dir, resume);
   if (params.keep_volumes && !dynamic_cast<const VolumeRidgeSource*>(rig.ridges.get()))
     throw ProtocolError("keep_volumes: the ridge source " + rig.ridges->name() +
                         " images no volumes (it needs the bench's \"ridges\" backend \"volume-twin\")");
   fs::create_directories(run_dir / "locations");
-  DeviceSet& devices = rig.bench.devices;
-  devices.references[kMarkerTurnDevice] =
-      std::make_shared<MarkerTurnDevice>(rig, protocol, params, run_dir, RunProvenance(rig, info), progress);
-  const RunResult r = mode == Mode::start ? StartRun(protocol, devices, info, MarkerRunLog(run_dir), control)
-                                          : ResumeRun(protocol, devices, info, MarkerRunLog(run_dir), control);
-  devices.references.erase(kMarkerTurnDevice);  // it refers to this call's protocol
+  const RunResult r =
+      RunWithDevice(resume, protocol, rig.bench.devices, info, run_dir, control,
+                    std::make_shared<MarkerTurnDevice>(rig, protocol, params, run_dir, RunProvenance(rig, info), progress));
   WriteMarkerRecording(run_dir);
   return r;
 }
@@ -530,12 +512,12 @@ RunResult Run(MarkerRig& rig, const MarkerParams& params, const fs::path& run_di
 
 RunResult StartMarkerRun(MarkerRig& rig, const MarkerParams& params, const fs::path& run_dir, const RunInfo& info,
                          RunControl& control, const MarkerProgress& progress) {
-  return Run(rig, params, run_dir, info, control, progress, Mode::start);
+  return Run(rig, params, run_dir, info, control, progress, /*resume=*/false);
 }
 
 RunResult ResumeMarkerRun(MarkerRig& rig, const MarkerParams& params, const fs::path& run_dir, const RunInfo& info,
                           RunControl& control, const MarkerProgress& progress) {
-  return Run(rig, params, run_dir, info, control, progress, Mode::resume);
+  return Run(rig, params, run_dir, info, control, progress, /*resume=*/true);
 }
 
 MarkerParams MarkerParamsFromRun(const fs::path& run_dir) {

@@ -14,7 +14,6 @@
 #include "libcal/io/atomic_file.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
-#include "libcal/io/sha256.h"
 #include "libcal/marker/marker_tracker.h"
 #include "libcal/marker/pose_filter.h"
 #include "libcal/marker/shape_calibration_document.h"
@@ -190,7 +189,8 @@ RobotChainParams ReadTrajectory(const std::optional<JsonNode>& n) {
 // scanner's zoom box): the apex, the field of view and the PSF stay the
 // probe's.
 void ReadVolumeSection(RobotChainRig& rig, const JsonNode& n, const fs::path& fixtures_root) {
-  n.RequireObject();
+  CheckMembers(n, {"probe", "depth_mm", "elevation_opening_deg", "elevation_aperture_mm", "roi_voxels", "roi_centre_mm",
+                   "instrument_seed", "scan_seed", "noise", "min_ridge_height_mm", "surface_radius_mm"});
   std::string probe_id = "x4-volume";
   if (const auto v = n.Find("probe")) probe_id = v->NonEmptyString();
   const fs::path probe_file = fixtures_root / "transducers" / (probe_id + ".json");
@@ -227,14 +227,15 @@ MarkerTwinConfig ReadMarkerTwin(const std::optional<JsonNode>& n) {
   MarkerTwinConfig c;
   c.acoustic_peak_mm = 0;  // the volumes make their own acoustic shift
   if (!n) return c;
-  n->RequireObject();
+  CheckMembers(*n, {"seed", "manufacturing_peak_mm"});
   if (const auto v = n->Find("seed")) c.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
   if (const auto v = n->Find("manufacturing_peak_mm")) c.manufacturing_peak_mm = v->NumberIn(0, 5, "a peak error in mm");
   return c;
 }
 
 void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, const fs::path& fixtures_root) {
-  m.RequireObject();
+  CheckMembers(m, {"robot", "shape", "twin", "T_base_image", "T_wrist_marker", "T_wrist_marker_nominal", "volume_twin",
+                   "trajectory", "sim"});
   const JsonNode robot = m.At("robot");
   rig.robot = robot.NonEmptyString();
   if (!rig.bench.devices.robots.count(rig.robot))
@@ -248,14 +249,9 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
 
   const JsonNode shape = m.At("shape");
   rig.shape_id = shape.NonEmptyString();
-  rig.shape_file = fixtures_root / "markers" / (rig.shape_id + ".json");
-  MarkerShape design = [&] {
-    try {
-      return ReadMarkerShapeFile(rig.shape_file.string());
-    } catch (const std::exception& e) {
-      shape.Fail("marker shape fixture \"" + rig.shape_id + "\" not usable: " + e.what());
-    }
-  }();
+  MarkerShape design = ReadBenchFixture(
+      shape, fixtures_root, "markers", "marker shape", [](const fs::path& f) { return ReadMarkerShapeFile(f.string()); },
+      &rig.shape_file);
   rig.twin = std::make_shared<const MarkerTwin>(std::move(design), ReadMarkerTwin(m.Find("twin")));
   rig.instrument.emplace(MarkedInstrument{rig.twin->TrueShape()});
   rig.T_base_image = ReadRotationVectorPose(m.At("T_base_image"));
@@ -264,7 +260,7 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
   ReadVolumeSection(rig, m.At("volume_twin"), fixtures_root);
   rig.trajectory = ReadTrajectory(m.Find("trajectory"));
   if (const auto sim = m.Find("sim")) {
-    sim->RequireObject();
+    CheckMembers(*sim, {"stop_answering_after"});
     if (const auto v = sim->Find("stop_answering_after"))
       rig.stop_answering_after = v->IntIn(0, 1 << 30, "a count of moves (0 = never)");
   }
@@ -275,25 +271,15 @@ void ReadSection(RobotChainRig& rig, const JsonNode& root, const JsonNode& m, co
 RobotChainRig LoadRobotChainRigJson(const json& j, const std::string& source, const fs::path& fixtures_root) {
   RobotChainRig rig;
   rig.bench = LoadBenchJson(j, source);
-  try {
-    const JsonNode root(j, source);
-    ReadSection(rig, root, root.At("robot_chain"), fixtures_root);
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
+  ReadBenchSection(j, source, "robot_chain",
+                   [&](const JsonNode& section) { ReadSection(rig, JsonNode(j, source), section, fixtures_root); });
   return rig;
 }
 
 RobotChainRig LoadRobotChainRig(const fs::path& bench_file, const fs::path& fixtures_root) {
-  json j;
-  try {
-    j = ReadJsonFile(bench_file.string());
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
-  RobotChainRig rig = LoadRobotChainRigJson(j, bench_file.string(), fixtures_root);
-  rig.bench.sha256 = Sha256File(bench_file);
-  return rig;
+  return LoadBenchRig(bench_file, [&](const json& j, const std::string& source) {
+    return LoadRobotChainRigJson(j, source, fixtures_root);
+  });
 }
 
 // ---------------------------------------------------------------- protocol
@@ -726,11 +712,9 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
     }
   }();
   const Protocol protocol = MakeRobotChainProtocol(params, rig);
-  const fs::path run_log = request.run_dir / "run.jsonl";
+  const fs::path run_log = RunLogIn(request.run_dir);
   const fs::path chain_file = request.run_dir / "chain-log.csv";
-  if (!request.resume && fs::exists(run_log))
-    throw ProtocolError(request.run_dir.string() +
-                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  CheckRunFolder(request.run_dir, request.resume);
   fs::create_directories(request.run_dir);
 
   const std::vector<RobotChainPose> poses = RobotChainPoses(params);
@@ -741,7 +725,6 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
   auto sampler = std::make_shared<RobotChainSampler>(rig, protocol, poses, MakeTracker(rig, params, request.calibrations.marker_shape),
                                                      MakeHeader(rig, params, request.calibrations.marker_shape),
                                                      chain_file, run_log, request.progress);
-  devices.references[kRobotChainSampler] = sampler;
 
   if (request.progress) {
     request.progress("robot-chain on " + rig.bench.name + ": " + std::to_string(poses.size()) + " poses (" +
@@ -757,8 +740,7 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
   RunControl local;
   RunControl& control = request.control ? *request.control : local;
   ChainRunResult result;
-  result.run = request.resume ? ResumeRun(protocol, devices, info, run_log, control)
-                              : StartRun(protocol, devices, info, run_log, control);
+  result.run = RunWithDevice(request.resume, protocol, devices, info, request.run_dir, control, sampler);
   result.chain_log_file = chain_file;
   if (request.resume) sampler->EnsureLoaded();
   if (!fs::exists(chain_file)) {
@@ -783,7 +765,6 @@ ChainRunResult RunRobotChainProtocol(const ChainRunRequest& request) {
                      Fmt("%.3f", result.budget->predicted_rms_mm) + " mm");
   }
   result.truth = Truth(rig, *sampler);
-  devices.references.erase(kRobotChainSampler);
   devices.axes.erase(kRobotChainPoseAxis);
   return result;
 }

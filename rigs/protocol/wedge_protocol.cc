@@ -9,7 +9,6 @@
 #include "libcal/io/atomic_file.h"
 #include "libcal/io/document_error.h"
 #include "libcal/io/json_format.h"
-#include "libcal/io/sha256.h"
 #include "libcal/io/json_geometry.h"
 
 namespace calbench::rigs {
@@ -120,6 +119,7 @@ void RequireSim(const JsonNode& n, const char* what) {
 
 std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section) {
   const JsonNode probe = section.At("probe");
+  CheckMembers(probe, {"backend", "depth_mm", "scan_lines", "T_transducer_array"});
   RequireSim(probe, "probe");
   LinearProbe lp;
   if (const auto v = probe.Find("depth_mm")) lp.depth_mm = v->PositiveNumber();
@@ -127,6 +127,7 @@ std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section) {
   lp.T_transducer_array = ReadRotationVectorPose(probe.At("T_transducer_array"));
   ScannerSettings ss;
   if (const auto scanner = section.Find("scanner")) {
+    CheckMembers(*scanner, {"width", "height", "assumed_speed_of_sound"});
     if (const auto v = scanner->Find("width")) ss.width = v->IntIn(8, 8192, "an image width (px)");
     if (const auto v = scanner->Find("height")) ss.height = v->IntIn(8, 8192, "an image height (px)");
     if (const auto v = scanner->Find("assumed_speed_of_sound"))
@@ -134,6 +135,7 @@ std::shared_ptr<BModeTwin> ReadBModeTwinSection(const JsonNode& section) {
   }
   Medium m;
   if (const auto medium = section.Find("medium")) {
+    CheckMembers(*medium, {"speed_of_sound", "seed", "scatterer_density_per_mm3"});
     if (const auto v = medium->Find("speed_of_sound")) m.speed_of_sound = v->NumberIn(1000, 2000, "a speed of sound (m/s)");
     if (const auto v = medium->Find("seed")) m.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
     if (const auto v = medium->Find("scatterer_density_per_mm3"))
@@ -150,10 +152,12 @@ namespace {
 
 SimTrackerConfig ReadTrackerConfig(const JsonNode& n) {
   SimTrackerConfig c;
+  CheckMembers(n, {"name", "backend", "probe_body", "phantom_body", "noise_mm", "noise_deg", "seed", "sim"});
   if (const auto v = n.Find("noise_mm")) c.noise_mm = v->NonNegativeNumber();
   if (const auto v = n.Find("noise_deg")) c.noise_deg = v->NonNegativeNumber();
   if (const auto v = n.Find("seed")) c.seed = uint64_t(v->IntIn(0, 1 << 30, "a seed"));
   if (const auto sim = n.Find("sim")) {
+    CheckMembers(*sim, {"hidden_bodies", "stop_answering_after", "absent"});
     if (const auto h = sim->Find("hidden_bodies"))
       for (std::size_t i = 0; i < h->ArraySize(); ++i) c.hidden_bodies.push_back(h->At(i).NonEmptyString());
     if (const auto v = sim->Find("stop_answering_after"))
@@ -185,7 +189,8 @@ WedgeParams ReadAcquisition(const std::optional<JsonNode>& n, double reference_p
 }
 
 void ReadWedgeSection(WedgeRig& rig, const JsonNode& w, const fs::path& fixtures_root) {
-  w.RequireObject();
+  CheckMembers(w, {"stage", "carries", "reference_position", "axis_direction", "phantom", "T_tracker_phantom", "probe",
+                   "scanner", "medium", "acquisition", "tracker"});
   const JsonNode stage = w.At("stage");
   rig.stage = stage.NonEmptyString();
   if (!rig.bench.devices.axes.count(rig.stage) ||
@@ -205,11 +210,8 @@ void ReadWedgeSection(WedgeRig& rig, const JsonNode& w, const fs::path& fixtures
   rig.geometry.axis_direction.normalize();
 
   const JsonNode phantom = w.At("phantom");
-  try {
-    rig.phantom = LoadPhantom(fixtures_root / "phantoms" / (phantom.NonEmptyString() + ".json"));
-  } catch (const DocumentError& e) {
-    phantom.Fail("phantom fixture \"" + phantom.String() + "\" not usable: " + e.what());
-  }
+  rig.phantom =
+      ReadBenchFixture(phantom, fixtures_root, "phantoms", "phantom", [](const fs::path& f) { return LoadPhantom(f); });
   if (!rig.phantom.T_phantom_array_nominal)
     phantom.Fail("phantom \"" + rig.phantom.id + "\" has no T_phantom_array_nominal (the probe placement it is designed for)");
   rig.geometry.T_tracker_phantom_reference = ReadRotationVectorPose(w.At("T_tracker_phantom"));
@@ -238,11 +240,7 @@ void ReadWedgeSection(WedgeRig& rig, const JsonNode& w, const fs::path& fixtures
 WedgeRig LoadWedgeRigJson(const json& j, const std::string& source, const fs::path& fixtures_root) {
   WedgeRig rig;
   rig.bench = LoadBenchJson(j, source);
-  try {
-    ReadWedgeSection(rig, JsonNode(j, source).At("wedge"), fixtures_root);
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
+  ReadBenchSection(j, source, "wedge", [&](const JsonNode& w) { ReadWedgeSection(rig, w, fixtures_root); });
   // The tracker reads the true scene of this rig's stage: copies of the
   // geometry, so the rig may be moved.
   const std::shared_ptr<SimCarriage> carriage = rig.bench.carriages.at(rig.stage);
@@ -259,15 +257,9 @@ WedgeRig LoadWedgeRigJson(const json& j, const std::string& source, const fs::pa
 }
 
 WedgeRig LoadWedgeRig(const fs::path& bench_file, const fs::path& fixtures_root) {
-  json j;
-  try {
-    j = ReadJsonFile(bench_file.string());
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
-  WedgeRig rig = LoadWedgeRigJson(j, bench_file.string(), fixtures_root);
-  rig.bench.sha256 = Sha256File(bench_file);
-  return rig;
+  return LoadBenchRig(bench_file, [&](const json& j, const std::string& source) {
+    return LoadWedgeRigJson(j, source, fixtures_root);
+  });
 }
 
 // ---------------------------------------------------------------- protocol
@@ -294,7 +286,7 @@ Protocol MakeWedgeProtocol(const WedgeParams& p, const std::string& stage, const
   return proto;
 }
 
-fs::path WedgeRunLog(const fs::path& run_dir) { return run_dir / "run.jsonl"; }
+fs::path WedgeRunLog(const fs::path& run_dir) { return RunLogIn(run_dir); }
 
 namespace {
 
@@ -440,20 +432,15 @@ void WriteImagingTruth(const WedgeRig& rig, const fs::path& run_dir) {
                    {"T_phantom_target", TransformToJson(rig.phantom.target.T_phantom_target)}});
 }
 
-enum class Mode { start, resume };
-
 RunResult Run(WedgeRig& rig, const WedgeParams& params, const fs::path& run_dir, const RunInfo& info,
-              RunControl& control, Mode mode) {
+              RunControl& control, bool resume) {
   const Protocol protocol = MakeWedgeProtocol(params, rig.stage, rig.bench.devices.axis(rig.stage));
-  if (mode == Mode::start && fs::exists(WedgeRunLog(run_dir)))
-    throw ProtocolError(run_dir.string() + ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  CheckRunFolder(run_dir, resume);
   fs::create_directories(run_dir / "frames");
   fs::create_directories(run_dir / "truth");
   WriteImagingTruth(rig, run_dir);  // first: a run killed at once still has its truth
-  DeviceSet& devices = rig.bench.devices;
-  devices.references[kWedgeFrameDevice] = std::make_shared<WedgeFrameDevice>(rig, protocol, run_dir);
-  const RunResult r = mode == Mode::start ? StartRun(protocol, devices, info, WedgeRunLog(run_dir), control)
-                                          : ResumeRun(protocol, devices, info, WedgeRunLog(run_dir), control);
+  const RunResult r = RunWithDevice(resume, protocol, rig.bench.devices, info, run_dir, control,
+                                    std::make_shared<WedgeFrameDevice>(rig, protocol, run_dir));
   WriteWedgeManifest(run_dir);
   return r;
 }
@@ -462,12 +449,12 @@ RunResult Run(WedgeRig& rig, const WedgeParams& params, const fs::path& run_dir,
 
 RunResult StartWedgeRun(WedgeRig& rig, const WedgeParams& params, const fs::path& run_dir,
                         const RunInfo& info, RunControl& control) {
-  return Run(rig, params, run_dir, info, control, Mode::start);
+  return Run(rig, params, run_dir, info, control, /*resume=*/false);
 }
 
 RunResult ResumeWedgeRun(WedgeRig& rig, const WedgeParams& params, const fs::path& run_dir,
                          const RunInfo& info, RunControl& control) {
-  return Run(rig, params, run_dir, info, control, Mode::resume);
+  return Run(rig, params, run_dir, info, control, /*resume=*/true);
 }
 
 WedgeParams WedgeParamsFromRun(const fs::path& run_dir) {

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -58,6 +60,64 @@ inline AppResult RunPiped(const std::string& binary, const std::string& args) {
   while (std::fgets(buf, sizeof buf, pipe)) r.output += buf;
   const int raw = pclose(pipe);
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+// Runs binary with args with its stdout a pipe whose reader has gone (as
+// in `binary args | head -1` once head has exited) and SIGPIPE at its
+// default, as a shell starts it; stderr goes through dir/log.txt.
+inline AppResult RunIntoClosedPipe(const std::string& binary, const std::string& args,
+                                   const std::filesystem::path& dir) {
+  int fds[2];
+  if (::pipe(fds) != 0) return {};
+  ::close(fds[0]);
+  const std::filesystem::path log = dir / "log.txt";
+  const std::string cmd = "exec " + binary + " " + args + " 2> " + log.string();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(fds[1], 1);
+    ::close(fds[1]);
+    std::signal(SIGPIPE, SIG_DFL);
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  int raw = 0;
+  if (pid < 0 || ::waitpid(pid, &raw, 0) != pid) return {};
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, Slurp(log)};
+}
+
+// Runs binary with args, reading its stdout through a pipe, and presses
+// Ctrl-C (SIGINT) once a line containing `trigger` has been printed; output
+// is stdout then stderr (through dir/log.txt). No trigger line: no signal.
+inline AppResult RunAndInterrupt(const std::string& binary, const std::string& args, const std::filesystem::path& dir,
+                                 const std::string& trigger) {
+  int fds[2];
+  if (::pipe(fds) != 0) return {};
+  const std::filesystem::path log = dir / "log.txt";
+  const std::string cmd = "exec " + binary + " " + args + " 2> " + log.string();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::dup2(fds[1], 1);
+    ::close(fds[1]);
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  AppResult r;
+  FILE* out = ::fdopen(fds[0], "r");
+  char buf[4096];
+  bool sent = false;
+  while (out && std::fgets(buf, sizeof buf, out)) {
+    r.output += buf;
+    if (!sent && r.output.find(trigger) != std::string::npos) sent = ::kill(pid, SIGINT) == 0;
+  }
+  if (out) std::fclose(out);
+  int raw = 0;
+  if (pid < 0 || ::waitpid(pid, &raw, 0) != pid) return {};
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.output += Slurp(log);
   return r;
 }
 

@@ -263,10 +263,61 @@ TEST_F(CalWedgeApp, AStoppedRunResumesToTheUninterruptedResult) {
                    Path("x.json")).status, 2);
 }
 
+// An output that already holds a calibration is kept, byte for byte, and
+// the message names it, --force and the backup it would leave; a folder
+// given for the document is named as such. Both before any work (exit 2).
 TEST_F(CalWedgeApp, AnExistingDocumentIsKeptUnlessForced) {
+  const std::string before = apptest::Slurp(Path("good.json"));
   const Result r = RunApp("--run " + Path("good-run") + " -o " + Path("good.json"));
   EXPECT_EQ(r.status, 2) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("--force"));
+  EXPECT_THAT(r.output, AllOf(HasSubstr("-o " + Path("good.json")), HasSubstr("--force"),
+                              HasSubstr("good.json.bak-<UTC time>")));
+  EXPECT_THAT(r.output, ::testing::Not(HasSubstr("step 1")));
+  EXPECT_EQ(apptest::Slurp(Path("good.json")), before);
+  const Result d = RunApp("--run " + Path("good-run") + " -o " + Path("good-run"));
+  EXPECT_EQ(d.status, 2) << d.output;
+  EXPECT_THAT(d.output, AllOf(HasSubstr(Path("good-run")), HasSubstr("is a directory")));
+}
+
+// `cal-wedge ... | head -1`: once the reader is gone, the next progress
+// line cannot be written. The tool stops and says so on stderr (not a
+// silent death by SIGPIPE), exit 1, and no document appears.
+TEST_F(CalWedgeApp, AClosedStdoutStopsTheRunSayingSoWithNothingWritten) {
+  const Result r = apptest::RunIntoClosedPipe(kApp.string(), "--run " + Path("good-run") + " -o " + Path("piped.json"),
+                                              *dir_);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr("cal-wedge: standard output was closed"), HasSubstr("nothing written")));
+  EXPECT_FALSE(fs::exists(Path("piped.json")));
+}
+
+// Ctrl-C during the acquisition: the run stops at its next frame's
+// checkpoint, the tool says where and that the frames are kept, exit 130,
+// no document; --resume then completes the same run (all six frames) and
+// calibrates.
+TEST_F(CalWedgeApp, CtrlCDuringTheAcquisitionKeepsTheFramesForAResume) {
+  const std::string args = " --run-dir " + Path("ctrl-c-run") + " -o " + Path("ctrl-c.json");
+  const Result r = apptest::RunAndInterrupt(kApp.string(), "--bench wedge-sim --positions 6" + args, *dir_, "acquiring");
+  EXPECT_EQ(r.status, 130) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr("cal-wedge: interrupted (Ctrl-C) during the acquisition"),
+                              HasSubstr("kept in " + Path("ctrl-c-run")), HasSubstr("continue with --resume")));
+  EXPECT_FALSE(fs::exists(Path("ctrl-c.json")));
+  const Result resumed = RunApp("--bench wedge-sim --resume" + args);
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_THAT(resumed.output, HasSubstr(": 6 frames"));
+  EXPECT_EQ(ReadDocument(Path("ctrl-c.json")).kind, DocumentKind::kImageToTransducer);
+}
+
+// A typo'd member of the bench file names the file and the member before
+// anything moves: exit 1, no run folder, no document.
+TEST_F(CalWedgeApp, ABenchFileWithATypoIsNamedBeforeAnythingMoves) {
+  const std::string typo = Bench("typo", {{"wedge", {{"tracker", {{"noise", 0.1}}}}}});
+  const Result r = RunApp("--bench " + typo + " --positions 4 --run-dir " + Path("typo-run") + " -o " +
+                          Path("typo.json"));
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr(typo), HasSubstr("/wedge/tracker/noise"), HasSubstr("a typo?"),
+                              HasSubstr("nothing written")));
+  EXPECT_FALSE(fs::exists(Path("typo-run")));
+  EXPECT_FALSE(fs::exists(Path("typo.json")));
 }
 
 }  // namespace

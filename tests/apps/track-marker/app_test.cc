@@ -285,6 +285,35 @@ TEST(TrackMarkerApp, RunFailuresAreNamed) {
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
   EXPECT_EQ(Slurp(dir / "exists.jsonl"), "keep\n");
   EXPECT_FALSE(fs::exists(dir / "p.jsonl"));
+  r = TrackMarker("--twin --twin-volumes 1 -o " + dir.string(), dir);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find(dir.string() + ": is a directory"), std::string::npos) << r.output;
+}
+
+// Ctrl-C during the run (after the first volume of 40): the tool stops
+// before the next volume, names where it stopped, exit 130, and writes no
+// output (a partial track never passes for a whole one).
+TEST(TrackMarkerApp, CtrlCStopsBeforeTheNextVolumeWritingNothing) {
+  const fs::path dir = FreshDir("track-marker", "ctrl-c");
+  const apptest::AppResult r = apptest::RunAndInterrupt(
+      kApp, "--twin --twin-volumes 40 -o " + (dir / "p.jsonl").string(), dir, "volume 0 twin-0");
+  EXPECT_EQ(r.status, 130) << r.output;
+  EXPECT_NE(r.output.find("track-marker: interrupted (Ctrl-C) at volume "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("p.jsonl not written"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("volume 39 "), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "p.jsonl"));
+}
+
+// `track-marker ... | head -1`: once the reader is gone the tool stops at
+// the next progress line and says so on stderr (not a silent death by
+// SIGPIPE), exit 1, with no output file.
+TEST(TrackMarkerApp, AClosedStdoutStopsTheRunSayingSo) {
+  const fs::path dir = FreshDir("track-marker", "closed-stdout");
+  const apptest::AppResult r =
+      apptest::RunIntoClosedPipe(kApp, "--twin --twin-volumes 2 -o " + (dir / "p.jsonl").string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("track-marker: standard output was closed"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "p.jsonl"));
 }
 
 

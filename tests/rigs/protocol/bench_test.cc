@@ -3,12 +3,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "libcal/io/sha256.h"
 #include "rigs/gpiod/gpiod_stage.h"
 #include "tests/rigs/protocol/test_bench.h"
 
 namespace calbench::rigs::testing {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 std::string LoadError(const nlohmann::json& j) {
@@ -237,6 +239,105 @@ TEST(Bench, CameraErrorsNameFileAndJsonPath) {
               HasSubstr("/devices/cam/nominal_focal_px: expected a focal length > 0"));
   // A simulated camera needs neither.
   EXPECT_EQ(LoadError(bench({{"backend", "sim"}})), "(no error)");
+}
+
+
+// ---------------------------------------------------------------- the rigs' shared loader and run folder
+
+// The file read once: its JSON, its name for messages and the SHA-256 of
+// its bytes (the hash the resume check compares: a one-byte edit changes it).
+TEST(BenchFile, ReadsTheJsonNameAndHashOfTheFile) {
+  TempDir dir;
+  const auto file = WriteJson(dir / "b.json", DefaultBenchJson());
+  const BenchFile f = ReadBenchFile(file);
+  EXPECT_EQ(f.json, DefaultBenchJson());
+  EXPECT_EQ(f.source, file.string());
+  EXPECT_EQ(f.sha256, Sha256File(file));
+  EXPECT_EQ(LoadBench(f).sha256, f.sha256);
+  std::ofstream(file, std::ios::app) << " ";
+  EXPECT_NE(ReadBenchFile(file).sha256, f.sha256);
+  std::ofstream(dir / "broken.json") << "{\"bench\": ";
+  EXPECT_THAT([&] { ReadBenchFile(dir / "broken.json"); },
+              ::testing::ThrowsMessage<BenchError>(HasSubstr("broken.json")));
+  EXPECT_THAT([&] { ReadBenchFile(dir / ""); },
+              ::testing::ThrowsMessage<BenchError>(HasSubstr("is a directory, not a bench file")));
+}
+
+// A rig's loader: the section's DocumentError becomes the BenchError naming
+// the file and JSON path, and the rig carries the file's hash.
+TEST(BenchFile, LoadBenchRigHashesTheFileAndNamesSectionErrors) {
+  TempDir dir;
+  nlohmann::json j = DefaultBenchJson();
+  j["probe_section"] = {{"depth_mm", "deep"}};
+  const auto file = WriteJson(dir / "rig.json", j);
+  struct Rig {
+    Bench bench;
+    double depth_mm = 0;
+  };
+  const auto load = [&](const nlohmann::json& json, const std::string& source) {
+    Rig rig{LoadBenchJson(json, source)};
+    ReadBenchSection(json, source, "probe_section", [&](const JsonNode& s) { rig.depth_mm = s.At("depth_mm").Number(); });
+    return rig;
+  };
+  EXPECT_THAT([&] { LoadBenchRig(file, load); },
+              ::testing::ThrowsMessage<BenchError>(AllOf(HasSubstr("rig.json"), HasSubstr("/probe_section/depth_mm"))));
+  j["probe_section"]["depth_mm"] = 40;
+  WriteJson(file, j);
+  const Rig rig = LoadBenchRig(file, load);
+  EXPECT_EQ(rig.depth_mm, 40);
+  EXPECT_EQ(rig.bench.sha256, Sha256File(file));
+}
+
+// A start never writes over a run; a resume needs one to continue. Both
+// name the folder and say what to do.
+TEST(RunFolder, AStartRefusesARunAndAResumeNeedsOne) {
+  TempDir dir;
+  const auto folder = dir / "run";
+  EXPECT_NO_THROW(CheckRunFolder(folder, false));
+  EXPECT_THAT([&] { CheckRunFolder(folder, true); },
+              ::testing::ThrowsMessage<ProtocolError>(
+                  AllOf(HasSubstr(folder.string()), HasSubstr("holds no run to resume"), HasSubstr("start a new run"))));
+  std::filesystem::create_directories(folder);
+  std::ofstream(RunLogIn(folder)) << "{}\n";
+  EXPECT_EQ(RunLogIn(folder), folder / "run.jsonl");
+  EXPECT_NO_THROW(CheckRunFolder(folder, true));
+  EXPECT_THAT([&] { CheckRunFolder(folder, false); },
+              ::testing::ThrowsMessage<ProtocolError>(
+                  AllOf(HasSubstr(folder.string()), HasSubstr("already holds a run"), HasSubstr("resume"))));
+}
+
+// The protocol's own acquire device: there for the run (its samples are in
+// the log), gone after it, also after a run that threw.
+class CountingReference final : public PositionReference {
+ public:
+  CountingReference() : PositionReference("counter") {}
+  double measure(uint64_t) override { return ++count; }
+  int count = 0;
+};
+
+TEST(RunFolder, RunWithDeviceLendsTheDeviceForTheRunOnly) {
+  TempDir dir;
+  Bench b = LoadBenchJson(DefaultBenchJson(), "test");
+  const Protocol p{"count", {},
+                   {{.kind = StepKind::home, .device = "phantom_stage"},
+                    {.kind = StepKind::acquire, .device = "counter", .axis = "phantom_stage"},
+                    {.kind = StepKind::acquire, .device = "counter", .axis = "phantom_stage"}}};
+  const RunInfo info{"test", "tester", "test", ""};
+  RunControl control;
+  auto counter = std::make_shared<CountingReference>();
+  std::filesystem::create_directories(dir / "run");
+  const RunResult r = RunWithDevice(false, p, b.devices, info, dir / "run", control, counter);
+  EXPECT_EQ(r.status, RunStatus::completed) << r.message;
+  EXPECT_EQ(counter->count, 2);
+  EXPECT_EQ(ReadSamples(RunLogIn(dir / "run")).size(), 2u);
+  EXPECT_FALSE(b.devices.references.count("counter"));
+  // A second start into the same log throws (the runner refuses to create
+  // it again): the device is still handed back.
+  EXPECT_ANY_THROW(RunWithDevice(false, p, b.devices, info, dir / "run", control, counter));
+  EXPECT_FALSE(b.devices.references.count("counter"));
+  // A resume of the completed run changes nothing.
+  EXPECT_EQ(RunWithDevice(true, p, b.devices, info, dir / "run", control, counter).status, RunStatus::completed);
+  EXPECT_EQ(counter->count, 2);
 }
 
 }  // namespace

@@ -240,6 +240,43 @@ TEST(MarkerBench, ConfiguredButAbsentOrMisnamedDevicesAreErrors) {
   b = ShippedBench();
   b["marker"]["acquisition"]["turns"] = 1.5;
   expect_error(b, {"/marker/acquisition", "at least 2 full turns"});
+  // A typo'd member is named, never a silent default (the twin's
+  // manufacturing error, the ridge noise, the offset the test needs).
+  b = ShippedBench();
+  b["marker"]["marker_ofset_mm"] = 1.5;
+  expect_error(b, {"marker-bench.json", "/marker/marker_ofset_mm", "a typo?", "marker_offset_mm"});
+  b = ShippedBench();
+  b["marker"]["twin"]["manufacturing_peak"] = 0.3;
+  expect_error(b, {"/marker/twin/manufacturing_peak", "a typo?", "manufacturing_peak_mm"});
+  b = ShippedBench();
+  b["marker"]["ridges"]["ridge_noise"] = 0.1;
+  expect_error(b, {"/marker/ridges/ridge_noise", "a typo?", "ridge_noise_mm"});
+  b = ShippedBench();
+  b["marker"]["ridges"]["sim"]["stop_answering"] = 3;
+  expect_error(b, {"/marker/ridges/sim/stop_answering", "a typo?"});
+}
+
+// A bench file on disk: its hash in the rig (the resume check), a missing
+// file or broken JSON named.
+TEST(MarkerBench, LoadsAFileWithItsHashAndNamesAnUnreadableOne) {
+  TempDir dir;
+  const fs::path file = testing::WriteJson(dir / "marker.json", ShippedBench());
+  EXPECT_EQ(LoadMarkerRig(file, kFixtures).bench.sha256, Sha256File(file));
+  std::ofstream(dir / "broken.json") << "{\"devices\": {";
+  EXPECT_THAT([&] { LoadMarkerRig(dir / "broken.json", kFixtures); },
+              ::testing::ThrowsMessage<BenchError>(HasSubstr("broken.json")));
+  EXPECT_THAT([&] { LoadMarkerRig(dir / "absent.json", kFixtures); },
+              ::testing::ThrowsMessage<BenchError>(HasSubstr("absent.json")));
+}
+
+// A resume of a folder that holds no run is refused before anything is
+// written there (no stray locations/ folder for a mistyped path).
+TEST(MarkerRun, AResumeWithoutARunIsRefusedWritingNothing) {
+  TempDir dir;
+  RunControl control;
+  EXPECT_THAT([&] { RunMarker(ShippedBench(), dir / "typo", true, control); },
+              ::testing::ThrowsMessage<ProtocolError>(HasSubstr("holds no run to resume")));
+  EXPECT_FALSE(fs::exists(dir / "typo"));
 }
 
 TEST(MarkerProtocol, TurnsBeyondTheRollAxisSoftLimitsAreRefused) {

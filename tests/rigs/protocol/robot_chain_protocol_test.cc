@@ -13,6 +13,8 @@
 #include <fstream>
 #include <numbers>
 #include <set>
+#include <utility>
+#include <vector>
 
 #include "libcal/chain/evaluation.h"
 #include "libcal/io/calibration_document.h"
@@ -26,6 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::TempDir;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
@@ -458,6 +461,16 @@ TEST(RobotChainPlan, BenchErrorsNameTheFileAndThePath) {
   } catch (const BenchError& e) {
     EXPECT_THAT(e.what(), HasSubstr("/robot_chain/trajectory"));
     EXPECT_THAT(e.what(), HasSubstr("\"poses\""));
+  }
+  // A typo'd member is named, never a silent default.
+  for (const auto& [pointer, patch] : std::vector<std::pair<std::string, json>>{
+           {"/robot_chain/T_wrist_marker_nominl", {{"robot_chain", {{"T_wrist_marker_nominl", 0}}}}},
+           {"/robot_chain/volume_twin/scan_sed", {{"robot_chain", {{"volume_twin", {{"scan_sed", 2}}}}}}},
+           {"/robot_chain/twin/seeds", {{"robot_chain", {{"twin", {{"seeds", 2}}}}}}}}) {
+    bench = ShippedBench();
+    bench.merge_patch(patch);
+    EXPECT_THAT([&] { LoadRobotChainRig(testing::WriteJson(dir / "bench.json", bench), kFixtures); },
+                ::testing::ThrowsMessage<BenchError>(AllOf(HasSubstr(pointer), HasSubstr("a typo?"))));
   }
 }
 

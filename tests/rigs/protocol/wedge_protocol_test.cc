@@ -283,6 +283,16 @@ TEST(WedgeRun, StartRefusesAFolderHoldingARun) {
               ::testing::ThrowsMessage<ProtocolError>(HasSubstr("already holds a run")));
 }
 
+// A resume of a folder that holds no run (a mistyped --run-dir) is refused
+// before anything is written: no frames/, truth/ or imaging truth there.
+TEST(WedgeRun, ResumeRefusesAFolderWithoutARunWritingNothing) {
+  TempDir dir;
+  RunControl control;
+  EXPECT_THAT([&] { RunWedge(SmallBench(), dir / "typo", true, control); },
+              ::testing::ThrowsMessage<ProtocolError>(HasSubstr("holds no run to resume")));
+  EXPECT_FALSE(fs::exists(dir / "typo"));
+}
+
 TEST(WedgeBench, ConfiguredButAbsentOrUnknownDevicesAreErrors) {
   const auto fails = [](json bench, const std::string& expected) {
     EXPECT_THAT([&] { LoadWedgeRigJson(bench, "test bench", kFixtures); },
@@ -307,6 +317,19 @@ TEST(WedgeBench, ConfiguredButAbsentOrUnknownDevicesAreErrors) {
   json no_section = SmallBench();
   no_section.erase("wedge");
   fails(no_section, "wedge");
+  // A typo'd member is named, never a silent default.
+  json typo = SmallBench();
+  typo["wedge"]["refernce_position"] = 0;
+  fails(typo, "/wedge/refernce_position");
+  json tracker_typo = SmallBench();
+  tracker_typo["wedge"]["tracker"]["noise"] = 0.1;
+  fails(tracker_typo, "/wedge/tracker/noise");
+  json medium_typo = SmallBench();
+  medium_typo["wedge"]["medium"]["speed_of_sound_m_s"] = 1480;
+  fails(medium_typo, "/wedge/medium/speed_of_sound_m_s");
+  json probe_typo = SmallBench();
+  probe_typo["wedge"]["probe"]["depth"] = 50;
+  fails(probe_typo, "/wedge/probe/depth");
 }
 
 TEST(WedgeProtocol, PositionsOutsideTheSoftLimitsAreRefused) {
