@@ -56,11 +56,7 @@ struct Options {
 };
 
 Phantom LoadPhantomArg(const std::string& arg) {
-  const fs::path file = fs::is_regular_file(arg) ? fs::path(arg)
-                                                 : fs::path(CALBENCH_FIXTURES_DIR) / "phantoms" / (arg + ".json");
-  if (!fs::is_regular_file(file))
-    throw WedgeInputError("phantom " + arg + ": neither a file nor a fixtures/phantoms id (" + file.string() + ")");
-  return LoadPhantom(file);
+  return LoadPhantom(app::FixtureFile(arg, CALBENCH_FIXTURES_DIR, "phantoms", "phantom"));
 }
 
 // Runs the acquisition on the bench into o.run_dir; throws on a failed run.

@@ -2,6 +2,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <set>
 
 #include "apps/cal-intrinsics/outputs.h"
 
@@ -47,6 +48,22 @@ void Say(const std::string& text) {
     throw OutputClosed("standard output was closed (the program reading it exited) while the work went on; "
                        "run again with the output into a file (> log.txt) or a pager");
   }
+}
+
+std::filesystem::path FixtureFile(const std::string& arg, const std::filesystem::path& fixtures_root,
+                                  const std::string& folder, const std::string& what) {
+  namespace fs = std::filesystem;
+  if (fs::is_regular_file(arg)) return arg;
+  const fs::path file = fixtures_root / folder / (arg + ".json");
+  if (fs::is_regular_file(file)) return file;
+  std::set<std::string> ids;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(fixtures_root / folder, ec))
+    if (e.path().extension() == ".json") ids.insert(e.path().stem().string());
+  std::string list;
+  for (const std::string& id : ids) list += (list.empty() ? "" : ", ") + id;
+  throw FixtureNotFound(what + " " + arg + ": neither a file nor a fixtures/" + folder + " id (no " + file.string() +
+                        "; ids: " + (list.empty() ? "none found" : list) + ")");
 }
 
 std::string Num(double v, int digits) {

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <atomic>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -50,6 +51,19 @@ class Interruption : public std::runtime_error {
 
 // One line to stdout, flushed. Throws OutputClosed when stdout is closed.
 void Say(const std::string& text);
+
+// A fixture option's value (--shape, --probe, --phantom, ...) that names
+// neither a file nor a fixture id.
+class FixtureNotFound : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The file of a fixture option: `arg` itself when it is a file, else the id's
+// <fixtures_root>/<folder>/<arg>.json. Neither: FixtureNotFound naming
+// `what` (the option), the value, the file looked for and the ids there are.
+std::filesystem::path FixtureFile(const std::string& arg, const std::filesystem::path& fixtures_root,
+                                  const std::string& folder, const std::string& what);
 
 // v with `digits` decimals, for messages.
 std::string Num(double v, int digits = 3);

@@ -79,11 +79,7 @@ struct Options {
 
 // A fixture id (under fixtures/<folder>) or a file.
 fs::path FixtureFile(const std::string& arg, const std::string& folder, const std::string& what) {
-  if (fs::is_regular_file(arg)) return arg;
-  const fs::path file = fs::path(CALBENCH_FIXTURES_DIR) / folder / (arg + ".json");
-  if (!fs::is_regular_file(file))
-    throw InputError(what + " " + arg + ": neither a file nor a fixtures/" + folder + " id (" + file.string() + ")");
-  return file;
+  return app::FixtureFile(arg, CALBENCH_FIXTURES_DIR, folder, what);
 }
 
 std::string Describe(const TrackedVolume& r) {

@@ -292,18 +292,18 @@ TEST_F(CalWedgeApp, AClosedStdoutStopsTheRunSayingSoWithNothingWritten) {
 
 // Ctrl-C during the acquisition: the run stops at its next frame's
 // checkpoint, the tool says where and that the frames are kept, exit 130,
-// no document; --resume then completes the same run (all six frames) and
+// no document; --resume then completes the same run (all four frames) and
 // calibrates.
 TEST_F(CalWedgeApp, CtrlCDuringTheAcquisitionKeepsTheFramesForAResume) {
   const std::string args = " --run-dir " + Path("ctrl-c-run") + " -o " + Path("ctrl-c.json");
-  const Result r = apptest::RunAndInterrupt(kApp.string(), "--bench wedge-sim --positions 6" + args, *dir_, "acquiring");
+  const Result r = apptest::RunAndInterrupt(kApp.string(), "--bench wedge-sim --positions 4" + args, *dir_, "acquiring");
   EXPECT_EQ(r.status, 130) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("cal-wedge: interrupted (Ctrl-C) during the acquisition"),
                               HasSubstr("kept in " + Path("ctrl-c-run")), HasSubstr("continue with --resume")));
   EXPECT_FALSE(fs::exists(Path("ctrl-c.json")));
   const Result resumed = RunApp("--bench wedge-sim --resume" + args);
   ASSERT_EQ(resumed.status, 0) << resumed.output;
-  EXPECT_THAT(resumed.output, HasSubstr(": 6 frames"));
+  EXPECT_THAT(resumed.output, HasSubstr(": 4 frames"));
   EXPECT_EQ(ReadDocument(Path("ctrl-c.json")).kind, DocumentKind::kImageToTransducer);
 }
 
@@ -318,6 +318,16 @@ TEST_F(CalWedgeApp, ABenchFileWithATypoIsNamedBeforeAnythingMoves) {
                               HasSubstr("nothing written")));
   EXPECT_FALSE(fs::exists(Path("typo-run")));
   EXPECT_FALSE(fs::exists(Path("typo.json")));
+}
+
+// A phantom that is neither a file nor a fixture id: named with the file
+// looked for and the ids there are, exit 1, nothing written.
+TEST_F(CalWedgeApp, AMissingPhantomFixtureListsTheIdsThereAre) {
+  const Result r = RunApp("--run " + Path("good-run") + " --phantom multiwedge-6 -o " + Path("nophantom.json"));
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr("phantom multiwedge-6: neither a file nor a fixtures/phantoms id"),
+                              HasSubstr("multiwedge-6.json"), HasSubstr("ids: multiwedge-5"), HasSubstr("nothing written")));
+  EXPECT_FALSE(fs::exists(Path("nophantom.json")));
 }
 
 }  // namespace

@@ -277,6 +277,7 @@ TEST(TrackMarkerApp, RunFailuresAreNamed) {
   r = TrackMarker("--twin --shape no-such-marker -o " + (dir / "p.jsonl").string(), dir);
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("no-such-marker"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("ids: stoll2012-eq3, stoll2012-example1, stoll2012-example2"), std::string::npos) << r.output;
   r = TrackMarker("-o " + (dir / "p.jsonl").string(), dir);
   EXPECT_EQ(r.status, 2) << r.output;
   std::ofstream(dir / "exists.jsonl") << "keep\n";
