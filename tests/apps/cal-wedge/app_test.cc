@@ -292,18 +292,18 @@ TEST_F(CalWedgeApp, AClosedStdoutStopsTheRunSayingSoWithNothingWritten) {
 
 // Ctrl-C during the acquisition: the run stops at its next frame's
 // checkpoint, the tool says where and that the frames are kept, exit 130,
-// no document; --resume then completes the same run (all four frames) and
+// no document; --resume then completes the same run (all six frames) and
 // calibrates.
 TEST_F(CalWedgeApp, CtrlCDuringTheAcquisitionKeepsTheFramesForAResume) {
   const std::string args = " --run-dir " + Path("ctrl-c-run") + " -o " + Path("ctrl-c.json");
-  const Result r = apptest::RunAndInterrupt(kApp.string(), "--bench wedge-sim --positions 4" + args, *dir_, "acquiring");
+  const Result r = apptest::RunAndInterrupt(kApp.string(), "--bench wedge-sim --positions 6" + args, *dir_, "acquiring");
   EXPECT_EQ(r.status, 130) << r.output;
   EXPECT_THAT(r.output, AllOf(HasSubstr("cal-wedge: interrupted (Ctrl-C) during the acquisition"),
                               HasSubstr("kept in " + Path("ctrl-c-run")), HasSubstr("continue with --resume")));
   EXPECT_FALSE(fs::exists(Path("ctrl-c.json")));
   const Result resumed = RunApp("--bench wedge-sim --resume" + args);
   ASSERT_EQ(resumed.status, 0) << resumed.output;
-  EXPECT_THAT(resumed.output, HasSubstr(": 4 frames"));
+  EXPECT_THAT(resumed.output, HasSubstr(": 6 frames"));
   EXPECT_EQ(ReadDocument(Path("ctrl-c.json")).kind, DocumentKind::kImageToTransducer);
 }
 
