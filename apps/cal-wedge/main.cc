@@ -63,6 +63,7 @@ Phantom LoadPhantomArg(const std::string& arg) {
 void Acquire(const Options& o) {
   const fs::path bench_file = rigs::ResolveBenchFile(o.bench, CALBENCH_FIXTURES_DIR);
   rigs::WedgeRig rig = rigs::LoadWedgeRig(bench_file, CALBENCH_FIXTURES_DIR);
+  rigs::CheckRunFolder(o.run_dir, o.resume);  // before its parameters are read from the log
   if (!o.phantom.empty()) rig.phantom = LoadPhantomArg(o.phantom);  // the phantom in the tank
   rigs::WedgeParams params = o.resume ? rigs::WedgeParamsFromRun(o.run_dir) : rig.acquisition;
   if (!o.resume && o.positions > 0) {

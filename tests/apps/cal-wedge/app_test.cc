@@ -261,6 +261,16 @@ TEST_F(CalWedgeApp, AStoppedRunResumesToTheUninterruptedResult) {
   EXPECT_LT(ReconstructionErrorRms(resumed, good, 640, 480), 1e-9);
   EXPECT_EQ(RunApp("--bench wedge-sim --resume --positions 4 --run-dir " + Path("resume-run") + " -o " +
                    Path("x.json")).status, 2);
+  // --resume of a folder without a run (a mistyped --run-dir): named, with
+  // what to do; nothing created. A start into a run's folder: the same.
+  const Result typo = RunApp("--bench wedge-sim --resume --run-dir " + Path("resume-rn") + " -o " + Path("x.json"));
+  EXPECT_EQ(typo.status, 1) << typo.output;
+  EXPECT_THAT(typo.output, AllOf(HasSubstr(Path("resume-rn") + ": holds no run to resume"), HasSubstr("start a new run")));
+  EXPECT_FALSE(fs::exists(Path("resume-rn")));
+  const Result again = RunApp("--bench wedge-sim --positions 4 --run-dir " + Path("resume-run") + " -o " + Path("x.json"));
+  EXPECT_EQ(again.status, 1) << again.output;
+  EXPECT_THAT(again.output, AllOf(HasSubstr(Path("resume-run") + ": already holds a run"), HasSubstr("resume")));
+  EXPECT_FALSE(fs::exists(Path("x.json")));
 }
 
 // An output that already holds a calibration is kept, byte for byte, and
