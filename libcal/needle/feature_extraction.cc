@@ -17,6 +17,15 @@ double ImageLine2::Distance(const Eigen::Vector2d& q) const {
   return std::abs(d.x() * direction.y() - d.y() * direction.x());
 }
 
+double NeedleHalfWidthPx(const LensModel& lens, const Eigen::Vector3d& axis_camera,
+                         const Eigen::Vector3d& direction, double radius_mm) {
+  const Eigen::Vector3d across = direction.cross(axis_camera).normalized();
+  const Eigen::Vector2d q = lens.Project(axis_camera);
+  const Eigen::Vector2d along = (lens.Project(axis_camera + 0.1 * direction) - q).normalized();
+  const Eigen::Vector2d side = lens.Project(axis_camera + radius_mm * across) - q;
+  return std::abs(along.x() * side.y() - along.y() * side.x());
+}
+
 std::vector<Eigen::Vector2d> NeedleExtraction::Points() const {
   std::vector<Eigen::Vector2d> out;
   for (const NeedleEdgePoint& e : edges) out.push_back(e.pixel);
@@ -600,6 +609,7 @@ class Attempt {
       pt.to_black = f.edge.sign < 0;
       pt.strength = strength / double(t.size());
       pt.support = f.edge.support;
+      pt.half_width_px = f.half_width;
       out_.edges.push_back(pt);
       half_widths_.push_back(f.half_width);
       width_sum += f.half_width;

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "libcal/camera/image.h"
+#include "libcal/camera/lens_model.h"
 
 namespace calbench {
 
@@ -117,6 +118,9 @@ struct NeedleEdgePoint {
   bool to_black = false;
   double strength = 0;  // mean |derivative| of its fine-tuning peaks
   int support = 0;      // candidate points in its cluster
+  // The needle's half width in the image here, across the centreline: the
+  // edge's extent to the silhouette (half-height points of its step).
+  double half_width_px = 0;
 };
 
 // What each stage saw, for a report page and for tuning on real images.
@@ -159,6 +163,15 @@ struct NeedleExtraction {
 // previous: the last frame's centreline (tracking); nullopt for a first
 // frame. Images ImageSearchRefusal (opencv_api.h) refuses give found =
 // false with that reason.
+// The half width across its image line that a needle of radius_mm shows
+// at the axis point axis_camera (direction: the axis' unit direction), as
+// NeedleEdgePoint::half_width_px measures it: the silhouette generator's
+// offset beside the axis point (perpendicular to the axis and to the line
+// of sight) projected through the lens, its component across the image of
+// the axis.
+double NeedleHalfWidthPx(const LensModel& lens, const Eigen::Vector3d& axis_camera,
+                         const Eigen::Vector3d& direction, double radius_mm);
+
 NeedleExtraction ExtractNeedleFeatures(const ImageU8& image,
                                        const NeedleExtractionOptions& options = {},
                                        const std::optional<ImageLine2>& previous = std::nullopt);

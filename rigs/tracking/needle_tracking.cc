@@ -47,6 +47,26 @@ std::string Quoted(const std::string& s) {
   return out + "\"";
 }
 
+// The edge whose measured half width is farthest outside the allowed ratio
+// to the pose's prediction; nullopt if all agree (or none was measured).
+struct WidthMismatch {
+  std::size_t index = 0;
+  double measured_px = 0, predicted_px = 0;
+};
+std::optional<WidthMismatch> WorstWidth(const std::vector<NeedleEdgePoint>& edges, const NeedlePose& axis_pose,
+                                        const LensModel& lens, const TrackOptions& o) {
+  std::optional<WidthMismatch> worst;
+  double worst_excess = 0;
+  for (std::size_t i = 0; i < edges.size() && i < axis_pose.points_camera.size(); ++i) {
+    if (edges[i].half_width_px <= 0) continue;
+    const double want = NeedleHalfWidthPx(lens, axis_pose.points_camera[i], axis_pose.direction_camera, o.needle_radius_mm);
+    const double ratio = edges[i].half_width_px / want;
+    const double excess = std::max(o.min_width_ratio / ratio, ratio / o.max_width_ratio);
+    if (excess > 1 && excess > worst_excess) worst_excess = excess, worst = WidthMismatch{i, edges[i].half_width_px, want};
+  }
+  return worst;
+}
+
 }  // namespace
 
 FrameResult TrackPoints(const std::string& frame, const std::vector<Eigen::Vector2d>& points,
@@ -85,9 +105,35 @@ FrameResult TrackExtraction(const std::string& frame, const NeedleExtraction& ex
     r.reason = "no needle: " + extraction.no_needle_reason;
     return r;
   }
-  FrameResult r = TrackPoints(frame, extraction.Points(), calibration, options);
-  r.centreline = extraction.centreline;
-  return r;
+  std::vector<NeedleEdgePoint> edges = extraction.edges;
+  while (true) {
+    std::vector<Eigen::Vector2d> points;
+    for (const NeedleEdgePoint& e : edges) points.push_back(e.pixel);
+    FrameResult r = TrackPoints(frame, points, calibration, options);
+    r.centreline = extraction.centreline;
+    if (!r.found || options.min_width_ratio <= 0) return r;
+    const std::optional<WidthMismatch> bad = WorstWidth(edges, r.pose, calibration.lens, options);
+    if (!bad) return r;
+    // A stray point beyond either end of the markings' run: the others may
+    // still be the needle's.
+    if (edges.size() > 3 && (bad->index == 0 || bad->index + 1 == edges.size())) {
+      edges.erase(edges.begin() + std::ptrdiff_t(bad->index));
+      continue;
+    }
+    std::ostringstream m;
+    m << std::fixed << std::setprecision(1) << kTooFewEdges << ": the edge point at (" << edges[bad->index].pixel.x()
+      << ", " << edges[bad->index].pixel.y() << ") shows the needle " << 2 * bad->measured_px
+      << " px wide, but at the depth its points give ("
+      << r.pose.points_camera[bad->index].z() << " mm) a " << 2 * options.needle_radius_mm << " mm needle is "
+      << 2 * bad->predicted_px << " px wide: the " << edges.size()
+      << " points found are not all marking edges of one needle (clutter, or another diameter: --needle-diameter)";
+    FrameResult refused;
+    refused.frame = frame;
+    refused.reason = m.str();
+    refused.edge_points_px = points;
+    refused.centreline = extraction.centreline;
+    return refused;
+  }
 }
 
 std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> ReadPointsCsv(const std::string& path) {

@@ -25,6 +25,16 @@ struct TrackOptions {
   // behind them (NeedleAxisFromNearGenerator). 0.65 mm: the paper's and the
   // simulated bench's 1.3 mm needle.
   double needle_radius_mm = 0.65;
+  // The needle's half width the extraction measured at each edge over the
+  // half width a needle of needle_radius_mm shows at the pose's point there
+  // (NeedleHalfWidthPx) must lie in this range, else the points are not all
+  // the needle's edges (clutter or a stroke on the background gives a pose
+  // whose depth its widths contradict). Below 1: the measured extent stops
+  // where the marking step fades (shading towards the limb, an edge curved
+  // beyond the fine search): 0.70-1.00 over the paper's poses; above 1 by
+  // the blur only. 0 switches the check off.
+  double min_width_ratio = 0.55;
+  double max_width_ratio = 1.45;
 };
 
 struct FrameResult {
@@ -44,7 +54,11 @@ struct FrameResult {
 FrameResult TrackPoints(const std::string& frame, const std::vector<Eigen::Vector2d>& points,
                         const TrackerCalibration& calibration, const TrackOptions& options);
 
-// Edge points from the extraction, then TrackPoints.
+// Edge points from the extraction, then TrackPoints, then the width check
+// (TrackOptions::min_width_ratio): an end edge whose width contradicts the
+// pose is dropped while more than 3 remain; otherwise the frame is refused
+// as "too few edges on the needle" (kTooFewEdges starts the reason).
+inline constexpr const char* kTooFewEdges = "too few edges on the needle";
 FrameResult TrackExtraction(const std::string& frame, const NeedleExtraction& extraction,
                             const TrackerCalibration& calibration, const TrackOptions& options);
 

@@ -1,1 +1,2 @@
 calbench_test(rigs_tracking_tracker_test SOURCES tracker_test.cc DEPS rigs_tracking)
+calbench_test(rigs_tracking_needle_tracking_test SOURCES needle_tracking_test.cc DEPS needle_tracker rigs_camera)
