@@ -202,15 +202,48 @@ class Extractor {
   double last_fraction() const { return last_fraction_; }
   const ImageU8& image() const { return im_; }
 
-  // The largest sign * derivative along point + t dir, t in [a, b].
+  // The largest sign * derivative along point + t dir, t in [a, b] (0 if
+  // that segment is not inside the image); *at: its t.
   double StrongestStep(const Eigen::Vector2d& point, const Eigen::Vector2d& dir, double a, double b,
-                       int sign) {
+                       int sign, double* at = nullptr) {
     const int h = diff_.half_length();
+    double t0, t1;
+    if (!ClipLine(im_, point, dir, &t0, &t1) || t0 > a - h || t1 < b + h + 1) return 0;
     SampleLine(im_, point, dir, a - h, int(b - a) + 2 * h + 1, &values_);
     diff_.Apply(values_, &deriv_);
     double best = 0;
-    for (std::size_t i = std::size_t(h); i + std::size_t(h) < deriv_.size(); ++i) best = std::max(best, sign * double(deriv_[i]));
+    for (std::size_t i = std::size_t(h); i + std::size_t(h) < deriv_.size(); ++i) {
+      if (sign * double(deriv_[i]) > best) {
+        best = sign * double(deriv_[i]);
+        if (at) *at = a - h + double(i);
+      }
+    }
     return best;
+  }
+
+  // Across the needle at `point` (normal: across it): the strongest
+  // derivative steps near each silhouette, at lateral offsets within
+  // [lo, hi] * half_width on either side, as signed derivatives (left: at
+  // -offset, right: at +offset). False if the line leaves the image.
+  bool SilhouetteSteps(const Eigen::Vector2d& point, const Eigen::Vector2d& normal, double half_width, double lo,
+                       double hi, double* left, double* right) {
+    const int h = diff_.half_length();
+    const double reach = hi * half_width + h + 1;
+    double t0, t1;
+    if (!ClipLine(im_, point, normal, &t0, &t1) || t0 > -reach || t1 < reach) return false;
+    SampleLine(im_, point, normal, -reach, int(2 * reach) + 1, &values_);
+    diff_.Apply(values_, &deriv_);
+    auto strongest = [&](double a, double b) {
+      double best = 0;
+      for (int i = int(std::ceil(a + reach)); i <= int(std::floor(b + reach)); ++i) {
+        const double v = deriv_[std::size_t(i)];
+        if (std::abs(v) > std::abs(best)) best = v;
+      }
+      return best;
+    };
+    *left = strongest(-hi * half_width, -lo * half_width);
+    *right = strongest(lo * half_width, hi * half_width);
+    return true;
   }
 
   // Derivative peaks near axial position s on lines parallel to `line` at
@@ -740,12 +773,61 @@ class Attempt {
     double t0, t1;
     // The partner may be out of view unless the image reaches past where it
     // is expected (by its noise); the window is cut at the border.
-    if (!ClipLine(ex_.image(), q0, out_dir, &t0, &t1) || t1 < kTipWindowSeen * expected) return false;
+    if (!ClipLine(ex_.image(), q0, out_dir, &t0, &t1)) return false;
+    if (t1 < kTipWindowSeen * expected) {
+      // The partner is beyond the image: a black band's body then still
+      // shows up to the border as a dark stripe of the needle's width
+      // between its silhouettes; the background beyond the tip does not.
+      // Not seen (no room, or a band as dark as its background): the step
+      // at the tip end may be the tip, and it is not used. At the other end
+      // such a step is kept: it would reorder the edges on no evidence.
+      if (!tip_end || BandBodySeen(e, out_dir, expected, t1)) return false;
+      diag_.tip_partner_ratio = 0;
+      return DropEnd(e);
+    }
     const double end = std::min(kTipWindowEnd * expected, t1 - kBorderPx);
-    const double strongest = ex_.StrongestStep(q0, out_dir, kTipWindowStart * expected, end, +1);
+    double at = 0;
+    double strongest = ex_.StrongestStep(q0, out_dir, kTipWindowStart * expected, end, +1, &at);
+    // A band's edge ends at the needle's silhouettes; a background edge in
+    // the window (clutter beyond the tip) runs on beside the needle.
+    const Eigen::Vector2d nrm = Normal(out_dir), partner = q0 + at * out_dir;
+    for (const double side : {-1.0, 1.0}) {
+      const Eigen::Vector2d p = partner + side * kBesideFactor * half_widths_[e] * nrm;
+      if (ex_.StrongestStep(p, out_dir, -opt_.fine_search_px, opt_.fine_search_px, +1) >= 0.5 * strongest) strongest = 0;
+    }
     const double ratio = strongest / std::max(1e-9, out_.edges[e].strength);
     if (tip_end || ratio < diag_.tip_partner_ratio || diag_.tip_partner_ratio == 0) diag_.tip_partner_ratio = ratio;
     if (ratio >= opt_.tip_partner_fraction) return false;
+    return DropEnd(e);
+  }
+
+  // The band beyond edge e (towards out_dir, its other edge `expected` px
+  // away but beyond the image end at t_end): at positions along it, steps of
+  // opposite signs at both silhouettes (the needle's half width there, from
+  // its measured width within the fine tuning's shortfall) on most of them.
+  bool BandBodySeen(std::size_t e, const Eigen::Vector2d& out_dir, double expected, double t_end) {
+    const double a = std::max(kBodyStartPx, kBodyStart * expected), b = std::min(kBodyEnd * expected, t_end - kBorderPx);
+    if (b - a < kBodyStartPx) return false;
+    const Eigen::Vector2d nrm = Normal(out_dir);
+    const double w = half_widths_[e];
+    // Darker (or brighter) than the background on both sides, the same way
+    // at every position: steps above the derivative's noise (a third of
+    // min_peak_height: the sensor noise through the differentiator is
+    // ~1 grey level per px) of opposite signs at the two silhouettes.
+    int darker = 0, brighter = 0;
+    for (int k = 0; k < kBodySamples; ++k) {
+      const Eigen::Vector2d p = out_.edges[e].pixel + (a + (b - a) * k / (kBodySamples - 1)) * out_dir;
+      double left = 0, right = 0;
+      if (!ex_.SilhouetteSteps(p, nrm, w, kSilhouetteLo, kSilhouetteHi, &left, &right)) continue;
+      if (std::min(std::abs(left), std::abs(right)) < kSilhouetteStepFraction * opt_.min_peak_height || left * right >= 0) continue;
+      (left < 0 ? darker : brighter)++;
+    }
+    return std::max(darker, brighter) >= kBodySeen;
+  }
+
+  // Drops end edge e as the needle's tip.
+  bool DropEnd(std::size_t e) {
+    const Eigen::Vector2d q0 = out_.edges[e].pixel;
     diag_.tip_step = q0;
     diag_.tip_step_dropped = true;
     out_.edges.erase(out_.edges.begin() + std::ptrdiff_t(e));
@@ -852,6 +934,16 @@ class Attempt {
   static constexpr double kMaxSideOnFactor = 1.25;
   static constexpr double kTipWindowStart = 0.6, kTipWindowEnd = 1.4, kTipWindowSeen = 1.15;
   static constexpr double kBorderPx = 6;
+  // A band's body beyond its edge: sampled from kBodyStart (>= kBodyStartPx,
+  // past the step's blur) to kBodyEnd of its expected length; its
+  // silhouettes searched between kSilhouetteLo and kSilhouetteHi of the
+  // measured half width (which falls 0-30 % short of the silhouette).
+  static constexpr double kBodyStart = 0.15, kBodyEnd = 0.85, kBodyStartPx = 6;
+  static constexpr double kSilhouetteLo = 0.7, kSilhouetteHi = 1.6;
+  static constexpr int kBodySamples = 5, kBodySeen = 3;
+  static constexpr double kSilhouetteStepFraction = 1.0 / 3;
+  // Beside the needle: this many (measured) half widths off its centreline.
+  static constexpr double kBesideFactor = 2;
   static constexpr double kCentreSpreadFraction = 0.2;  // the differentiator's reach inside the image
 
   Extractor& ex_;

@@ -209,6 +209,15 @@ TEST(NeedleTracking, DISABLED_SweepOverThePapersPoses) {
                 tip.x(), tip.y(), x.diagnostics.tip_rule.c_str(), x.found ? "" : x.no_needle_reason.c_str(),
                 missed.c_str(), pose_widths.c_str(), tr.found ? "ok" : tr.reason.substr(0, 60).c_str());
     if (std::getenv("CALBENCH_NEEDLE_SWEEP_VERBOSE")) {
+      for (const std::string& a : x.diagnostics.attempts) std::printf("    attempt %s\n", a.c_str());
+      if (!x.found && !x.diagnostics.hough_lines.empty()) {
+        const NeedleExtraction h = ExtractNeedleFeatures(image, {}, x.diagnostics.hough_lines.front());
+        std::printf("    from the first hough line: %s\n", h.found ? "found" : h.no_needle_reason.c_str());
+        for (const auto& c : h.diagnostics.cluster_centres) std::printf("      centre (%.1f %.1f)\n", c.x(), c.y());
+      }
+      for (const auto& c : x.diagnostics.cluster_centres) std::printf("    centre (%.1f %.1f)\n", c.x(), c.y());
+      for (const auto& l : x.diagnostics.hough_lines)
+        std::printf("    hough (%.1f %.1f) dir (%.3f %.3f)\n", l.point.x(), l.point.y(), l.direction.x(), l.direction.y());
       for (const NeedleEdgePoint& p : x.edges) {
         std::printf("    edge (%.1f %.1f) %s hw %.1f strength %.1f support %d\n", p.pixel.x(), p.pixel.y(),
                     p.to_black ? "to black" : "to bare", p.half_width_px, p.strength, p.support);
