@@ -747,6 +747,7 @@ class Attempt {
   void TipTowards(const Eigen::Vector2d& tip) {
     if ((out_.edges.front().pixel - tip).norm() > (out_.edges.back().pixel - tip).norm()) Reverse();
     diag_.tip_rule = "tip in view";
+    diag_.tip_side_ambiguous = false;
   }
 
   // The edges and the centreline the other way round (from the other end).
@@ -912,6 +913,12 @@ class Attempt {
         sa += a, sw += half_widths_[i], saa += a * a, saw += a * half_widths_[i];
       }
       reverse = (k * saw - sa * sw) < 0;
+      // Seen side-on the width hardly changes: below the widths' noise
+      // (kTipEvidencePx over the run) the rule is a guess.
+      const double span = (out_.edges.back().pixel - out_.edges.front().pixel).norm();
+      const double denominator = k * saa - sa * sa;
+      const double change = denominator > 0 ? std::abs(k * saw - sa * sw) / denominator * span : 0;
+      diag_.tip_side_ambiguous = change < kTipEvidencePx;
     }
     out_.centreline.point = out_.edges.front().pixel;
     if (reverse) Reverse();
@@ -922,6 +929,9 @@ class Attempt {
 
  private:
   static constexpr std::size_t kMaxCandidates = 4000;  // bounds the clustering
+  // The change of the half width over the edges' run that tells the tip's
+  // side by perspective: 3 x the half widths' noise (~0.3-0.5 px).
+  static constexpr double kTipEvidencePx = 1.5;
   static constexpr double kMaxScanPx = 200;           // lateral scan half range
   static constexpr double kMinNeedleWidthPx = 3;
   static constexpr double kWidthTolerancePx = 1.5;

@@ -136,7 +136,12 @@ struct NeedleExtractionDiagnostics {
   std::vector<Eigen::Vector2d> cluster_centres;
   double centreline_rms_px = 0;  // cluster centres about the fitted centreline
   double needle_half_width_px = 0;
-  std::string tip_rule;  // "hint", "previous" or "perspective"
+  std::string tip_rule;  // "hint", "previous", "perspective" or "tip in view"
+  // tip_rule "perspective" with the half width changing by less than its
+  // noise over the edges (a needle seen side-on): the tip's side, and so
+  // the order of the Q_i and the needle's direction, is a guess; a hint
+  // (tip_towards) or a previous frame's line decides it.
+  bool tip_side_ambiguous = false;
   double spacing_constant = 0;  // gap / (half width product), 1 / px
   // The strongest black-band partner step found tipwards of the tipmost
   // black-to-bare edge, over its strength (0: not checked).

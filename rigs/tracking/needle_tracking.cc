@@ -111,6 +111,7 @@ FrameResult TrackExtraction(const std::string& frame, const NeedleExtraction& ex
     for (const NeedleEdgePoint& e : edges) points.push_back(e.pixel);
     FrameResult r = TrackPoints(frame, points, calibration, options);
     r.centreline = extraction.centreline;
+    r.tip_side_uncertain = r.found && extraction.diagnostics.tip_side_ambiguous;
     if (!r.found || options.min_width_ratio <= 0) return r;
     const std::optional<WidthMismatch> bad = WorstWidth(edges, r.pose, calibration.lens, options);
     if (!bad) return r;
@@ -207,6 +208,7 @@ void WriteLogLine(std::ostream& out, LogFormat format, const FrameResult& r) {
       if (r.image) j["ultrasound_image"] = LineJson(*r.image);
       if (r.intersection_mm) j["intersection_mm"] = Vec(*r.intersection_mm);
       if (r.intersection_px) j["intersection_px"] = Vec(*r.intersection_px);
+      if (r.tip_side_uncertain) j["warning"] = kTipSideUncertain;
     }
     out << j.dump() << "\n" << std::flush;
     return;
@@ -246,6 +248,7 @@ std::string Summary(const FrameResult& r) {
     s << ", parallel to the ultrasound image plane";
   }
   s << " (reprojection " << r.pose.reprojection_rms_px << " px" << (r.pose.refined ? ", refined" : "") << ")";
+  if (r.tip_side_uncertain) s << "; " << kTipSideUncertain;
   return s.str();
 }
 

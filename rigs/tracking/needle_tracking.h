@@ -48,7 +48,16 @@ struct FrameResult {
   std::optional<NeedleLine> image;                 // ultrasound-image frame (mm)
   std::optional<Eigen::Vector3d> intersection_mm;  // with the image plane z = 0, image frame
   std::optional<Eigen::Vector2d> intersection_px;  // (u, v) pixels of the B-mode image
+  // The extraction could not tell the tip's side (a needle seen side-on,
+  // no hint, no previous frame, no tip in view): the line is right, but the
+  // tip and the direction may be the other way round.
+  bool tip_side_uncertain = false;
 };
+
+// The message for FrameResult::tip_side_uncertain: what to give.
+inline constexpr const char* kTipSideUncertain =
+    "tip side uncertain: the needle is seen side-on (its width does not change along it), so the tip and the "
+    "direction may be reversed; give the image direction towards the tip (track-needle --tip-towards DX DY)";
 
 // The pose from given edge points (ordered from the tip).
 FrameResult TrackPoints(const std::string& frame, const std::vector<Eigen::Vector2d>& points,

@@ -117,6 +117,7 @@ TEST(NeedleFeatureExtraction, EdgePointsMatchTruthOnClutteredScenes) {
     const Eigen::Vector2d tip_px = r.camera->model().Project(r.truth.axis.point);
     EXPECT_LT((x.edges.front().pixel - tip_px).norm(), (x.edges.back().pixel - tip_px).norm());
     EXPECT_EQ(x.diagnostics.tip_rule, "perspective");
+    EXPECT_FALSE(x.diagnostics.tip_side_ambiguous) << "shot " << key;  // 40-60 deg: widths change 2:1 .. 1.3:1
     EXPECT_LT(x.centreline.Distance(VisibleEdges(r.truth)[visible / 2]->centreline_pixel), 1.5);
   }
 }
@@ -224,6 +225,28 @@ TEST(NeedleFeatureExtraction, TwoEdgesInViewAreNotEnough) {
   const NeedleExtraction x = ExtractNeedleFeatures(r.Frame(1), TestOptions());
   EXPECT_FALSE(x.found) << x.edges.size() << " edges";
   EXPECT_NE(x.no_needle_reason.find("3 needed"), std::string::npos) << x.no_needle_reason;
+}
+
+// Side-on (90 deg, 40 mm, three edges in view) the needle's width does not
+// change along it: perspective cannot tell the tip's side, and the result
+// says so; the hint (the tip towards -x, where the twin puts it) decides.
+TEST(NeedleFeatureExtraction, SideOnNeedleNeedsTheTipHint) {
+  test::NeedleShot shot;
+  shot.depth_mm = 40, shot.angle_deg = 90, shot.azimuth_deg = 0, shot.tip_to_point_mm = 40;
+  shot.clutter_seed = 1093;
+  const Rendered& r = Render(shot, 60, 1);
+  ASSERT_EQ(VisibleEdges(r.truth).size(), 3u);
+  const NeedleExtraction x = ExtractNeedleFeatures(r.Frame(1), TestOptions());
+  ASSERT_TRUE(x.found) << x.no_needle_reason;
+  EXPECT_EQ(x.diagnostics.tip_rule, "perspective");
+  EXPECT_TRUE(x.diagnostics.tip_side_ambiguous);
+  NeedleExtractionOptions hinted = TestOptions();
+  hinted.tip_towards = Eigen::Vector2d(-1, 0);
+  const NeedleExtraction h = ExtractNeedleFeatures(r.Frame(1), hinted);
+  ASSERT_TRUE(h.found) << h.no_needle_reason;
+  EXPECT_EQ(h.diagnostics.tip_rule, "hint");
+  EXPECT_FALSE(h.diagnostics.tip_side_ambiguous);
+  EXPECT_LT(h.edges.front().pixel.x(), h.edges.back().pixel.x());  // the tip end first
 }
 
 // An image too small to search is refused with the reason; a blank one

@@ -47,6 +47,59 @@ int FalsePoints(const std::vector<Eigen::Vector2d>& points, const TrueNeedleView
   return n;
 }
 
+// An extraction made from a needle's true edges (a 1.3 mm needle at
+// 30-45 mm, 60 deg to the optical axis), each with the half width a needle
+// shows there times width_factor.
+NeedleExtraction TrueExtraction(double width_factor) {
+  const LensModel& lens = Calibration().lens;
+  const Eigen::Vector3d U = Eigen::Vector3d(std::sin(M_PI / 3), 0, std::cos(M_PI / 3));
+  const Eigen::Vector3d P0(-8, 2, 30);
+  NeedleExtraction x;
+  x.found = true;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d axis = P0 + 10.0 * i * U;
+    // The visible edge point: the front generator, 0.65 mm towards the camera.
+    const Eigen::Vector3d to_camera = -axis - (-axis).dot(U) * U;
+    NeedleEdgePoint e;
+    e.pixel = lens.Project(axis + 0.65 * to_camera.normalized());
+    e.to_black = i % 2 == 0;
+    e.half_width_px = width_factor * NeedleHalfWidthPx(lens, axis, U, 0.65);
+    x.edges.push_back(e);
+  }
+  return x;
+}
+
+// The width check on exact points: the true widths (and 0.8 of them, as a
+// fine tuning that stops short of the silhouette measures) pass; widths of
+// a needle 2.5 times as thick, or 0.4 times (a stroke on a far plane), are
+// refused by name; a stray end point is dropped instead.
+TEST(NeedleTracking, WidthCheckRefusesPointsThatAreNotTheNeedles) {
+  for (double factor : {1.0, 0.8}) {
+    const track_needle::FrameResult r = track_needle::TrackExtraction("f", TrueExtraction(factor), Calibration(), {});
+    ASSERT_TRUE(r.found) << r.reason;
+    EXPECT_EQ(r.edge_points_px.size(), 4u);
+    EXPECT_NEAR(r.pose.points_camera.front().z(), 30, 0.01);  // the axis point, exact
+  }
+  for (double factor : {2.5, 0.4}) {
+    const track_needle::FrameResult r = track_needle::TrackExtraction("f", TrueExtraction(factor), Calibration(), {});
+    EXPECT_FALSE(r.found);
+    EXPECT_EQ(r.reason.rfind(track_needle::kTooFewEdges, 0), 0u) << r.reason;
+    EXPECT_NE(r.reason.find("--needle-diameter"), std::string::npos) << r.reason;
+  }
+  NeedleExtraction stray = TrueExtraction(1);
+  stray.edges.back().half_width_px *= 3;  // a clutter step beyond the hub-side edge
+  const track_needle::FrameResult r = track_needle::TrackExtraction("f", stray, Calibration(), {});
+  ASSERT_TRUE(r.found) << r.reason;
+  EXPECT_EQ(r.edge_points_px.size(), 3u);
+  // Side-on the tip's side is a guess: the summary says what to give.
+  NeedleExtraction side_on = TrueExtraction(1);
+  side_on.diagnostics.tip_side_ambiguous = true;
+  const track_needle::FrameResult s = track_needle::TrackExtraction("f", side_on, Calibration(), {});
+  ASSERT_TRUE(s.found);
+  EXPECT_TRUE(s.tip_side_uncertain);
+  EXPECT_NE(track_needle::Summary(s).find("--tip-towards"), std::string::npos) << track_needle::Summary(s);
+}
+
 // The paper's poses (depth 10-50 mm x angle to the optical axis 40-90 deg x
 // yaw +-30 deg x the tip 15 or 40 mm before the point imaged near the
 // centre), each over its own cluttered plane.
@@ -120,6 +173,7 @@ TEST(NeedleTracking, DISABLED_SweepOverThePapersPoses) {
   const char* cache = std::getenv("CALBENCH_NEEDLE_SWEEP_CACHE");
   int visible3 = 0, found3 = 0, frames3 = 0, detected3 = 0, false_pts = 0, false_far = 0, false_frames = 0;
   int tracked_false = 0, tracked_frames = 0;
+  int ordered_right = 0, ordered_wrong = 0, ambiguous_right = 0, ambiguous_wrong = 0;
   int lost_undetected = 0, lost_detected = 0, lost_border = 0;
   double ss = 0;
   int matched = 0, k = 0;
@@ -204,9 +258,16 @@ TEST(NeedleTracking, DISABLED_SweepOverThePapersPoses) {
         pose_widths = std::string(" pose: ") + e.what();
       }
     }
+    std::string order;
+    if (x.found) {
+      const bool tip_first = (x.edges.front().pixel - tip).norm() < (x.edges.back().pixel - tip).norm();
+      order = std::string(tip_first ? " tip-first" : " REVERSED") + (x.diagnostics.tip_side_ambiguous ? " (ambiguous)" : "");
+      (tip_first ? ordered_right : ordered_wrong)++;
+      if (x.diagnostics.tip_side_ambiguous) (tip_first ? ambiguous_right : ambiguous_wrong)++;
+    }
     std::printf("%3d d%2.0f a%2.0f y%3.0f t%2.0f vis %d hit %d false %d found %d tip(%5.0f %5.0f) %s | %s%s | w/pose%s | tracker %s\n", key,
                 shot.depth_mm, shot.angle_deg, shot.azimuth_deg, shot.tip_to_point_mm, nvis, nhit, bad, x.found,
-                tip.x(), tip.y(), x.diagnostics.tip_rule.c_str(), x.found ? "" : x.no_needle_reason.c_str(),
+                tip.x(), tip.y(), (x.diagnostics.tip_rule + order).c_str(), x.found ? "" : x.no_needle_reason.c_str(),
                 missed.c_str(), pose_widths.c_str(), tr.found ? "ok" : tr.reason.substr(0, 60).c_str());
     if (std::getenv("CALBENCH_NEEDLE_SWEEP_VERBOSE")) {
       for (const std::string& a : x.diagnostics.attempts) std::printf("    attempt %s\n", a.c_str());
@@ -237,6 +298,8 @@ TEST(NeedleTracking, DISABLED_SweepOverThePapersPoses) {
               "RMS %.3f px over %d; lost in undetected %d, in detected %d, near border %d\n",
               frames3, detected3, found3, visible3, false_pts, false_far, false_frames, std::sqrt(ss / std::max(1, matched)),
               matched, lost_undetected, lost_detected, lost_border);
+  std::printf("order: %d tip first, %d reversed; flagged ambiguous: %d / %d of them\n", ordered_right, ordered_wrong,
+              ambiguous_right, ambiguous_wrong);
   std::printf("tracker: %d frames with >= 3 visible tracked, %d false points accepted\n", tracked_frames,
               tracked_false);
   std::sort(width_ratios.begin(), width_ratios.end());
