@@ -815,15 +815,18 @@ class Attempt {
     // at every position: steps above the derivative's noise (a third of
     // min_peak_height: the sensor noise through the differentiator is
     // ~1 grey level per px) of opposite signs at the two silhouettes.
-    int darker = 0, brighter = 0;
+    int darker = 0, brighter = 0, sampled = 0;
     for (int k = 0; k < kBodySamples; ++k) {
       const Eigen::Vector2d p = out_.edges[e].pixel + (a + (b - a) * k / (kBodySamples - 1)) * out_dir;
       double left = 0, right = 0;
       if (!ex_.SilhouetteSteps(p, nrm, w, kSilhouetteLo, kSilhouetteHi, &left, &right)) continue;
+      ++sampled;
       if (std::min(std::abs(left), std::abs(right)) < kSilhouetteStepFraction * opt_.min_peak_height || left * right >= 0) continue;
       (left < 0 ? darker : brighter)++;
     }
-    return std::max(darker, brighter) >= kBodySeen;
+    // Too few positions with both silhouettes inside the image (the band
+    // runs into a corner): no evidence either way, and the edge is kept.
+    return sampled < kBodySeen || std::max(darker, brighter) >= kBodySeen;
   }
 
   // Drops end edge e as the needle's tip.
