@@ -11,6 +11,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <tuple>
 
 #include "tests/libcal/needle/needle_test_scenes.h"
 
@@ -192,6 +193,39 @@ TEST(NeedleFeatureExtraction, TipInViewIsNotAMarkingEdge) {
   ExpectMatchesTruth(x, truth, &rms);
   EXPECT_LT(rms, 0.5);
   EXPECT_EQ(x.edges.size(), VisibleEdges(truth).size());
+}
+
+// The tip in view with the image ending less than one band (or, at 50 mm,
+// just over one) past it, over
+// clutter (40 mm / 70 deg / yaw 30 and 50 mm / 70 deg / yaw -30, the tip
+// 15 mm before the point imaged near the centre): the band partner of the
+// tip's step would lie beyond the image, so the step is told from a marking
+// edge by what lies beyond it (no band's body; a clutter edge there running
+// on beside the needle): no point at the tip, the visible edges found.
+TEST(NeedleFeatureExtraction, TipNearTheImageEndIsNotAMarkingEdge) {
+  int key = 70;
+  for (const auto& [angle, yaw, seed] : {std::tuple{70.0, 30.0, 1088}, std::tuple{70.0, -30.0, 1108}}) {
+    test::NeedleShot shot;
+    shot.depth_mm = key == 70 ? 40 : 50, shot.angle_deg = angle, shot.azimuth_deg = yaw, shot.tip_to_point_mm = 15;
+    shot.clutter_seed = std::uint64_t(seed);
+    const Rendered& r = Render(shot, key++, 1);
+    const Eigen::Vector2d tip_px = r.camera->model().Project(r.truth.axis.point);
+    ASSERT_TRUE(tip_px.x() > 0 && tip_px.x() < 1287 && tip_px.y() > 0 && tip_px.y() < 963) << tip_px.transpose();
+    // The image ends before the window where a band's partner edge would be
+    // looked for (0.6-1.4 spacings, the first edge's distance from the tip):
+    // at 40 mm less than one spacing past the tip, at 50 mm 1.07.
+    const Eigen::Vector2d first = r.truth.edges.front().centreline_pixel;
+    const Eigen::Vector2d out = (tip_px - first).normalized();
+    const double to_border = std::min((out.x() > 0 ? 1287 - tip_px.x() : tip_px.x()) / std::abs(out.x()),
+                                      (out.y() > 0 ? 963 - tip_px.y() : tip_px.y()) / std::abs(out.y()));
+    ASSERT_LT(to_border, (key == 71 ? 1.0 : 1.4) * (first - tip_px).norm()) << "shot " << key;
+    const NeedleExtraction x = ExtractNeedleFeatures(r.Frame(1), TestOptions());
+    ASSERT_TRUE(x.found) << x.no_needle_reason;
+    for (const NeedleEdgePoint& p : x.edges) EXPECT_GT((p.pixel - tip_px).norm(), 50) << p.pixel.transpose();
+    EXPECT_EQ(x.edges.size(), VisibleEdges(r.truth).size()) << "shot " << key;
+    double rms = 0;
+    ExpectMatchesTruth(x, r.truth, &rms);
+  }
 }
 
 // No needle, no detection: cluttered planes (discs, boxes, long strokes,
