@@ -28,7 +28,10 @@
 //     marking gaps (gap over the product of its edges' half widths is one
 //     constant), the longest consecutive run kept; the tip in view (a
 //     black-to-bare-looking step without a black band's other edge beyond
-//     it) told from the marking edges and dropped.
+//     it that ends at the needle's silhouettes, or, that edge beyond the
+//     image, without the band's body up to the border) told from the
+//     marking edges and dropped; a side-on needle's tip side flagged as a
+//     guess (diagnostics.tip_side_ambiguous).
 // Every loop is bounded by the options, so the time is bounded on any
 // image (a few ms when tracking); an image without a needle gives
 // found = false with the reason, never an exception.
