@@ -28,7 +28,10 @@
 //     marking gaps (gap over the product of its edges' half widths is one
 //     constant), the longest consecutive run kept; the tip in view (a
 //     black-to-bare-looking step without a black band's other edge beyond
-//     it) told from the marking edges and dropped.
+//     it that ends at the needle's silhouettes, or, that edge beyond the
+//     image, without the band's body up to the border) told from the
+//     marking edges and dropped; a side-on needle's tip side flagged as a
+//     guess (diagnostics.tip_side_ambiguous).
 // Every loop is bounded by the options, so the time is bounded on any
 // image (a few ms when tracking); an image without a needle gives
 // found = false with the reason, never an exception.
@@ -41,6 +44,7 @@
 #include <vector>
 
 #include "libcal/camera/image.h"
+#include "libcal/camera/lens_model.h"
 
 namespace calbench {
 
@@ -117,6 +121,9 @@ struct NeedleEdgePoint {
   bool to_black = false;
   double strength = 0;  // mean |derivative| of its fine-tuning peaks
   int support = 0;      // candidate points in its cluster
+  // The needle's half width in the image here, across the centreline: the
+  // edge's extent to the silhouette (half-height points of its step).
+  double half_width_px = 0;
 };
 
 // What each stage saw, for a report page and for tuning on real images.
@@ -132,7 +139,12 @@ struct NeedleExtractionDiagnostics {
   std::vector<Eigen::Vector2d> cluster_centres;
   double centreline_rms_px = 0;  // cluster centres about the fitted centreline
   double needle_half_width_px = 0;
-  std::string tip_rule;  // "hint", "previous" or "perspective"
+  std::string tip_rule;  // "hint", "previous", "perspective" or "tip in view"
+  // tip_rule "perspective" with the half width changing by less than its
+  // noise over the edges (a needle seen side-on): the tip's side, and so
+  // the order of the Q_i and the needle's direction, is a guess; a hint
+  // (tip_towards) or a previous frame's line decides it.
+  bool tip_side_ambiguous = false;
   double spacing_constant = 0;  // gap / (half width product), 1 / px
   // The strongest black-band partner step found tipwards of the tipmost
   // black-to-bare edge, over its strength (0: not checked).
@@ -159,6 +171,15 @@ struct NeedleExtraction {
 // previous: the last frame's centreline (tracking); nullopt for a first
 // frame. Images ImageSearchRefusal (opencv_api.h) refuses give found =
 // false with that reason.
+// The half width across its image line that a needle of radius_mm shows
+// at the axis point axis_camera (direction: the axis' unit direction), as
+// NeedleEdgePoint::half_width_px measures it: the silhouette generator's
+// offset beside the axis point (perpendicular to the axis and to the line
+// of sight) projected through the lens, its component across the image of
+// the axis.
+double NeedleHalfWidthPx(const LensModel& lens, const Eigen::Vector3d& axis_camera,
+                         const Eigen::Vector3d& direction, double radius_mm);
+
 NeedleExtraction ExtractNeedleFeatures(const ImageU8& image,
                                        const NeedleExtractionOptions& options = {},
                                        const std::optional<ImageLine2>& previous = std::nullopt);
