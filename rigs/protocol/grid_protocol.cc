@@ -517,7 +517,7 @@ ChainRunResult RunGridProtocol(const ChainRunRequest& request) {
   }
   auto device = std::make_shared<GridFrameDevice>(rig, protocol, tracker, request);
   ChainRunResult result;
-  result.run = RunNeedleProtocol(request, rig.bench, protocol, kGridFrameDevice, device);
+  result.run = RunNeedleProtocol(request, rig.bench, protocol, device);
   result.chain_log_file = NeedleChainLogFile(request.run_dir);
   const json frames = ReadNeedleFrames(request.run_dir);
   bool have_plate = false;

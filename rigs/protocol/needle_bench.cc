@@ -147,16 +147,10 @@ std::string ReadBenchAxis(const Bench& bench, const JsonNode& n, NeedleAxisKind 
 }
 
 json LoadNeedleBenchFile(const fs::path& file, Bench* bench, NeedleCameraBench* camera) {
-  *bench = LoadBench(file);
-  bench->sha256 = Sha256File(file);
-  json j;
-  try {
-    j = ReadJsonFile(file.string());
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
-  *camera = ReadNeedleCameraBench(j, file.string());
-  return j;
+  const BenchFile f = ReadBenchFile(file);
+  *bench = LoadBench(f);
+  *camera = ReadNeedleCameraBench(f.json, f.source);
+  return f.json;
 }
 
 // ---------------------------------------------------------------- the twin
@@ -236,7 +230,6 @@ RigidTransform NeedlePoseFromTip(const Eigen::Vector3d& tip, const Eigen::Vector
 
 // ---------------------------------------------------------------- run folder
 
-fs::path NeedleRunLog(const fs::path& run_dir) { return run_dir / "run.jsonl"; }
 fs::path NeedleChainLogFile(const fs::path& run_dir) { return run_dir / "chain-log.csv"; }
 fs::path NeedleFramesFile(const fs::path& run_dir) { return run_dir / "frames.json"; }
 
@@ -290,13 +283,8 @@ std::vector<Eigen::Vector2d> EdgePointsOf(const json& frame) {
 }
 
 RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
-                            const std::string& device_name, std::shared_ptr<PositionReference> device) {
-  const fs::path log = NeedleRunLog(request.run_dir);
-  if (!request.resume && fs::exists(log))
-    throw ProtocolError(request.run_dir.string() +
-                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
-  if (request.resume && !fs::exists(log))
-    throw ProtocolError(request.run_dir.string() + ": holds no run to resume (no run.jsonl)");
+                            std::shared_ptr<PositionReference> device) {
+  CheckRunFolder(request.run_dir, request.resume);
   fs::create_directories(request.run_dir);
   RunInfo info;
   info.operator_name = request.operator_name;
@@ -304,17 +292,7 @@ RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const 
   info.bench_sha256 = bench.sha256;
   RunControl own;
   RunControl& control = request.control ? *request.control : own;
-  bench.devices.references[device_name] = std::move(device);
-  RunResult r;
-  try {
-    r = request.resume ? ResumeRun(protocol, bench.devices, info, log, control)
-                       : StartRun(protocol, bench.devices, info, log, control);
-  } catch (...) {
-    bench.devices.references.erase(device_name);
-    throw;
-  }
-  bench.devices.references.erase(device_name);
-  return r;
+  return RunWithDevice(request.resume, protocol, bench.devices, info, request.run_dir, control, std::move(device));
 }
 
 NeedleFrameDevice::NeedleFrameDevice(std::string name, std::string action, const Protocol& protocol,

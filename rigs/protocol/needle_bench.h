@@ -202,7 +202,6 @@ RigidTransform NeedlePoseFromTip(const Eigen::Vector3d& tip, const Eigen::Vector
 // Both derived files are rewritten atomically after every frame, before
 // the runner logs its sample.
 
-std::filesystem::path NeedleRunLog(const std::filesystem::path& run_dir);
 std::filesystem::path NeedleChainLogFile(const std::filesystem::path& run_dir);
 std::filesystem::path NeedleFramesFile(const std::filesystem::path& run_dir);
 
@@ -222,11 +221,12 @@ Eigen::Vector3d Vec3Of(const nlohmann::json& a);
 nlohmann::json Vec3Json(const Eigen::Vector3d& v);
 
 // Starts (or, request.resume, continues) `protocol` into request.run_dir
-// with `device` as the acquire steps' reference measurement named
-// device_name, on bench.devices. Refuses (ProtocolError) a start into a
-// folder holding a run. The device is removed from the set afterwards.
+// with `device` as the acquire steps' reference measurement (under its
+// name()), on bench.devices. Refuses (ProtocolError) a start into a folder
+// holding a run and a resume of one without. The device is removed from the
+// set afterwards.
 RunResult RunNeedleProtocol(const ChainRunRequest& request, Bench& bench, const Protocol& protocol,
-                            const std::string& device_name, std::shared_ptr<PositionReference> device);
+                            std::shared_ptr<PositionReference> device);
 
 // The acquire steps' device of a needle protocol: keeps frames.json's
 // records (read back on resume) and runs the frame every needle protocol

@@ -352,7 +352,7 @@ ChainRunResult RunPivotProtocol(const ChainRunRequest& request) {
   }
   auto device = std::make_shared<PivotFrameDevice>(rig, protocol, tracker, request);
   ChainRunResult result;
-  result.run = RunNeedleProtocol(request, rig.bench, protocol, kPivotFrameDevice, device);
+  result.run = RunNeedleProtocol(request, rig.bench, protocol, device);
   result.chain_log_file = NeedleChainLogFile(request.run_dir);
   const json frames = ReadNeedleFrames(request.run_dir);
   result.truth = PivotTruth(rig, frames);

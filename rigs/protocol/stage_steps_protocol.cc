@@ -428,9 +428,9 @@ class StageStepsDevice final : public NeedleFrameDevice {
 // The frames recorded by samples the run log holds (a later one was never
 // logged: its step runs again).
 json LoggedFrames(const fs::path& run_dir) {
-  if (!fs::exists(NeedleRunLog(run_dir))) return json::array();
+  if (!fs::exists(RunLogIn(run_dir))) return json::array();
   std::set<uint64_t> logged;
-  for (const json& r : ReadSamples(NeedleRunLog(run_dir)))
+  for (const json& r : ReadSamples(RunLogIn(run_dir)))
     if (r.at("device") == kSampleDevice) logged.insert(r.at("step").get<uint64_t>());
   json out = json::array();
   for (const json& f : ReadNeedleFrames(run_dir))
@@ -556,16 +556,11 @@ json TruthSummary(const json& frames) {
 }  // namespace
 
 ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
-  const std::string source = request.bench_file.string();
-  json root;
-  try {
-    root = ReadJsonFile(source);
-  } catch (const DocumentError& e) {
-    throw BenchError(e.what());
-  }
+  const BenchFile file = ReadBenchFile(request.bench_file);
+  const std::string& source = file.source;
+  const json& root = file.json;
   Rig rig;
-  rig.bench = LoadBenchJson(root, source);
-  rig.bench.sha256 = Sha256File(request.bench_file);
+  rig.bench = LoadBench(file);
   rig.camera_bench = ReadNeedleCameraBench(root, source);
   try {
     rig.setup = ReadSetup(JsonNode(root, source).At("stage_steps"), rig.bench);
@@ -582,9 +577,7 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
   const NeedleCameraTracker tracker(request.calibrations, rig.camera_bench.tracker);
   const DocumentCovariances covariances = ReadCovariances(request.calibrations);
 
-  if (!request.resume && fs::exists(NeedleRunLog(request.run_dir)))
-    throw ProtocolError(request.run_dir.string() +
-                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+  CheckRunFolder(request.run_dir, request.resume);
   fs::create_directories(request.run_dir / "frames");
   const int total = params.lateral_positions * int(params.depths.size());
   if (request.progress)
@@ -593,7 +586,7 @@ ChainRunResult RunStageStepsProtocol(const ChainRunRequest& request) {
                      std::to_string(params.depths.size()) + " depth(s); " +
                      (request.resume ? "resuming " : "starting ") + request.run_dir.string());
   ChainRunResult result;
-  result.run = RunNeedleProtocol(request, rig.bench, protocol, kSampleDevice,
+  result.run = RunNeedleProtocol(request, rig.bench, protocol,
                                  std::make_shared<StageStepsDevice>(rig, protocol, tracker, request, total));
 
   // Everything below from the files the run wrote: a resumed run and an
