@@ -366,6 +366,24 @@ LocationCorrection FitLocation(const MarkerShape& nominal, const PoseSolver& sol
   return out;
 }
 
+// The weight of each location's correction in the affine trend: the
+// inverse variance of its coefficients, frames / ridge_noise^2 (a fit's
+// coefficient errors scale as the ridge noise over the square root of the
+// frames). In volumes the noise grows with depth (the PSF widens: 0.12 mm
+// per ridge at 35 mm, 0.23 mm at 65 mm on the volume bench) and fewer
+// frames are tracked there, so a deep location's c_m is a few times
+// noisier than a shallow one's. Equal weights when any location lacks the
+// statistics (corrections stored without them).
+Eigen::VectorXd TrendWeights(const std::vector<LocationCorrection>& corrections) {
+  Eigen::VectorXd w(static_cast<Eigen::Index>(corrections.size()));
+  for (std::size_t m = 0; m < corrections.size(); ++m) {
+    const LocationCorrection& c = corrections[m];
+    if (!(c.frames > c.rejected_frames && c.ridge_noise_mm > 0)) return Eigen::VectorXd::Ones(w.size());
+    w(Eigen::Index(m)) = (c.frames - c.rejected_frames) / (c.ridge_noise_mm * c.ridge_noise_mm);
+  }
+  return w / w.mean();
+}
+
 }  // namespace
 
 ShapeCalibrationError::ShapeCalibrationError(int location, const MarkerLocation& where, const std::string& problem)
@@ -435,11 +453,14 @@ ShapeCalibration::ShapeCalibration(MarkerShape nominal, std::vector<LocationCorr
                                 " calibration location(s) do not span (x, z, phi): eq. (38) needs at least 4 "
                                 "not in one plane (the paper uses 15: pitch 30, 45, 60 deg at five points)");
   }
-  // The affine trend's least-squares weights (see CorrectionAt).
+  // The affine trend's least-squares weights (see CorrectionAt), each c_m
+  // weighted by the inverse variance of its estimate (TrendWeights).
   centroid_ = points.rowwise().mean();
   Eigen::MatrixXd design(count, 4);
   for (int m = 0; m < count; ++m) design.row(m) << 1, (points.col(m) - centroid_).transpose();
-  trend_ = (design.transpose() * design).ldlt().solve(design.transpose());
+  const Eigen::VectorXd weight = TrendWeights(corrections_);
+  const Eigen::MatrixXd weighted = weight.asDiagonal() * design;
+  trend_ = (design.transpose() * weighted).ldlt().solve(weighted.transpose());
   hat_ = design * trend_;
 }
 

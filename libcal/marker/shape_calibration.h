@@ -31,7 +31,8 @@
 // eq. (38): c = sum c_m / d_m / sum 1 / d_m, d_m = w |phi - phi_m| +
 // ||(x, z) - (x, z)_m||, w in mm per radian; d_m = 0 gives c_m. Eq. (38)
 // is applied to what an affine trend over (x, z, w phi), fitted to the c_m
-// by least squares, leaves: a weighted mean alone flattens the smooth
+// by least squares (each weighted by the inverse variance of its estimate,
+// frames / ridge_noise^2, when the corrections state them), leaves: a weighted mean alone flattens the smooth
 // acoustic shift across the image volume, which was the error left after
 // correction on the simulated bench (ShapeCalibration::CorrectionAt).
 #pragma once
