@@ -21,7 +21,13 @@
 //   the same, no tentative frames, the turn's filter holding the roll
 //                 relative to the encoder, the affine trend weighted by
 //                 frames / noise^2: 165 of 294, none gross; theta 0.204 ->
-//                 0.157 rad (factor 1.30), t 0.190 -> 0.165 mm (1.15).
+//                 0.157 rad (factor 1.30), t 0.190 -> 0.165 mm (1.15);
+//   and ridge detection measuring each ridge along its curve in lateral
+//                 slices (ridge_detection.h): 185 of 294, none gross;
+//                 theta 0.168 -> 0.102 rad (factor 1.64: the acceptance's
+//                 theta part met), t 0.154 -> 0.132 mm (1.17; with the
+//                 locations sharing one shaft offset 0.154 -> 0.073, 2.11).
+// The numbers below the last line are those before the lateral slices.
 // The acceptance (the ridge-level factor within 20 %: >= 1.47 / 1.24) is
 // NOT met. What is left, measured per location on this bench:
 // - theta: the per-frame ridge error of the detection in these volumes,
@@ -247,19 +253,22 @@ TEST_F(MarkerVolumeBench, TheCalibrationFromTrackedTurnsReducesTheHeldOutThetaEr
 TEST_F(MarkerVolumeBench, WithOneSharedShaftOffsetTheHeldOutTErrorFallsByTheRidgeLevelFactor) {
   // The locations sharing one shaft offset (shared_shaft_offset): the
   // trend carries the ridges' depth-dependent shift along the shaft, so
-  // the volume run's t factor comes within 20 % of the ridge level's (whose
-  // twin has no such shift: the option leaves it as it was), and theta is
-  // as without it (the option moves only the part common to all ridges).
-  // Measured: volume 1.57, ridge level 1.53 (1.54 without the option).
+  // the volume run's t factor reaches at least the ridge level's less 20 %
+  // (more is possible: the nominal t from volumes carries that shift, the
+  // ridge twin has none, and the option leaves the ridge level as it was),
+  // and theta is as without it (the option moves only the part common to
+  // all ridges). Measured: volume 1.57 (2.11 with ridge detection's
+  // lateral slices), ridge level 1.53 (1.54 without the option).
   const double ridge_t = ridge_shared_->nominal_t / ridge_shared_->corrected_t;
-  EXPECT_NEAR(volume_shared_->nominal_t / volume_shared_->corrected_t, ridge_t, 0.2 * ridge_t);
+  EXPECT_GE(volume_shared_->nominal_t / volume_shared_->corrected_t, 0.8 * ridge_t);
   EXPECT_NEAR(ridge_t, ridge_->nominal_t / ridge_->corrected_t, 0.05 * ridge_t);
   EXPECT_NEAR(volume_shared_->corrected_theta, volume_->corrected_theta, 0.02 * volume_->corrected_theta);
 }
 
 // Issue 13's acceptance as stated; not met (see the top of this file:
-// theta 1.30 against >= 1.47, t 1.15 against >= 1.24 with the default
-// calibration; t 1.57 with the locations sharing one shaft offset, above),
+// theta 1.64 against >= 1.47, met; t 1.17 against >= 1.24 with the default
+// calibration; t 2.11 with the locations sharing one shaft offset, above,
+// beyond the ridge level's + 20 % that EXPECT_NEAR allows),
 // so disabled until the per-frame ridge error in the volumes (theta) and
 // the ridges' depth-dependent shift along the shaft (t, by default) come
 // down (--gtest_also_run_disabled_tests shows the numbers).
