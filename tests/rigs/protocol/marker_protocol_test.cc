@@ -27,10 +27,7 @@ using ::testing::HasSubstr;
 const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
 constexpr double kPi = std::numbers::pi;
 
-json ShippedBench() {
-  std::ifstream in(kFixtures / "benches/marker-sim.json");
-  return json::parse(in);
-}
+json ShippedBench() { return testing::ShippedBenchJson("marker-sim"); }
 
 // Few frames and held-out locations: the run's logic, cheaply.
 MarkerParams Small() {
@@ -301,8 +298,7 @@ TEST(MarkerProtocol, TurnsBeyondTheRollAxisSoftLimitsAreRefused) {
 
 // The shipped volume-twin bench in a smaller box (55 % of its voxels).
 json VolumeBench() {
-  std::ifstream in(kFixtures / "benches/marker-volume-sim.json");
-  json bench = json::parse(in);
+  json bench = testing::ShippedBenchJson("marker-volume-sim");
   bench["marker"]["ridges"]["volume_twin"]["roi_voxels"] = {64, 40, 80};
   return bench;
 }

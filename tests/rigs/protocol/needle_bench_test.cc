@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <fstream>
 
 #include "tests/rigs/protocol/needle_test_bench.h"
 #include "tests/rigs/protocol/test_bench.h"
@@ -32,8 +31,7 @@ TEST(NeedleBench, ShippedBenchIsThePaperCameraOnTheMirrorBenchMount) {
   const NeedleCameraBench b = ReadNeedleCameraBench(bench, "needle-sim.json");
   EXPECT_EQ(b.camera, "needle-paper");
   EXPECT_EQ(b.true_lens.intrinsics(), NeedlePaperCamera().intrinsics());
-  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/mirror-sim.json");
-  const json mirror = json::parse(in);
+  const json mirror = testing::ShippedBenchJson("mirror-sim");
   const RigidTransform mount = testing::TrueMount({{"needle_camera", {{"T_transducer_camera", mirror["T_transducer_camera"]}}}});
   EXPECT_LT((b.T_transducer_camera.matrix() - mount.matrix()).norm(), 1e-12);
   EXPECT_DOUBLE_EQ(b.needle.diameter_mm, 1.3);

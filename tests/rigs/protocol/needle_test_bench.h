@@ -30,10 +30,7 @@
 
 namespace calbench::rigs::testing {
 
-inline nlohmann::json NeedleSimBench() {
-  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/needle-sim.json");
-  return nlohmann::json::parse(in);
-}
+inline nlohmann::json NeedleSimBench() { return ShippedBenchJson("needle-sim"); }
 
 inline RigidTransform TrueMount(const nlohmann::json& bench) {
   Eigen::Matrix4d m;

@@ -24,7 +24,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -57,10 +56,7 @@ struct NeedleShot {
   std::vector<Eigen::Vector3d> other_holes;  // grid: the plate's other holes (camera frame), dark dots beside the needle
 };
 
-json ReadBench(const std::string& name) {
-  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/" + name + ".json");
-  return json::parse(in);
-}
+json ReadBench(const std::string& name) { return testing::ShippedBenchJson(name); }
 
 // The grid protocol's poses (grid_protocol.cc): hole i is acquired at
 // step 6 + 5 i with the operator's placement error keyed to that step.

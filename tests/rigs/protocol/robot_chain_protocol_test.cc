@@ -10,7 +10,6 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <set>
 #include <utility>
@@ -33,10 +32,7 @@ using ::testing::HasSubstr;
 
 const fs::path kFixtures = CALBENCH_FIXTURES_DIR;
 
-json ShippedBench() {
-  std::ifstream in(kFixtures / "benches/robot-chain-sim.json");
-  return json::parse(in);
-}
+json ShippedBench() { return testing::ShippedBenchJson("robot-chain-sim"); }
 
 Provenance TestProvenance() {
   Provenance p;

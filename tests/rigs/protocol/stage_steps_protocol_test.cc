@@ -9,7 +9,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <random>
 
 #include "libcal/camera/lens_model.h"
@@ -31,10 +30,7 @@ using nlohmann::json;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
-json ShippedBench() {
-  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/stage-steps-sim.json");
-  return json::parse(in);
-}
+json ShippedBench() { return ShippedBenchJson("stage-steps-sim"); }
 
 // Six points (three lateral positions 2 mm apart at each depth, where the
 // extraction finds the needle in most frames) and a cheaper camera render
@@ -56,11 +52,7 @@ json SmallBench(unsigned seed = 0) {
   return b;
 }
 
-fs::path WriteBench(const fs::path& dir, const json& bench) {
-  const fs::path p = dir / "bench.json";
-  std::ofstream(p) << bench.dump(2);
-  return p;
-}
+fs::path WriteBench(const fs::path& dir, const json& bench) { return WriteJson(dir / "bench.json", bench); }
 
 RigidTransform TrueMount(const json& bench) { return ReadRigidTransform(JsonNode(bench["needle_camera"]["T_transducer_camera"], "bench")); }
 

@@ -20,10 +20,13 @@
 
 namespace calbench::rigs::testing {
 
-inline nlohmann::json DefaultBenchJson() {
-  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/sim-default.json");
+// A shipped bench file of fixtures/benches by its id ("marker-sim", ...).
+inline nlohmann::json ShippedBenchJson(const std::string& id) {
+  std::ifstream in(std::string(CALBENCH_FIXTURES_DIR) + "/benches/" + id + ".json");
   return nlohmann::json::parse(in);
 }
+
+inline nlohmann::json DefaultBenchJson() { return ShippedBenchJson("sim-default"); }
 
 // A fresh directory per test, removed afterwards.
 class TempDir {
