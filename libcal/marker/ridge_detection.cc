@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -20,19 +21,20 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPeakSearchMm = 1.2;
 
 // The slice through the axis toward the probe, sampled from the volume.
+// lateral: the slice's offset along x_A (0: through the axis).
 RidgeSlice SampleSlice(const Volume& volume, const ShaftFrame& frame, double s_begin, double s_end,
-                       const RidgeDetectionOptions& options) {
+                       const RidgeDetectionOptions& options, double lateral = 0) {
   RidgeSlice slice;
   slice.pixel_mm = options.pixel_mm;
   slice.s0 = s_begin;
   slice.v0 = -options.below_axis_mm;
-  slice.columns = std::max(0, int(std::floor((s_end - s_begin) / options.pixel_mm)) + 1);
+  slice.columns = std::max(0, int(std::floor((s_end - s_begin) / options.pixel_mm + 1e-9)) + 1);
   slice.rows = int(std::floor((options.above_axis_mm + options.below_axis_mm) / options.pixel_mm)) + 1;
   slice.pixels.assign(std::size_t(slice.columns) * std::size_t(slice.rows), 0.f);
   const Eigen::Vector3d up = frame.y_axis();  // toward the probe
   const Eigen::Vector3d along = frame.z_axis();
   for (int r = 0; r < slice.rows; ++r) {
-    const Eigen::Vector3d row_origin = frame.origin() + slice.RowV(r) * up;
+    const Eigen::Vector3d row_origin = frame.origin() + slice.RowV(r) * up + lateral * frame.x_axis();
     for (int c = 0; c < slice.columns; ++c) {
       const Eigen::Vector3d p = row_origin + slice.ColumnS(c) * along;
       if (volume.Contains(p)) slice.pixels[std::size_t(r * slice.columns + c)] = volume.Sample(p);
@@ -139,6 +141,7 @@ void RidgeLikelihood(RidgeSlice& slice, const GraphLine2& surface, const RidgeDe
   kernel_norm = std::sqrt(kernel_norm);
 
   slice.likelihood.assign(std::size_t(W), kNaN);
+  slice.response.assign(std::size_t(W), kNaN);
   std::vector<double> window(std::size_t(kc * kr));
   for (int c = half_c; c + half_c < W; ++c) {
     const int r0 = int(std::lround((surface(slice.ColumnS(c)) - slice.v0) / px));
@@ -156,6 +159,7 @@ void RidgeLikelihood(RidgeSlice& slice, const GraphLine2& surface, const RidgeDe
       }
     }
     slice.likelihood[std::size_t(c)] = norm > 0 ? dot / (std::sqrt(norm) * kernel_norm) : 0;
+    slice.response[std::size_t(c)] = dot / kernel_norm;
   }
 }
 
@@ -351,6 +355,83 @@ std::optional<ShaftFrame> RefinedFrame(const Volume& volume, const ShaftFrame& f
   return ShaftFrameFromAxis(volume, axis, frame.origin() + 1e3 * frame.y_axis());
 }
 
+// The chosen ridges measured again along their own curves. A ridge is a
+// tube following the shape around the shaft, so it echoes beside the top
+// line too: in the parallel slice at x_A = d it crosses at f_i(theta +
+// asin(d / r)) + t (r: the radius the slice's surface lies at). The
+// kernel's response there, shifted by that offset, adds up with the
+// central slice's at the ridge's position; the speckle, which decorrelates
+// over a lateral PSF width, partly averages out. Symmetric offsets +-d make
+// the sum insensitive to a small error in theta (the offsets' first-order
+// error cancels). A slice where the shape jumps between theta and the
+// offset angle is left out for that ridge.
+void RefineAlongRidges(const Volume& volume, const ShaftFrame& frame, const RidgeSlice& slice,
+                       const GraphLine2& surface, const MarkerShape& shape, double theta,
+                       const RidgeDetectionOptions& options, Eigen::VectorXd& l) {
+  const int sides = options.lateral_slices;
+  const double step = options.lateral_step_mm;
+  if (sides <= 0 || !(step > 0)) return;
+  const double r = std::max(slice.surface_v, 1.0);
+  const Eigen::VectorXd f0 = shape.Value(theta), df = shape.Derivative(theta);
+  const double px = slice.pixel_mm;
+  const int reach = std::max(2, int(std::lround(options.ridge_width_mm / px)));
+  const auto interpolate = [](const RidgeSlice& sl, double s) {
+    const double x = (s - sl.s0) / sl.pixel_mm;
+    const int c = int(std::floor(x));
+    if (c < 0 || c + 1 >= sl.columns) return kNaN;
+    const double w = x - c;
+    return (1 - w) * sl.response[std::size_t(c)] + w * sl.response[std::size_t(c + 1)];
+  };
+  struct Lateral {
+    RidgeSlice slice;
+    Eigen::VectorXd offset;  // per ridge, NaN: left out
+  };
+  std::vector<Lateral> laterals;
+  const double margin = options.ridge_width_mm + 4;
+  const double s_lo = std::max(slice.s0, l.minCoeff() - margin);
+  const double s_hi = std::min(slice.ColumnS(slice.columns - 1), l.maxCoeff() + margin);
+  for (int k = -sides; k <= sides; ++k) {
+    const double d = k * step;
+    if (k == 0 || std::abs(d) >= 0.9 * r) continue;
+    const double angle = std::asin(d / r);
+    Lateral lat;
+    lat.slice = SampleSlice(volume, frame, s_lo, s_hi, options, d);
+    Smooth(lat.slice, options.smoothing_sigma_mm);
+    GraphLine2 line = surface;
+    line.intercept -= r - std::sqrt(r * r - d * d);  // the cylinder's surface there
+    RidgeLikelihood(lat.slice, line, options);
+    lat.offset = shape.Value(theta + angle) - f0;
+    for (int i = 0; i < l.size(); ++i) {
+      if (std::abs(lat.offset[i] - df[i] * angle) > 0.5) lat.offset[i] = kNaN;  // a jump between
+    }
+    laterals.push_back(std::move(lat));
+  }
+  for (int i = 0; i < l.size(); ++i) {
+    const int c0 = int(std::lround((l[i] - slice.s0) / px));
+    std::vector<double> sum(std::size_t(2 * reach + 1), kNaN);
+    for (int j = -reach; j <= reach; ++j) {
+      const int c = c0 + j;
+      if (c < 0 || c >= slice.columns || !std::isfinite(slice.response[std::size_t(c)])) continue;
+      double total = slice.response[std::size_t(c)];
+      for (const Lateral& lat : laterals) {
+        if (!std::isfinite(lat.offset[i])) continue;
+        const double v = interpolate(lat.slice, slice.ColumnS(c) + lat.offset[i]);
+        if (std::isfinite(v)) total += v;
+      }
+      sum[std::size_t(j + reach)] = total;
+    }
+    int best = -1;
+    for (int j = 1; j < 2 * reach; ++j) {
+      if (std::isfinite(sum[std::size_t(j)]) && (best < 0 || sum[std::size_t(j)] > sum[std::size_t(best)])) best = j;
+    }
+    if (best < 0) continue;
+    const double a = sum[std::size_t(best - 1)], v = sum[std::size_t(best)], b = sum[std::size_t(best + 1)];
+    if (!std::isfinite(a) || !std::isfinite(b) || !(v >= a && v >= b)) continue;  // no maximum inside
+    const double offset = a - 2 * v + b < 0 ? std::clamp(0.5 * (a - b) / (a - 2 * v + b), -0.5, 0.5) : 0;
+    l[i] = slice.ColumnS(c0 + best - reach) + offset * px;
+  }
+}
+
 }  // namespace
 
 const char* RidgeStatusName(RidgeStatus status) {
@@ -449,6 +530,10 @@ RidgeDetection DetectRidges(const Volume& volume, const ShaftFrame& frame, const
   result.l.resize(n);
   for (int i = 0; i < n; ++i) result.l[i] = result.candidates[std::size_t(search.best[std::size_t(i)])].l;
   result.pose = search.best_pose;
+  if (options.lateral_slices > 0) {
+    RefineAlongRidges(volume, result.frame, slice, surface, solver.shape(), result.pose.theta, options, result.l);
+    result.pose = solver.Solve(result.l);
+  }
   result.ambiguous = result.pose.Ambiguous(options.ambiguity_q_mm);
   result.weight = search.best_weight;
   result.status = RidgeStatus::kOk;

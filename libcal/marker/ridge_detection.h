@@ -29,6 +29,17 @@
 //      paper -- the residual of the theta/t solve (a combination the shape
 //      cannot produce is unlikely). The best is the marker.
 //   6. theta, t by PoseSolver (pose_solve.h, eqs. 9-10).
+//   7. Beyond the paper: each chosen ridge measured again along its own
+//      curve (lateral_slices): a ridge is a tube around the shaft, so it
+//      echoes beside the top line too, in the parallel slice at x_A = d at
+//      f_i(theta + asin(d / r)) + t. The kernel's responses of the parallel
+//      slices, shifted by those offsets (from the shape at the solved
+//      theta), are summed with the central one's and the ridge placed at
+//      the sum's maximum; theta, t solved again. The speckle on the sleeve,
+//      which decorrelates over a lateral PSF width, averages partly out:
+//      on the bench's volumes the per-frame ridge error drops from 0.24 to
+//      0.15 mm at 35 mm depth, 0.32 to 0.27 mm at 65 mm
+//      (ridge_detection_test's RidgeLocalisationTest).
 //
 // The axis from PCA (SegmentShaft) runs through the bright voxels, i.e.
 // near the shaft's top surface, not its centre: the steel's lower half is
@@ -98,6 +109,16 @@ struct RidgeDetectionOptions {
   double residual_sigma_mm = 0.4;   // shape residual weight: -(residual / sigma)^2 / 2
   double max_residual_mm = 1.0;     // a combination the shape fits worse is refused
   double ambiguity_q_mm = 0.5;      // PoseSolution::Ambiguous(q)
+  // The chosen ridges are measured again along their curves (step 7) in
+  // this many parallel slices on each side of the central one,
+  // lateral_step_mm apart along x_A; 0: the central slice's positions.
+  // +-1.6 mm: the upper part of the 3.4 mm sleeve, where its surface still
+  // faces the probe (slices beyond 0.9 of the surface's radius are left
+  // out); the step, about the lateral PSF's sigma at 35-65 mm depth
+  // (0.4-0.7 mm). For ridges that are not tubes along the shape's curves
+  // (spots on the top line) set 0.
+  int lateral_slices = 4;
+  double lateral_step_mm = 0.4;
   // The radius of the surface whose echo the contour follows (the shaft's,
   // or the sleeve's where the slice shows mostly sleeve); NaN: the axis is
   // taken as given.
@@ -121,6 +142,7 @@ struct RidgeSlice {
   std::vector<double> contour;     // per column: surface v (mm), NaN where no edge
   std::vector<double> peak;        // per column: the surface echo's maximum under the edge (mm), NaN
   std::vector<double> likelihood;  // per column: the kernel correlation, NaN off the surface
+  std::vector<double> response;    // per column: the kernel's plain (unnormalised) response, NaN off the surface
   double surface_v = 0;            // the surface line at the slice's middle column (mm)
   double surface_slope = 0;        // dv/ds of the surface line
 

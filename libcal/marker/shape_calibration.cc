@@ -207,6 +207,22 @@ void RemoveShaftOffset(std::vector<RidgeCurve>& ridges) {
   for (RidgeCurve& c : ridges) c.poly[0] -= mean;
 }
 
+// With one shaft offset for all locations (shared_shaft_offset): the mean
+// over the locations of the part common to every ridge and constant over
+// theta, in method 1's ridges and method 2's t error, is that offset.
+void RemoveSharedShaftOffset(std::vector<LocationCorrection>& corrections) {
+  double ridges = 0, t = 0;
+  for (const LocationCorrection& c : corrections) {
+    for (const RidgeCurve& r : c.ridges) ridges += r.poly[0] / static_cast<double>(c.ridges.size());
+    t += c.t_error.poly[0];
+  }
+  const double count = static_cast<double>(corrections.size());
+  for (LocationCorrection& c : corrections) {
+    for (RidgeCurve& r : c.ridges) r.poly[0] -= ridges / count;
+    c.t_error.poly[0] -= t / count;
+  }
+}
+
 void AddScaled(RidgeCurve& sum, const RidgeCurve& c, double weight) {
   const auto add = [weight](std::vector<double>& to, const std::vector<double>& from) {
     if (to.size() < from.size()) to.resize(from.size(), 0.0);
@@ -339,7 +355,7 @@ LocationCorrection FitLocation(const MarkerShape& nominal, const PoseSolver& sol
   const SeriesFit shape = FitChannels(RidgeResiduals(nominal, r, index, fold, options.min_ridge_samples), folds,
                                       options, index, r.where);
   out.ridges = shape.curves;
-  RemoveShaftOffset(out.ridges);
+  if (!options.shared_shaft_offset) RemoveShaftOffset(out.ridges);
   out.order = shape.order;
   out.cv_rms = shape.cv_rms;
 
@@ -358,12 +374,30 @@ LocationCorrection FitLocation(const MarkerShape& nominal, const PoseSolver& sol
   }
   const SeriesFit theta_fit = FitChannels({theta_error}, folds, options, index, r.where);
   SeriesFit t_fit = FitChannels({t_error}, folds, options, index, r.where);
-  t_fit.curves[0].poly[0] = 0;  // the location's unknown shaft offset
+  if (!options.shared_shaft_offset) t_fit.curves[0].poly[0] = 0;  // the location's unknown shaft offset
   out.theta_error = theta_fit.curves[0];
   out.t_error = t_fit.curves[0];
   out.theta_order = theta_fit.order, out.theta_cv_rms = theta_fit.cv_rms;
   out.t_order = t_fit.order, out.t_cv_rms = t_fit.cv_rms;
   return out;
+}
+
+// The weight of each location's correction in the affine trend: the
+// inverse variance of its coefficients, frames / ridge_noise^2 (a fit's
+// coefficient errors scale as the ridge noise over the square root of the
+// frames). In volumes the noise grows with depth (the PSF widens: 0.12 mm
+// per ridge at 35 mm, 0.23 mm at 65 mm on the volume bench) and fewer
+// frames are tracked there, so a deep location's c_m is a few times
+// noisier than a shallow one's. Equal weights when any location lacks the
+// statistics (corrections stored without them).
+Eigen::VectorXd TrendWeights(const std::vector<LocationCorrection>& corrections) {
+  Eigen::VectorXd w(static_cast<Eigen::Index>(corrections.size()));
+  for (std::size_t m = 0; m < corrections.size(); ++m) {
+    const LocationCorrection& c = corrections[m];
+    if (!(c.frames > c.rejected_frames && c.ridge_noise_mm > 0)) return Eigen::VectorXd::Ones(w.size());
+    w(Eigen::Index(m)) = (c.frames - c.rejected_frames) / (c.ridge_noise_mm * c.ridge_noise_mm);
+  }
+  return w / w.mean();
 }
 
 }  // namespace
@@ -435,11 +469,14 @@ ShapeCalibration::ShapeCalibration(MarkerShape nominal, std::vector<LocationCorr
                                 " calibration location(s) do not span (x, z, phi): eq. (38) needs at least 4 "
                                 "not in one plane (the paper uses 15: pitch 30, 45, 60 deg at five points)");
   }
-  // The affine trend's least-squares weights (see CorrectionAt).
+  // The affine trend's least-squares weights (see CorrectionAt), each c_m
+  // weighted by the inverse variance of its estimate (TrendWeights).
   centroid_ = points.rowwise().mean();
   Eigen::MatrixXd design(count, 4);
   for (int m = 0; m < count; ++m) design.row(m) << 1, (points.col(m) - centroid_).transpose();
-  trend_ = (design.transpose() * design).ldlt().solve(design.transpose());
+  const Eigen::VectorXd weight = TrendWeights(corrections_);
+  const Eigen::MatrixXd weighted = weight.asDiagonal() * design;
+  trend_ = (design.transpose() * weighted).ldlt().solve(weighted.transpose());
   hat_ = design * trend_;
 }
 
@@ -453,6 +490,7 @@ ShapeCalibration ShapeCalibration::Fit(const MarkerShape& nominal, const std::ve
   for (std::size_t m = 0; m < recordings.size(); ++m) {
     corrections.push_back(FitLocation(nominal, solver, recordings[m], static_cast<int>(m), options));
   }
+  if (options.shared_shaft_offset) RemoveSharedShaftOffset(corrections);
   return ShapeCalibration(nominal, std::move(corrections), options.mm_per_radian, options.interpolation);
 }
 

@@ -19,7 +19,9 @@
 // (0 when the marker turns in place): the location's own offset along the
 // shaft is unknown, so the part of a correction common to every ridge and
 // constant over theta (a shift of the whole marker along the shaft, which
-// is the marker-to-instrument transform's business) is set to 0.
+// is the marker-to-instrument transform's business) is set to 0 -- unless
+// the locations share one offset (ShapeCalibrationOptions::
+// shared_shaft_offset).
 //
 // The order K is chosen per location by cross-validation: one fold per full
 // turn when there are >= 2 full turns (a fold held out is a whole turn),
@@ -31,7 +33,8 @@
 // eq. (38): c = sum c_m / d_m / sum 1 / d_m, d_m = w |phi - phi_m| +
 // ||(x, z) - (x, z)_m||, w in mm per radian; d_m = 0 gives c_m. Eq. (38)
 // is applied to what an affine trend over (x, z, w phi), fitted to the c_m
-// by least squares, leaves: a weighted mean alone flattens the smooth
+// by least squares (each weighted by the inverse variance of its estimate,
+// frames / ridge_noise^2, when the corrections state them), leaves: a weighted mean alone flattens the smooth
 // acoustic shift across the image volume, which was the error left after
 // correction on the simulated bench (ShapeCalibration::CorrectionAt).
 #pragma once
@@ -115,6 +118,18 @@ struct ShapeCalibrationOptions {
   int robust_order = 3;
   int robust_iterations = 10;
   double ridge_noise_mm = std::numeric_limits<double>::quiet_NaN();
+  // Whether the samples' t are known relative to one place for all
+  // locations: a bench whose robot puts the marker's reference point on
+  // each location with the image registration known (the marker bench),
+  // where the marker sits at one unknown place on the shaft. Then the part
+  // of a correction common to every ridge and constant over theta is kept
+  // per location, less its mean over the locations (that one offset, the
+  // marker-to-instrument transform's): the imaging's shift of the ridges
+  // along the shaft, which changes with depth (on the volume bench +0.1 mm
+  // at 35 mm to +0.4 mm at 57 mm), is corrected with the rest. Off (the
+  // default, the paper's "subtracting variations in t"): each location's
+  // offset along the shaft is its own unknown, set to 0.
+  bool shared_shaft_offset = false;
 };
 
 // The fitted correction at one location (or interpolated between them).

@@ -105,7 +105,6 @@ const char* ToString(TurnFrameStatus status) {
     case TurnFrameStatus::kNotDetected: return "not_detected";
     case TurnFrameStatus::kShapeMismatch: return "shape_mismatch";
     case TurnFrameStatus::kJump: return "jump";
-    case TurnFrameStatus::kTentative: return "tentative";
   }
   return "?";
 }
@@ -336,13 +335,15 @@ TurnTrack TrackTurn(const PoseSolver& solver, const MarkerLocation& where, const
   // 3. The track: per frame the filter's prediction (the anchor's while it
   // has no track) plus the encoder's reading is the predicted roll; a first
   // detection that disagrees with it is detected again with the predicted
-  // ridges; a measurement beyond the gate (of the filter, or of the anchor
-  // for a track's start) is an outlier, not fused; the first confirm_after
-  // of a track are tentative.
+  // ridges; a measurement beyond the gate (of the filter, or of the anchor)
+  // is an outlier, not fused. Every measurement fused is on the anchor's
+  // track, which the turn's consensus confirmed: none is tentative (a
+  // free-hand track's first measurements are, marker_tracker.h).
   PoseFilterOptions filter_options = to.filter;
   filter_options.lost_after = options.lost_after;
+  filter_options.theta_acceleration_sigma_rad_s2 = options.roll_offset_acceleration_sigma_rad_s2;
+  filter_options.initial_angular_rate_sigma_rad_s = options.roll_offset_rate_sigma_rad_s;
   PoseFilter filter(filter_options);
-  int confirmed = 0;
   for (std::size_t k = 0; k < n_frames && anchor; ++k) {
     TurnFrame& f = track.frames[k];
     const TurnReading& reading = readings[k];
@@ -405,16 +406,9 @@ TurnTrack TrackTurn(const PoseSolver& solver, const MarkerLocation& where, const
       assign_partial(k, theta, t_predicted);
       continue;
     }
-    const FilterStep step = filter.Update(reading.time_s, z);
-    f.filter = step.status;
-    confirmed = step.status == FilterStatus::kAccepted ? confirmed + 1 : 0;
-    if (confirmed < to.confirm_after) {
-      f.status = TurnFrameStatus::kTentative;
-      f.detail = "frame " + std::to_string(k) + ": the track is not yet confirmed";
-    } else {
-      f.status = TurnFrameStatus::kUsed;
-      f.detail.clear();
-    }
+    f.filter = filter.Update(reading.time_s, z).status;
+    f.status = TurnFrameStatus::kUsed;
+    f.detail.clear();
   }
 
   // 4. The reference: the used frames' refined axes averaged (the

@@ -26,12 +26,14 @@
 //    predicted from it (and the known t) select the combination the
 //    detection takes (RidgePrediction).
 // 3. Frames the filter flags are excluded (NaN in the recording): a jump
-//    (beyond the innovation gate: a combination one spacing off is ~0.7
-//    rad of roll away; a confirmed track takes a few in a row as outliers
-//    rather than restarting, max_outliers_in_row) and a tentative pose
-//    (the first confirm_after measurements of a track, when the gate is
-//    still wide); so are detections the shape fits worse than
-//    max_residual_mm.
+//    (beyond the innovation gate, or off the anchor's roll and shift: a
+//    combination one spacing off is ~0.7 rad of roll or a spacing of t
+//    away); so are detections the shape fits worse than max_residual_mm.
+//    The anchor confirms the track, so its first measurements are used
+//    (not tentative, as a free-hand track's are), and the filter's model
+//    is the turn's: the roll relative to the encoder is the mount's,
+//    constant but for the axis' backlash (roll_offset_*), so a few noisy
+//    rolls in a row do not carry its prediction off the track.
 //    Such a frame's candidates near the predicted ridges are still
 //    recorded, ridge by ridge (kPartial, min_partial_ridges).
 // 4. The used frames' refined axes (the detection moves PCA's axis from the
@@ -81,7 +83,7 @@ using TurnVolumeReader = std::function<Volume(std::size_t frame)>;
 
 struct TurnTrackingOptions {
   // Segmentation (its apex is the geometry's; tip_direction orients z_A
-  // when given), detection, filter, max_residual_mm and confirm_after as
+  // when given), detection, filter and max_residual_mm as
   // the tracker's (marker_tracker.h).
   MarkerTrackerOptions tracker;
   // A segmented axis agrees with another when their directions are within
@@ -111,11 +113,16 @@ struct TurnTrackingOptions {
   // misses frames, so a turn keeps its track much longer than a free-hand
   // sequence (the tracker's lost_after).
   int lost_after = 24;
-  // A confirmed track takes up to this many measurements in a row beyond
-  // the innovation gate as outliers (not fused: kJump) before it restarts
-  // at the next one: the marker cannot jump while the robot holds it, so
-  // one is a wrong combination, several in a row a wrong track.
-  int max_outliers_in_row = 3;
+  // The filter's model of the roll relative to the encoder (the state it
+  // tracks as theta): the mount's, which moves only by the roll axis'
+  // backlash (the bench's: 0.002 rad) during a turn, so its acceleration
+  // (rad/s^2, 1 sigma) and initial rate (rad/s) are small; the free-hand
+  // model's (pose_filter.h: 2 rad/s^2, 2 rad/s) lets the tracker's
+  // per-frame roll noise at depth (0.15-0.25 rad) move the prediction by
+  // tenths of a radian within a few frames, and measurements on the track
+  // fail the gate.
+  double roll_offset_acceleration_sigma_rad_s2 = 0.05;
+  double roll_offset_rate_sigma_rad_s = 0.05;
   // How far beyond the predicted ridges the detection looks (mm, at least
   // 3 sigma of the prediction): the tracker looks a marker length beyond
   // (ridge_search_margin_mm) to catch a jump; in a turn the marker does not
@@ -153,8 +160,7 @@ enum class TurnFrameStatus {
   kWrongGeometry,  // size or spacing differ from the first volume's
   kNotDetected,    // the ridge detection on the fixed axis failed (RidgeStatus in detail)
   kShapeMismatch,  // ridges found, but the shape fits them worse than max_residual_mm
-  kJump,           // beyond the filter's innovation gate
-  kTentative,      // within a track not yet confirmed
+  kJump,           // beyond the filter's innovation gate, or off the anchor's track
 };
 const char* ToString(TurnFrameStatus status);
 

@@ -236,7 +236,7 @@ std::string TrackedLocationProblem(const TurnTrack& track, const VolumeLocationM
   if (!track.ok()) s += "; " + track.reason;
   for (TurnFrameStatus status : {TurnFrameStatus::kUnreadable, TurnFrameStatus::kWrongGeometry,
                                  TurnFrameStatus::kNotDetected, TurnFrameStatus::kShapeMismatch,
-                                 TurnFrameStatus::kJump, TurnFrameStatus::kTentative}) {
+                                 TurnFrameStatus::kJump}) {
     if (const int c = track.Count(status)) s += ", " + std::to_string(c) + " " + ToString(status);
   }
   for (const TurnFrame& f : track.frames) {

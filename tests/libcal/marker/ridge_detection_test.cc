@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "tests/libcal/marker/marker_fixtures.h"
 #include "tests/libcal/marker/synthetic_shaft_volume.h"
@@ -54,6 +55,9 @@ class RidgeDetectionTest : public ::testing::Test {
     EXPECT_TRUE(seg.ok()) << seg.reason;
     RidgeDetectionOptions options;
     options.surface_radius_mm = m.shaft.radius;
+    // The synthetic ridges are spots on the top line, not tubes along the
+    // shape's curves: nothing to follow beside it.
+    options.lateral_slices = 0;
     return DetectRidges(m.volume, seg.frame, solver_, options, prediction);
   }
 
@@ -234,6 +238,147 @@ TEST_F(RidgeDetectionTwinTest, FewerRidgesThanTheShapeAreNamed) {
   EXPECT_TRUE(det.status == RidgeStatus::kTooFewRidges || det.status == RidgeStatus::kNoValidCombination)
       << RidgeStatusName(det.status) << ": " << det.reason;
   EXPECT_NE(det.reason.find("4"), std::string::npos) << det.reason;
+}
+
+
+// Ridge localisation along the axis in the marker-volume bench's volumes
+// (fixtures/benches/marker-volume-sim.json: the x4 probe to 90 mm with a
+// 40 deg, 16 mm elevation aperture, its 80 x 48 x 96 voxel box about the
+// marker), at a shallow and a deep calibration location (z = 35 and 65 mm,
+// pitch 45 deg: the shaft runs along elevation and depth, so a ridge's echo
+// along it is the elevational PSF, 0.95 and 1.6 mm FWHM there, with the
+// axial one), over a turn of 48 frames. The detection runs on the true axis
+// (surface_radius NaN, as the turn tracker's detections on the turn's
+// axis) with the true ridges as the prediction (a track's), so what is
+// measured is the localisation along the axis alone. Per ridge the error
+// l - l_true has a smooth part over the turn (its mean is the acoustic
+// shift -- the tube echoes from its top, blurred by a PSF that widens with
+// depth; the rest the neighbours' pull): a Fourier series of 3 harmonics,
+// what the shape calibration fits, is removed, and the residual's RMS (for
+// the fit's degrees of freedom) is the per-frame noise the calibrated solve
+// sees. It is speckle: with the pose held (only the electronic noise
+// changing) it is 0.045 mm; from frame to frame of the turn (0.13 rad, the
+// sleeve moving 0.22 mm under the beam) it is uncorrelated (lag-1
+// correlation 0.15).
+struct LocalisationError {
+  int frames = 0, measured = 0;
+  double rms = 0;   // about each ridge's smooth part, mm
+};
+
+class RidgeLocalisationTest : public ::testing::Test {
+ protected:
+  static constexpr int kFrames = 48;
+  static constexpr int kHarmonics = 3;
+  // A detection farther off than this is a wrong candidate, not noise (the
+  // acoustic shift at 65 mm is ~0.5 mm, the noise ~0.3 mm).
+  static constexpr double kGrossMm = 1.2;
+
+  // Per frame the volume, the true axis' frame A and the truth.
+  struct Shot {
+    rigs::SimulatedVolume volume;
+    ShaftFrame frame;
+    double theta = 0;
+  };
+  static std::vector<Shot> Render(double depth_mm) {
+    const MarkerShape shape = testing::PaperInstrument().shape;
+    rigs::VolumeProbe probe = rigs::ReadVolumeProbeFile(std::string(CALBENCH_FIXTURES_DIR) + "/transducers/x4-volume.json");
+    probe.depth_mm = 90;
+    probe.elevation_opening_deg = 40;
+    probe.elevation_aperture_mm = 16;
+    probe.elevation_near_fwhm_mm = 0.5;
+    probe.size = {80, 48, 96};
+    const double phi = std::numbers::pi / 4;
+    const Eigen::Vector3d u(0, std::cos(phi), std::sin(phi)), where(15, 0, depth_mm);
+    Eigen::VectorXd mean_f = Eigen::VectorXd::Zero(shape.ridges());
+    for (int k = 0; k < 64; ++k) mean_f += shape.Value(2 * std::numbers::pi * k / 64) / 64;
+    const Eigen::Vector3d centre = where + 0.5 * (mean_f.minCoeff() + mean_f.maxCoeff()) * u;
+    for (int a = 0; a < 3; ++a) probe.origin_im[a] = centre[a] - 0.5 * (probe.size[std::size_t(a)] - 1) * probe.spacing[a];
+    const rigs::VolumeTwin twin(probe, testing::PaperInstrument());
+    std::vector<Shot> shots;
+    for (int k = 0; k < kFrames; ++k) {
+      Shot shot;
+      shot.theta = 0.1 + 2 * std::numbers::pi * k / kFrames;
+      shot.volume = twin.Render(twin.MarkerPose(where + 0.4 * u, u, shot.theta), std::uint64_t(k));
+      const std::optional<ShaftFrame> frame = ShaftFrameFromAxis(
+          shot.volume.volume, Line3{shot.volume.truth.axis_point_im, shot.volume.truth.axis_direction_im}, probe.apex_im);
+      EXPECT_TRUE(frame.has_value());
+      if (!frame) continue;
+      shot.frame = *frame;
+      shots.push_back(std::move(shot));
+    }
+    return shots;
+  }
+
+  static LocalisationError Measure(const std::vector<Shot>& shots, const RidgeDetectionOptions& options) {
+    const PoseSolver solver(testing::PaperInstrument().shape);
+    const int n = solver.shape().ridges();
+    std::vector<Eigen::VectorXd> errors;
+    std::vector<double> thetas;
+    LocalisationError out;
+    for (const Shot& shot : shots) {
+      ++out.frames;
+      const rigs::VolumeTruth& truth = shot.volume.truth;
+      const RidgePrediction prediction{truth.ridge_positions, 0.5, 4};
+      const RidgeDetection det = DetectRidges(shot.volume.volume, shot.frame, solver, options, &prediction);
+      if (!det.ok()) continue;
+      const Eigen::VectorXd e = det.l - truth.ridge_positions;
+      if (e.cwiseAbs().maxCoeff() > kGrossMm) continue;
+      errors.push_back(e);
+      thetas.push_back(shot.theta);
+    }
+    out.measured = int(errors.size());
+    const int p = 2 * kHarmonics + 1;
+    if (out.measured < 2 * p) return out;
+    Eigen::MatrixXd basis(out.measured, p);
+    for (int m = 0; m < out.measured; ++m) {
+      basis(m, 0) = 1;
+      for (int h = 1; h <= kHarmonics; ++h) {
+        basis(m, 2 * h - 1) = std::cos(h * thetas[std::size_t(m)]);
+        basis(m, 2 * h) = std::sin(h * thetas[std::size_t(m)]);
+      }
+    }
+    double sq = 0;
+    for (int i = 0; i < n; ++i) {
+      Eigen::VectorXd e(out.measured);
+      for (int m = 0; m < out.measured; ++m) e[m] = errors[std::size_t(m)][i];
+      sq += (e - basis * basis.colPivHouseholderQr().solve(e)).squaredNorm();
+    }
+    out.rms = std::sqrt(sq / double((out.measured - p) * n));
+    return out;
+  }
+};
+
+// Measured (central slice only -> along the ridges' curves, step 7):
+// 35 mm: 0.24 -> 0.15 mm, 65 mm: 0.32 -> 0.27 mm, ~40 and ~36 of 48 frames.
+// Each RMS has ~100 degrees of freedom (3 ridges x ~35 frames - the fit):
+// a relative standard error of 1 / sqrt(2 x 100) = 7 %, so the bounds are
+// the measurement + 3 sigma (20 %); the refinement's gain at 35 mm (0.62)
+// is bounded at 0.8, beyond those 3 sigma of either side (the two RMS are
+// of the same frames, so their ratio is known better still). At 65 mm
+// the PSF along the shaft (1.6 mm FWHM elevationally) spans most of the
+// lateral offsets' speckle too, so the gain is small there: only "no
+// worse" is asserted. The floor: the electronic noise alone (0.045 mm).
+TEST_F(RidgeLocalisationTest, RidgesAlongTheirCurvesHaveLessPerFrameErrorAtTwoDepths) {
+  RidgeDetectionOptions central;
+  central.lateral_slices = 0;
+  central.min_height_mm = 0;  // the prediction picks the ridges; measured is where they lie
+  RidgeDetectionOptions along = central;
+  along.lateral_slices = RidgeDetectionOptions{}.lateral_slices;
+  ASSERT_GT(along.lateral_slices, 0);
+  struct Depth {
+    double depth_mm, bound_mm, max_gain;
+  };
+  for (const Depth& d : {Depth{35, 0.18, 0.8}, Depth{65, 0.33, 1.0}}) {
+    const std::vector<Shot> shots = Render(d.depth_mm);
+    ASSERT_EQ(int(shots.size()), kFrames);
+    const LocalisationError before = Measure(shots, central), after = Measure(shots, along);
+    RecordProperty("ridge_error_mm_at_" + std::to_string(int(d.depth_mm)),
+                   std::to_string(before.rms) + " -> " + std::to_string(after.rms));
+    EXPECT_GE(after.measured, kFrames * 7 / 10) << d.depth_mm;
+    EXPECT_LE(after.rms, d.bound_mm) << d.depth_mm;
+    EXPECT_GT(after.rms, 0.045) << d.depth_mm;
+    EXPECT_LE(after.rms, d.max_gain * before.rms) << d.depth_mm << ": " << before.rms << " -> " << after.rms;
+  }
 }
 
 }  // namespace

@@ -484,3 +484,67 @@ TEST_F(ShapeCalibrationBadInput, LocationsInOnePlane) {
 
 }  // namespace
 }  // namespace calbench
+
+namespace calbench {
+namespace {
+
+// The ridges' shift along the shaft that changes smoothly over the image
+// volume (the volume bench's imaging: ~+0.1 mm at 35 mm depth to +0.4 mm at
+// 57 mm), common to every ridge and constant over theta: within +-0.2 mm
+// over the locations.
+double ShiftAlongShaft(const MarkerLocation& w) { return 0.01 * (w.z - 50) + 0.004 * w.x; }
+
+// Held-out t error about its mean over all frames (one unknown offset: the
+// marker's place on the shaft), method 1, noiseless frames.
+double HeldOutTSpread(const ShapeCalibration& cal, const SimulatedMarker& marker, double t0) {
+  std::vector<double> e;
+  for (const MarkerLocation& w : HeldOut()) {
+    const PoseSolver corrected(cal.CorrectedShape(w));
+    for (int k = 0; k < 24; ++k) {
+      const double theta = 2 * kPi * (k + 0.5) / 24;
+      e.push_back(corrected.Solve(marker.TrueRidges(w, theta, t0).array() + ShiftAlongShaft(w)).t - t0);
+    }
+  }
+  double mean = 0, sum2 = 0;
+  for (double x : e) mean += x / static_cast<double>(e.size());
+  for (double x : e) sum2 += (x - mean) * (x - mean);
+  return std::sqrt(sum2 / static_cast<double>(e.size()));
+}
+
+TEST(ShapeCalibrationSharedOffset, ALocationDependentShiftAlongTheShaftIsCorrectedWhenTheLocationsShareOneOffset) {
+  // The marker at one place on the shaft (t0) for all 15 locations, 2 turns
+  // of 90 frames, ridge noise 0.1 mm, the ridges shifted along the shaft by
+  // ShiftAlongShaft. Each location's own offset unknown (the default): the
+  // shift's spread over the held-out locations (~0.1 mm) stays in t. One
+  // offset shared: the shift is affine over the locations, so the trend
+  // carries it; what is left is the systematic error after correction and
+  // the noise through the fit (0.1 mm / sqrt(180) per coefficient): under
+  // 0.03 mm.
+  const MarkerShape design = testing::LoadMarker("stoll2012-example2");
+  const SimulatedMarker marker(design);
+  const double t0 = 1.5;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, kRidgeNoise);
+  std::vector<LocationRecording> recordings;
+  for (const MarkerLocation& w : PaperLocations()) {
+    LocationRecording r{w, {}};
+    for (int k = 0; k < 180; ++k) {
+      const double theta = WrapAngle(2 * kPi * (k + 0.37) / 90);
+      Eigen::VectorXd l = marker.TrueRidges(w, theta, t0).array() + ShiftAlongShaft(w);
+      for (Eigen::Index i = 0; i < l.size(); ++i) l(i) += noise(rng);
+      r.samples.push_back({theta, 0, l});
+    }
+    recordings.push_back(std::move(r));
+  }
+  ShapeCalibrationOptions shared;
+  shared.shared_shaft_offset = true;
+  const double own = HeldOutTSpread(ShapeCalibration::Fit(design, recordings), marker, t0);
+  const double one = HeldOutTSpread(ShapeCalibration::Fit(design, recordings, shared), marker, t0);
+  RecordProperty("t_spread_own_offsets_mm", std::to_string(own));
+  RecordProperty("t_spread_shared_offset_mm", std::to_string(one));
+  EXPECT_GT(own, 0.06);
+  EXPECT_LT(one, 0.03);
+}
+
+}  // namespace
+}  // namespace calbench

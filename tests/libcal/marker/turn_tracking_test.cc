@@ -99,9 +99,11 @@ TEST_F(TurnTrackingTest, TheTurnsAxisAndRidgesAgainstTheTruth) {
     offset += s.l - (shape_->Value(TrueRoll(k)).array() + kT).matrix();
     ++used;
   }
-  // The first confirm_after frames are tentative; the rest should be used.
-  EXPECT_GE(used, kFrames - 6);
-  EXPECT_EQ(track.Count(TurnFrameStatus::kTentative), 2);
+  // The turn's anchor confirms the track from its first frame (none is
+  // tentative, as a free-hand track's first two are); the clean volumes
+  // give every frame, but for a miss or two.
+  EXPECT_GE(used, kFrames - 2);
+  EXPECT_EQ(track.Count(TurnFrameStatus::kJump), 0);
   offset /= used;
   EXPECT_LT(std::abs(offset.mean()), 10) << "the crossing of y = 0";
   double sum2 = 0;

@@ -17,18 +17,38 @@
 //   from volumes, turns tracked (libcal/marker/turn_tracking.h) and the
 //                 robust shape fit: 153 of 294 held-out frames, none gross;
 //                 theta 0.205 -> 0.157 rad (factor 1.30), t 0.189 -> 0.167
-//                 mm (factor 1.13).
+//                 mm (factor 1.13);
+//   the same, no tentative frames, the turn's filter holding the roll
+//                 relative to the encoder, the affine trend weighted by
+//                 frames / noise^2: 165 of 294, none gross; theta 0.204 ->
+//                 0.157 rad (factor 1.30), t 0.190 -> 0.165 mm (1.15);
+//   and ridge detection measuring each ridge along its curve in lateral
+//                 slices (ridge_detection.h): 185 of 294, none gross;
+//                 theta 0.168 -> 0.102 rad (factor 1.64: the acceptance's
+//                 theta part met), t 0.154 -> 0.132 mm (1.17; with the
+//                 locations sharing one shaft offset 0.154 -> 0.073, 2.11).
+// The numbers below the last line are those before the lateral slices.
 // The acceptance (the ridge-level factor within 20 %: >= 1.47 / 1.24) is
-// NOT met. What is left, measured per location on this bench: the
-// per-frame ridge error of the detection in these volumes, 0.14-0.17 mm at
-// 35 mm depth and 0.21-0.27 mm at 65 mm (the PSF 1.0-1.6 mm wide against
-// ridges 2 mm apart), against the ridge level's 0.1 mm: the held-out frames
-// are solved one by one, so the corrected theta stays at eps_theta x that
-// (~0.16 rad) while the correction removes ~0.13 rad of systematic error;
-// and in t the turn axis' crossing of y = 0 (the location's reference)
-// moves with the axis' position error across the shaft (a tenth of a mm
-// is several tenths along a pitched shaft), a per-location offset in both
-// the nominal and the corrected t.
+// NOT met. What is left, measured per location on this bench:
+// - theta: the per-frame ridge error of the detection in these volumes,
+//   0.14-0.17 mm at 35 mm depth and 0.21-0.27 mm at 65 mm (the PSF 1.0-1.6
+//   mm wide against ridges 2 mm apart), against the ridge level's 0.1 mm.
+//   The held-out frames are solved one by one: solved with the marker's
+//   TRUE shape they are 0.167 rad off (0.160 about each location's mean),
+//   more than the corrected 0.157, so no calibration can reach 0.204 /
+//   1.47 = 0.139 rad before that error comes down;
+// - t: the ridges' own shift along the shaft, common to all three and
+//   growing with depth (solved with the true shape: t +0.08 mm at 35 mm,
+//   +0.25 at 45 mm, +0.42 at 57 mm), a per-location offset in both the
+//   nominal and the corrected t, which the default calibration takes for
+//   the location's unknown shaft offset. (The turn axis' crossing of y = 0
+//   is within 0.02-0.05 mm of the truth at the held-out locations; 0.1-0.24
+//   mm at 60 deg pitch.) About each location's mean the t factor is 1.28;
+//   with the locations sharing one shaft offset (the bench's robot places
+//   the marker with the registration known, as the held-out t's one mean
+//   assumes) the trend corrects that shift: t 0.190 -> 0.121 mm (factor
+//   1.57 against the ridge level's 1.53 the same way, 1.54 without; theta
+//   unchanged), the acceptance's t part met that way.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -101,7 +121,15 @@ HeldOut Evaluate(const RidgeRecording& r, const ShapeCalibration& calibration, c
   return {nt.Value(), ct.Value(), spread(nts), spread(cts), int(nts.size()), gross, int_n.Value(), int_c.Value()};
 }
 
-HeldOut RunBench(const std::string& bench_name, const rigs::MarkerParams* params, const fs::path& dir) {
+// The held-out errors with the default calibration, and with the locations
+// sharing one shaft offset (ShapeCalibrationOptions::shared_shaft_offset:
+// the bench's robot puts the marker on each location with the image
+// registration known, as the held-out t's one mean assumes).
+struct BenchResult {
+  HeldOut own_offsets, shared_offset;
+};
+
+BenchResult RunBench(const std::string& bench_name, const rigs::MarkerParams* params, const fs::path& dir) {
   const fs::path fixtures = CALBENCH_FIXTURES_DIR;
   const fs::path bench = fixtures / "benches" / bench_name;
   rigs::MarkerRig rig = rigs::LoadMarkerRig(bench, fixtures);
@@ -111,8 +139,10 @@ HeldOut RunBench(const std::string& bench_name, const rigs::MarkerParams* params
   if (r.status != rigs::RunStatus::completed) throw std::runtime_error("the bench run did not complete: " + r.message);
   const RidgeRecording recording = ReadRidgeRecording(rigs::MarkerRunRecording(dir));
   const MarkerShape design = ReadMarkerShapeFile(recording.shape_fixture);
-  const ShapeCalibration calibration = ShapeCalibration::Fit(design, recording.calibration);
-  return Evaluate(recording, calibration, design);
+  ShapeCalibrationOptions shared;
+  shared.shared_shaft_offset = true;
+  return {Evaluate(recording, ShapeCalibration::Fit(design, recording.calibration), design),
+          Evaluate(recording, ShapeCalibration::Fit(design, recording.calibration, shared), design)};
 }
 
 TEST(MarkerVolumeBenchFile, SelectsTheVolumeSourceAndNamesABadProbe) {
@@ -148,13 +178,19 @@ class MarkerVolumeBench : public ::testing::Test {
     const fs::path fixtures = CALBENCH_FIXTURES_DIR;
     const rigs::MarkerParams params =
         rigs::LoadMarkerRig(fixtures / "benches" / "marker-volume-sim.json", fixtures).acquisition;
-    volume_ = new HeldOut(RunBench("marker-volume-sim.json", nullptr, dir / "volume"));
-    ridge_ = new HeldOut(RunBench("marker-sim.json", &params, dir / "ridge"));
+    const BenchResult volume = RunBench("marker-volume-sim.json", nullptr, dir / "volume");
+    const BenchResult ridge = RunBench("marker-sim.json", &params, dir / "ridge");
+    volume_ = new HeldOut(volume.own_offsets);
+    ridge_ = new HeldOut(ridge.own_offsets);
+    volume_shared_ = new HeldOut(volume.shared_offset);
+    ridge_shared_ = new HeldOut(ridge.shared_offset);
     fs::remove_all(dir);
   }
   static void TearDownTestSuite() {
     delete volume_;
     delete ridge_;
+    delete volume_shared_;
+    delete ridge_shared_;
   }
   void SetUp() override {
     RecordProperty("volume_frames", volume_->frames);
@@ -165,12 +201,24 @@ class MarkerVolumeBench : public ::testing::Test {
     RecordProperty("volume_t_mm", std::to_string(volume_->nominal_t) + " -> " + std::to_string(volume_->corrected_t));
     RecordProperty("ridge_theta_rad", std::to_string(ridge_->nominal_theta) + " -> " + std::to_string(ridge_->corrected_theta));
     RecordProperty("ridge_t_mm", std::to_string(ridge_->nominal_t) + " -> " + std::to_string(ridge_->corrected_t));
+    RecordProperty("shared_offset_volume_theta_rad",
+                   std::to_string(volume_shared_->nominal_theta) + " -> " + std::to_string(volume_shared_->corrected_theta));
+    RecordProperty("shared_offset_volume_t_mm",
+                   std::to_string(volume_shared_->nominal_t) + " -> " + std::to_string(volume_shared_->corrected_t));
+    RecordProperty("shared_offset_ridge_theta_rad",
+                   std::to_string(ridge_shared_->nominal_theta) + " -> " + std::to_string(ridge_shared_->corrected_theta));
+    RecordProperty("shared_offset_ridge_t_mm",
+                   std::to_string(ridge_shared_->nominal_t) + " -> " + std::to_string(ridge_shared_->corrected_t));
   }
   static HeldOut* volume_;
   static HeldOut* ridge_;
+  static HeldOut* volume_shared_;
+  static HeldOut* ridge_shared_;
 };
 HeldOut* MarkerVolumeBench::volume_ = nullptr;
 HeldOut* MarkerVolumeBench::ridge_ = nullptr;
+HeldOut* MarkerVolumeBench::volume_shared_ = nullptr;
+HeldOut* MarkerVolumeBench::ridge_shared_ = nullptr;
 
 // 2 x 48 + 1 frames per turn sequence; held out 6 x 49.
 constexpr int kHeldOutFrames = 6 * 49;
@@ -202,11 +250,28 @@ TEST_F(MarkerVolumeBench, TheCalibrationFromTrackedTurnsReducesTheHeldOutThetaEr
   EXPECT_GE(volume_->nominal_t / volume_->corrected_t, 1.0);
 }
 
+TEST_F(MarkerVolumeBench, WithOneSharedShaftOffsetTheHeldOutTErrorFallsByTheRidgeLevelFactor) {
+  // The locations sharing one shaft offset (shared_shaft_offset): the
+  // trend carries the ridges' depth-dependent shift along the shaft, so
+  // the volume run's t factor reaches at least the ridge level's less 20 %
+  // (more is possible: the nominal t from volumes carries that shift, the
+  // ridge twin has none, and the option leaves the ridge level as it was),
+  // and theta is as without it (the option moves only the part common to
+  // all ridges). Measured: volume 1.57 (2.11 with ridge detection's
+  // lateral slices), ridge level 1.53 (1.54 without the option).
+  const double ridge_t = ridge_shared_->nominal_t / ridge_shared_->corrected_t;
+  EXPECT_GE(volume_shared_->nominal_t / volume_shared_->corrected_t, 0.8 * ridge_t);
+  EXPECT_NEAR(ridge_t, ridge_->nominal_t / ridge_->corrected_t, 0.05 * ridge_t);
+  EXPECT_NEAR(volume_shared_->corrected_theta, volume_->corrected_theta, 0.02 * volume_->corrected_theta);
+}
+
 // Issue 13's acceptance as stated; not met (see the top of this file:
-// theta 1.30 against >= 1.47, t 1.13 against >= 1.24, with turn tracking
-// and the robust fit), so disabled until the per-frame ridge error in the
-// volumes and the reference point's error in t come down
-// (--gtest_also_run_disabled_tests shows the numbers).
+// theta 1.64 against >= 1.47, met; t 1.17 against >= 1.24 with the default
+// calibration; t 2.11 with the locations sharing one shaft offset, above,
+// beyond the ridge level's + 20 % that EXPECT_NEAR allows),
+// so disabled until the per-frame ridge error in the volumes (theta) and
+// the ridges' depth-dependent shift along the shaft (t, by default) come
+// down (--gtest_also_run_disabled_tests shows the numbers).
 TEST_F(MarkerVolumeBench, DISABLED_VolumeCalibrationReducesHeldOutErrorsByTheRidgeLevelFactor) {
   const double ridge_theta = ridge_->nominal_theta / ridge_->corrected_theta;
   const double ridge_t = ridge_->nominal_t / ridge_->corrected_t;

@@ -86,6 +86,28 @@ TEST_F(VolumeRidgeSourceTest, AtAShallowLocationTheTrackedRidgesAreTheTrueShapeP
   }
   EXPECT_GE(found, 12);
   EXPECT_LE(std::sqrt(sum2 / found), 0.4);
+  // Frames lost to the tracker itself, not to the detection: none is
+  // tentative (the turn's roll consensus confirms the track from its first
+  // frame) and a jump is a wrong combination, not a noisy roll carrying the
+  // filter's prediction away (the turn's filter holds the roll relative to
+  // the encoder constant): at most 2 of 24 (measured: 0).
+  const TurnTrack& turn = *source_.last_turn();
+  EXPECT_LE(turn.Count(TurnFrameStatus::kJump), 2);
+  // The turn's axis at the marker (5 mm along the shaft from the location)
+  // against the shaft the robot holds: within 0.15 mm across the shaft (the
+  // mean of ~12 refined axes, each 0.1-0.2 mm off; measured 0.05-0.12 mm
+  // on the volume bench's locations, the largest at 60 deg pitch), and its
+  // crossing of y = 0 within 0.15 mm along it (measured 0.02-0.05 at
+  // 30-45 deg).
+  const Eigen::Vector3d u = VolumeRidgeSource::ShaftDirection(w), marker = Eigen::Vector3d(w.x, 0, w.z) + 5 * u;
+  const Eigen::Vector3d o = turn.axis.origin(), z = turn.axis.z_axis();
+  const Eigen::Vector3d across = o + z.dot(marker - o) * z - marker;
+  const Eigen::Vector3d crossing = o - o.y() / z.y() * z;
+  RecordProperty("axis_error_mm", std::to_string(across.norm()));
+  RecordProperty("crossing_error_mm", std::to_string(u.dot(crossing - Eigen::Vector3d(w.x, 0, w.z))));
+  RecordProperty("frames_all_ridges", found);
+  EXPECT_LT(across.norm(), 0.15);
+  EXPECT_LT(std::abs(u.dot(crossing - Eigen::Vector3d(w.x, 0, w.z))), 0.15);
 }
 
 TEST_F(VolumeRidgeSourceTest, ATurnIsKeyedAndAMarkerOutOfTheVolumeIsNotFound) {
