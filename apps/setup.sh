@@ -19,6 +19,8 @@ PACKAGES=(
   # hardware (libgpiod 1.6 with the C++ bindings)
   libgpiod-dev
   # formats, command line, logging, hashing
+  # statistics: Boost.Math's distributions (header-only; libcal/chain/statistics.cc)
+  libboost-dev
   nlohmann-json3-dev libvalijson-dev libcli11-dev libspdlog-dev libfmt-dev libssl-dev libyaml-cpp-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev python3-numpy

@@ -79,12 +79,25 @@ json TableJson(const ChainTable& t) {
 }
 
 json SolutionJson(const ChainSolution& s) {
-  return {{"method", s.method},
-          {"used", s.used.size()},
-          {"excluded_jumps", s.excluded_jumps},
-          {"rejected_outliers", s.rejected_outliers},
-          {"residual_sigma_omega_rad", Vec(s.residual_sigma.head<3>())},
-          {"residual_sigma_t_mm", Vec(s.residual_sigma.tail<3>())}};
+  json j = {{"method", s.method},
+            {"used", s.used.size()},
+            {"excluded_jumps", s.excluded_jumps},
+            {"rejected_outliers", s.rejected_outliers},
+            {"residual_sigma_omega_rad", Vec(s.residual_sigma.head<3>())},
+            {"residual_sigma_t_mm", Vec(s.residual_sigma.tail<3>())}};
+  if (!s.covariance_method.empty()) {
+    j["covariance"] = {{"method", s.covariance_method == "jackknife"
+                                      ? "delete-one-pose jackknife over the fit's poses (a repeated visit's cycles are one pose)"
+                                      : "Gauss-Newton at the optimum, residuals whitened by the per-component sigma (too few poses for the jackknife: fewer than " +
+                                            std::to_string(kMinJackknifePoses) + ")"},
+                       {"independent_poses", s.covariance_units},
+                       {"three_sigma_squared_mahalanobis", ThreeSigmaSquaredMahalanobis(s)},
+                       {"three_sigma_note",
+                        "an error of T_robot_image or T_wrist_marker (6-vector twist) lies within this squared "
+                        "Mahalanobis distance of its covariance with 99.73 % probability: chi-square (6 dof) for "
+                        "the Gauss-Newton covariance, Hotelling's T^2 for the jackknife's (independent_poses - 1 dof)"}};
+  }
+  return j;
 }
 
 json SummaryJson(const Summary& s) {

@@ -141,6 +141,46 @@ Refined Refine(std::span<const RobotChainSample> samples, const RigidTransform& 
   return out;
 }
 
+// The jackknife's units: each pose once, the cycles of a repeated visit
+// together (the tracker sees the same speckle there, so their errors
+// repeat), in sample order; more than kMaxJackknifeGroups are merged into
+// that many contiguous groups (a grouped jackknife: the cost stays bounded
+// for a long log, and neighbouring poses, whose errors are alike, go
+// together). Indices into samples.
+constexpr size_t kMaxJackknifeGroups = 40;
+
+std::vector<std::vector<size_t>> PoseUnits(std::span<const RobotChainSample> samples) {
+  std::vector<std::vector<size_t>> units;
+  std::map<int, size_t> unit_of_visit;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const int visit = samples[i].visit;
+    if (visit < 0) {
+      units.push_back({i});
+      continue;
+    }
+    const auto [it, fresh] = unit_of_visit.emplace(visit, units.size());
+    if (fresh) units.emplace_back();
+    units[it->second].push_back(i);
+  }
+  if (units.size() <= kMaxJackknifeGroups) return units;
+  std::vector<std::vector<size_t>> groups(kMaxJackknifeGroups);
+  for (size_t u = 0; u < units.size(); ++u) {
+    std::vector<size_t>& g = groups[u * kMaxJackknifeGroups / units.size()];
+    g.insert(g.end(), units[u].begin(), units[u].end());
+  }
+  return groups;
+}
+
+// The least-squares fit on `samples` from (X, Z) with its noise estimate
+// iterated toward its fixed point (the joint solve's final step).
+Refined FitWithNoiseEstimate(std::span<const RobotChainSample> samples, Refined r, int passes, bool covariance) {
+  for (int pass = 0; pass < passes; ++pass) {
+    const Vector6 sigma = ResidualSigma(samples, r.X, r.Z);
+    r = Refine(samples, r.X, r.Z, sigma, 0, covariance && pass == passes - 1);
+  }
+  return r;
+}
+
 double SquaredWhitened(const RobotChainSample& s, const RigidTransform& X, const RigidTransform& Z,
                        const Vector6& sigma) {
   return ChainResidual(s, X, Z).cwiseQuotient(sigma).squaredNorm();
@@ -213,11 +253,19 @@ ChainSolution SolveTwoStep(std::span<const RobotChainSample> samples,
   return sol;
 }
 
-ChainSolution SolveJoint(std::span<const RobotChainSample> samples, const JointSolveOptions& options) {
-  ChainSolution sol;
-  sol.method = "joint AX=ZB";
-  std::vector<RobotChainSample> used = WithoutJumps(samples, &sol.excluded_jumps);
-  RequireSamples(used.size(), samples.size());
+namespace {
+
+// The joint solve's estimate (no covariance) on samples without jumps:
+// the OpenCV seed, robust passes, the outlier test, the least-squares fit.
+struct JointEstimate {
+  Refined fit;
+  std::vector<RobotChainSample> inliers;
+  std::vector<int> rejected;
+};
+
+JointEstimate EstimateJoint(std::span<const RobotChainSample> used, size_t total, const JointSolveOptions& options,
+                            bool gauss_newton_covariance) {
+  RequireSamples(used.size(), total);
   CheckRotationDiversity(used);
   std::vector<RigidTransform> A, B;
   for (const RobotChainSample& s : used) A.push_back(s.T_robot_wrist), B.push_back(s.T_image_marker);
@@ -237,30 +285,86 @@ ChainSolution SolveJoint(std::span<const RobotChainSample> samples, const JointS
     sigma = RobustResidualSigma(used, X, Z);
   }
   // Outliers: rejected by index, then the fit repeated on the rest.
-  std::vector<RobotChainSample> inliers;
+  JointEstimate out;
   for (const RobotChainSample& s : used) {
     if (SquaredWhitened(s, X, Z, sigma) > options.outlier_chi2)
-      sol.rejected_outliers.push_back(s.index);
+      out.rejected.push_back(s.index);
     else
-      inliers.push_back(s);
+      out.inliers.push_back(s);
   }
-  RequireSamples(inliers.size(), samples.size());
+  RequireSamples(out.inliers.size(), total);
   // The least-squares fit on the inliers with its noise estimate iterated
   // to their fixed point (so the result does not depend on the path).
-  Refined r{X, Z};
-  for (int pass = 0; pass < 4; ++pass) {
-    sigma = ResidualSigma(inliers, r.X, r.Z);
-    r = Refine(inliers, r.X, r.Z, sigma, 0, options.covariance && pass == 3);
+  out.fit = FitWithNoiseEstimate(out.inliers, Refined{X, Z}, 4, gauss_newton_covariance);
+  return out;
+}
+
+// Delete-one-pose jackknife covariance of [right twist of X; left twist of
+// Z] about the full estimate: (g - 1) / g * sum (d_u - mean)(d_u - mean)^T
+// over the g estimates without pose u, each the whole estimator (seed,
+// robust passes, outlier test, fit), so that its outlier decisions vary
+// too. Empty when a subset is degenerate (the poses are too few to spare
+// one: the Gauss-Newton covariance is then what there is).
+std::optional<Eigen::Matrix<double, 12, 12>> JackknifeCovariance(std::span<const RobotChainSample> used,
+                                                                 const std::vector<std::vector<size_t>>& units,
+                                                                 const Refined& full, const JointSolveOptions& options) {
+  std::vector<Eigen::Matrix<double, 12, 1>> d;
+  for (const std::vector<size_t>& unit : units) {
+    std::vector<RobotChainSample> rest;
+    for (size_t i = 0; i < used.size(); ++i)
+      if (std::find(unit.begin(), unit.end(), i) == unit.end()) rest.push_back(used[i]);
+    try {
+      const Refined r = EstimateJoint(rest, rest.size(), options, false).fit;
+      Eigen::Matrix<double, 12, 1> di;
+      di << (full.X.inverse() * r.X).Log(), (r.Z * full.Z.inverse()).Log();
+      d.push_back(di);
+    } catch (const ChainInputError&) {
+      return std::nullopt;
+    }
   }
+  const double g = double(d.size());
+  Eigen::Matrix<double, 12, 1> mean = Eigen::Matrix<double, 12, 1>::Zero();
+  for (const auto& di : d) mean += di / g;
+  Eigen::Matrix<double, 12, 12> cov = Eigen::Matrix<double, 12, 12>::Zero();
+  for (const auto& di : d) cov += (di - mean) * (di - mean).transpose();
+  return cov * ((g - 1) / g);
+}
+
+}  // namespace
+
+ChainSolution SolveJoint(std::span<const RobotChainSample> samples, const JointSolveOptions& options) {
+  ChainSolution sol;
+  sol.method = "joint AX=ZB";
+  const std::vector<RobotChainSample> used = WithoutJumps(samples, &sol.excluded_jumps);
+  const std::vector<std::vector<size_t>> units = PoseUnits(used);
+  const bool jackknife = options.covariance && options.jackknife && units.size() >= size_t(kMinJackknifePoses);
+  JointEstimate e = EstimateJoint(used, samples.size(), options, options.covariance);
+  Refined& r = e.fit;
   sol.T_wrist_marker = r.X;
   sol.T_robot_image = r.Z;
-  sol.residual_sigma = ResidualSigma(inliers, r.X, r.Z);
-  for (const RobotChainSample& s : inliers) sol.used.push_back(s.index);
+  sol.residual_sigma = ResidualSigma(e.inliers, r.X, r.Z);
+  sol.rejected_outliers = e.rejected;
+  for (const RobotChainSample& s : e.inliers) sol.used.push_back(s.index);
+  sol.covariance_units = int(units.size());
+  if (r.has_covariance) sol.covariance_method = "gauss-newton";
+  if (jackknife) {
+    if (const auto cov = JackknifeCovariance(used, units, r, options)) {
+      r.covariance = *cov;
+      r.has_covariance = true;
+      sol.covariance_method = "jackknife";
+    }
+  }
   if (r.has_covariance) {
     sol.cov_wrist_marker = TransformCovariance{r.covariance.topLeftCorner<6, 6>(), PerturbationSide::kRight};
     sol.cov_robot_image = TransformCovariance{r.covariance.bottomRightCorner<6, 6>(), PerturbationSide::kLeft};
   }
   return sol;
+}
+
+double ThreeSigmaSquaredMahalanobis(const ChainSolution& solution) {
+  return solution.covariance_method == "jackknife"
+             ? HotellingT2Quantile(6, solution.covariance_units, kThreeSigmaProbability)
+             : ChiSquareQuantile(6, kThreeSigmaProbability);
 }
 
 std::vector<SampleError> ChainErrors(std::span<const RobotChainSample> samples,

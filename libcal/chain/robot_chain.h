@@ -20,7 +20,14 @@
 //    A_i = T_R_W(i), X = T_W_M, Z = T_R_im, B_i = T_im_M(i): seeded by
 //    OpenCV's calibrateRobotWorldHandEye (Shah), refined with Ceres on the
 //    whitened 6-vector of E_i (robust Huber loss), with the covariance of
-//    both transforms.
+//    both transforms: by the delete-one-pose jackknife over the fit's
+//    poses (repeated visits of one commanded pose are one unit) when there
+//    are enough of them, else the Gauss-Newton covariance of the fit.
+//    The jackknife is the covariance the tracker's errors call for: they
+//    differ from pose to pose in size (heteroscedastic), are heavy-tailed
+//    (a ridge one voxel off), and repeat at a revisited pose (the speckle
+//    moves with the instrument), none of which the Gauss-Newton covariance,
+//    whitened by one per-component sigma, can see.
 // Samples flagged as jumps by the tracker's innovation filter are excluded
 // from both, as in the paper.
 #pragma once
@@ -72,7 +79,17 @@ struct ChainSolution {
   // Joint solve: the per-component noise it estimated for E ([omega; t],
   // marker frame; rad, mm), used to whiten its residuals.
   Eigen::Matrix<double, 6, 1> residual_sigma = Eigen::Matrix<double, 6, 1>::Zero();
+  // Joint solve: how the covariance was found ("jackknife", "gauss-newton"
+  // or empty without one) and from how many independent units (poses, a
+  // repeated visit's cycles as one; at most 40 contiguous groups of them).
+  std::string covariance_method;
+  int covariance_units = 0;
 };
+
+// The fewest independent poses for the jackknife covariance: the 12 x 12
+// covariance of (X, Z) has at most units - 1 degrees of freedom, so 13
+// keeps it of full rank; below, the Gauss-Newton covariance is reported.
+inline constexpr int kMinJackknifePoses = 13;
 
 // The paper's method. T_wrist_marker_nominal: the mount's drawing value.
 ChainSolution SolveTwoStep(std::span<const RobotChainSample> samples,
@@ -85,7 +102,18 @@ struct JointSolveOptions {
   // test after the fit: squared whitened norm above the 99.9 % quantile.
   double huber = 4.1;
   double outlier_chi2 = 22.46;
+  // false: the Gauss-Newton covariance even with enough poses for the
+  // jackknife (cheaper; right only for independent Gaussian residuals).
+  bool jackknife = true;
 };
+
+// The squared Mahalanobis distance within which an error of either of the
+// solution's transforms lies with the 3-sigma probability (99.73 %), for
+// the way its covariance was found: chi-square (6 dof) for the Gauss-Newton
+// covariance; Hotelling's T^2 for the jackknife's, which was estimated from
+// covariance_units poses (units - 1 dof: 52.5 for 19 poses, 36.7 for 27,
+// tending to the chi-square's 20.06 as the poses grow).
+double ThreeSigmaSquaredMahalanobis(const ChainSolution& solution);
 
 // The joint AX = ZB solve. Throws ChainInputError for too few samples and
 // for motion without rotation about two axes (the message names the axis

@@ -3,7 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 #include <vector>
+
+// Boost.Math's distributions are used here only (the project's one wrapper
+// of them).
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/fisher_f.hpp>
 
 namespace calbench::chain {
 
@@ -43,6 +50,20 @@ Summary Summarize(std::span<const double> v) {
   s.max = *std::max_element(magnitude.begin(), magnitude.end());
   s.p95 = Percentile(magnitude, 95);
   return s;
+}
+
+double ChiSquareQuantile(int dims, double probability) {
+  if (dims < 1 || !(probability > 0 && probability < 1))
+    throw std::invalid_argument("chi-square quantile: needs dims >= 1 and a probability in (0, 1)");
+  return boost::math::quantile(boost::math::chi_squared_distribution<double>(dims), probability);
+}
+
+double HotellingT2Quantile(int dims, int units, double probability) {
+  if (dims < 1 || units <= dims || !(probability > 0 && probability < 1))
+    throw std::invalid_argument("Hotelling T^2 quantile: needs dims >= 1, more units (" + std::to_string(units) +
+                                ") than dims (" + std::to_string(dims) + ") and a probability in (0, 1)");
+  const double p = dims, g = units;
+  return p * (g - 1) / (g - p) * boost::math::quantile(boost::math::fisher_f_distribution<double>(p, g - p), probability);
 }
 
 }  // namespace calbench::chain

@@ -20,4 +20,18 @@ struct Summary {
 };
 Summary Summarize(std::span<const double> v);
 
+// The probability of "3 sigma" in one dimension (99.73 %), the level the
+// evaluations test an estimate's error against its covariance at.
+inline constexpr double kThreeSigmaProbability = 0.9973;
+
+// Quantile of the squared Mahalanobis distance of a `dims`-dimensional
+// Gaussian error under a KNOWN covariance: chi-square with dims dof.
+double ChiSquareQuantile(int dims, double probability);
+
+// The same when the covariance was itself estimated from `units`
+// independent units (a jackknife or sample covariance, units - 1 dof):
+// Hotelling's T^2, dims (units - 1) / (units - dims) F(dims, units - dims).
+// It tends to ChiSquareQuantile as units grows. Requires units > dims.
+double HotellingT2Quantile(int dims, int units, double probability);
+
 }  // namespace calbench::chain

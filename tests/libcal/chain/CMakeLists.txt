@@ -2,3 +2,4 @@ calbench_test(chain_robot_chain_test SOURCES robot_chain_test.cc DEPS cal_chain 
 calbench_test(chain_needle_protocols_test SOURCES needle_protocols_test.cc DEPS cal_chain)
 calbench_test(chain_chain_log_test SOURCES chain_log_test.cc DEPS cal_chain rigs_motion)
 calbench_test(chain_error_budget_test SOURCES error_budget_test.cc DEPS cal_chain)
+calbench_test(chain_statistics_test SOURCES statistics_test.cc DEPS cal_chain)

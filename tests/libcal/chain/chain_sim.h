@@ -4,6 +4,8 @@
 // the paper's noise (Table I, water tank) injected.
 #pragma once
 
+#include <cmath>
+#include <map>
 #include <memory>
 #include <random>
 #include <vector>
@@ -47,6 +49,12 @@ struct ChainSimOptions {
   int visits = 0, cycles = 0;
   double wrist_swing = 0.5;  // rad, joints 4-6: +-29 deg, a hand-eye calibration's diversity
   bool wrist_roll_only = false;  // only joint 6 moves (rotation about one axis)
+  // The volume tracker's error shape: each pose's noise scaled by
+  // exp(scale_spread * N(0, 1)) (heteroscedastic, heavy-tailed overall),
+  // and a repeated visit's cycles all carrying the visit's one error (the
+  // same speckle at the same pose).
+  double scale_spread = 0;
+  bool visit_errors_repeat = false;
   unsigned seed = 7;
 };
 
@@ -72,13 +80,18 @@ inline ChainTruth SimulateChain(const ChainSimOptions& o) {
   std::mt19937 rng(o.seed);
   std::uniform_real_distribution<double> u(-1, 1);
   std::normal_distribution<double> g(0, 1);
+  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> visit_error;
   const auto record = [&](int visit) {
     const RigidTransform T_robot_marker = robot.true_T_base_wrist() * t.T_wrist_marker;
     const RigidTransform T_image_marker = t.T_robot_image.inverse() * T_robot_marker;
-    const Eigen::Vector3d dp(o.noise.position.x() * g(rng), o.noise.position.y() * g(rng),
-                             o.noise.position.z() * g(rng));
-    const Eigen::Vector3d dw(o.noise.rotation.x() * g(rng), o.noise.rotation.y() * g(rng),
-                             o.noise.rotation.z() * g(rng));
+    const double scale = std::exp(o.scale_spread * g(rng));
+    Eigen::Vector3d dp(o.noise.position.x() * g(rng), o.noise.position.y() * g(rng), o.noise.position.z() * g(rng));
+    Eigen::Vector3d dw(o.noise.rotation.x() * g(rng), o.noise.rotation.y() * g(rng), o.noise.rotation.z() * g(rng));
+    dp *= scale, dw *= scale;
+    if (o.visit_errors_repeat && visit >= 0) {
+      const auto [it, fresh] = visit_error.emplace(visit, std::make_pair(dp, dw));
+      if (!fresh) dp = it->second.first, dw = it->second.second;
+    }
     RobotChainSample s;
     s.index = int(t.samples.size());
     s.time_s = 0.1 * s.index;

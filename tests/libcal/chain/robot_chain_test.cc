@@ -162,6 +162,67 @@ TEST_F(NoisyChain, HeldOutPosesAreAsWellExplainedAsTheFittedOnes) {
   for (const FoldResult& f : cv.results) EXPECT_EQ(f.train + f.test, int(truth_->samples.size()));
 }
 
+// The volume tracker's errors are not the Gauss-Newton covariance's
+// i.i.d. Gaussian: their size differs from pose to pose (log-normal scale,
+// spread 0.6: heavy-tailed overall) and a repeated visit's cycles repeat
+// one error. On such data the reported (jackknife) covariance must still
+// cover the truth at its stated level: over 20 simulated benches of the
+// robot-chain bench's size (24 poses + 3 visits x 4 cycles: 27 independent
+// poses), the squared Mahalanobis distance of T_robot_image is within the
+// 95 % quantile of its distribution (Hotelling's T^2 for the jackknife's
+// 26 dof) in >= 80 % of them (binomial: 19 expected, 16 is 3.1 sigma
+// below). The Gauss-Newton covariance on the same data, at its own (chi-
+// square) 95 % quantile, covers far fewer (measured over 30: 10, against
+// the jackknife's 29): a covariance that counts the cycles as independent
+// and whitens every pose alike fails this test.
+TEST(RobotChain, JackknifeCovarianceCoversTheTruthUnderPoseDependentErrors) {
+  int jackknife_in = 0, gauss_newton_in = 0, trials = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    ChainSimOptions o;
+    o.samples = 24, o.visits = 3, o.cycles = 4, o.seed = seed;
+    o.scale_spread = 0.6, o.visit_errors_repeat = true;
+    const test::ChainTruth t = SimulateChain(o);
+    const ChainSolution j = SolveJoint(t.samples);
+    JointSolveOptions gn_options;
+    gn_options.jackknife = false;
+    const ChainSolution gn = SolveJoint(t.samples, gn_options);
+    ASSERT_EQ(j.covariance_method, "jackknife");
+    ASSERT_EQ(j.covariance_units, 27);
+    ASSERT_EQ(gn.covariance_method, "gauss-newton");
+    ASSERT_TRUE(j.cov_robot_image && gn.cov_robot_image);
+    const auto d2 = [&](const ChainSolution& s) {
+      const Vector6d xi = LeftError(s.T_robot_image, t.T_robot_image);
+      return xi.dot(s.cov_robot_image->matrix.ldlt().solve(xi));
+    };
+    jackknife_in += d2(j) < HotellingT2Quantile(6, j.covariance_units, 0.95);
+    gauss_newton_in += d2(gn) < ChiSquareQuantile(6, 0.95);
+    ++trials;
+  }
+  RecordProperty("jackknife_within_95", jackknife_in);
+  RecordProperty("gauss_newton_within_95", gauss_newton_in);
+  EXPECT_GE(jackknife_in, trials * 8 / 10);
+  EXPECT_LT(gauss_newton_in, trials * 6 / 10);
+}
+
+TEST(RobotChain, TheThreeSigmaBoundFollowsHowTheCovarianceWasFound) {
+  ChainSolution s;
+  s.covariance_method = "gauss-newton";
+  EXPECT_NEAR(ThreeSigmaSquaredMahalanobis(s), 20.06, 0.01);
+  s.covariance_method = "jackknife";
+  s.covariance_units = 19;
+  EXPECT_NEAR(ThreeSigmaSquaredMahalanobis(s), 52.5, 0.1);  // scipy: 6*18/13 * F.ppf(.9973, 6, 13)
+}
+
+TEST(RobotChain, TooFewPosesForTheJackknifeFallBackToGaussNewtonAndSaySo) {
+  ChainSimOptions o;
+  o.samples = 12;  // 12 independent poses < kMinJackknifePoses
+  const test::ChainTruth t = SimulateChain(o);
+  const ChainSolution s = SolveJoint(t.samples);
+  EXPECT_EQ(s.covariance_units, 12);
+  EXPECT_EQ(s.covariance_method, "gauss-newton");
+  EXPECT_TRUE(s.cov_robot_image);
+}
+
 TEST(RobotChain, JumpsAreExcludedAndUnflaggedOutliersRejectedByIndex) {
   ChainSimOptions o;
   o.samples = 80;
