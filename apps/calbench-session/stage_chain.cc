@@ -218,10 +218,21 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       const Vector6d xi = t.covariance->side == PerturbationSide::kLeft ? (T_true * t.transform.inverse()).Log()
                                                                         : (t.transform.inverse() * T_true).Log();
       const double d2 = xi.dot(t.covariance->matrix.ldlt().solve(xi));
-      line += "; squared Mahalanobis distance " + Fixed(d2, 2) + " (6 dof)";
+      // The 3-sigma bound the document states for its covariance (Hotelling's
+      // T^2 for a jackknife over few poses), else the chi-square's.
+      const json* cov = r.contains(joint ? "joint" : "two_step") && r.at(joint ? "joint" : "two_step").contains("covariance")
+                            ? &r.at(joint ? "joint" : "two_step").at("covariance")
+                            : nullptr;
+      const double bound = cov ? cov->at("three_sigma_squared_mahalanobis").get<double>() : kChi2Six3Sigma;
+      const std::string how = cov ? cov->at("method").get<std::string>() : "the document's covariance";
+      line += "; squared Mahalanobis distance " + Fixed(d2, 2) + " (6 dof; 3-sigma bound " + Fixed(bound, 2) +
+              (cov ? ", covariance from " + std::to_string(cov->at("independent_poses").get<int>()) + " poses: " + how
+                   : std::string()) +
+              ")";
       result->numbers["T_robot_image_mahalanobis2"] = d2;
+      result->numbers["T_robot_image_mahalanobis2_bound"] = bound;
       result->goals.push_back({"T_robot_image error vs its covariance: squared Mahalanobis distance (3 sigma, 6 dof)",
-                               "", d2, Goal::Bound::kBelow, kChi2Six3Sigma});
+                               "", d2, Goal::Bound::kBelow, bound});
     }
     result->lines.push_back(line);
   }
