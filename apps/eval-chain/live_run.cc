@@ -84,17 +84,6 @@ std::vector<std::string> CheckCalibrations(const LiveProtocol& protocol, const r
   return notes;
 }
 
-void CheckRunDir(const fs::path& run_dir, bool resume) {
-  const std::string name = "--run-dir " + run_dir.string();
-  if (fs::exists(run_dir) && !fs::is_directory(run_dir)) throw RunArgumentError(name + ": is a file; give a folder");
-  const bool holds_run = fs::exists(run_dir / "run.jsonl");
-  if (holds_run && !resume)
-    throw RunArgumentError(name + ": holds a run already (" + (run_dir / "run.jsonl").string() +
-                           "); pass --resume to continue it, or give a new folder");
-  if (!holds_run && resume)
-    throw RunArgumentError("--resume: " + run_dir.string() + " holds no run (no run.jsonl) to continue");
-}
-
 nlohmann::json ParseSettings(const std::vector<std::string>& settings) {
   nlohmann::json out = nlohmann::json::object();
   for (const std::string& s : settings) {

@@ -50,10 +50,6 @@ const std::filesystem::path& PathOf(const rigs::ChainCalibrations& given, Calibr
 // protocol does not use and per optional one not given.
 std::vector<std::string> CheckCalibrations(const LiveProtocol& protocol, const rigs::ChainCalibrations& given);
 
-// Refuses a run folder that already holds a run (run.jsonl) without
-// resume, or --resume of a folder without one, or a path that is a file.
-void CheckRunDir(const std::filesystem::path& run_dir, bool resume);
-
 // --set key=value ... as the protocol's parameter overrides: the value is
 // read as JSON when it is JSON (numbers, true/false, arrays), else as a
 // string; a dotted key sets a member of a nested object ("noise.sigma=0.1").

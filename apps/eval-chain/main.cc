@@ -235,10 +235,12 @@ int Run(const Options& o) {
   std::vector<fs::path> inputs = {request.bench_file};
   try {
     for (const std::string& note : evalchain::CheckCalibrations(*live, o.calibrations)) Say("note: " + note);
-    evalchain::CheckRunDir(o.run_dir, o.resume);
+    rigs::CheckRunFolder(o.run_dir, o.resume);
     request.parameters = evalchain::ParseSettings(o.settings);
   } catch (const evalchain::RunArgumentError& e) {
     throw UsageError(e.what());
+  } catch (const rigs::ProtocolError& e) {
+    throw UsageError("--run-dir " + std::string(e.what()));
   }
   for (evalchain::Calibration c : live->needs) inputs.push_back(evalchain::PathOf(o.calibrations, c));
   for (const auto& [c, without] : live->optional)

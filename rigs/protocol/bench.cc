@@ -351,12 +351,15 @@ Bench LoadBench(const std::filesystem::path& file, const BenchOptions& o) { retu
 std::filesystem::path RunLogIn(const std::filesystem::path& run_dir) { return run_dir / "run.jsonl"; }
 
 void CheckRunFolder(const std::filesystem::path& run_dir, bool resume) {
+  if (std::filesystem::exists(run_dir) && !std::filesystem::is_directory(run_dir))
+    throw ProtocolError(run_dir.string() + ": is a file, not a run folder; give a folder");
   const bool logged = std::filesystem::exists(RunLogIn(run_dir));
   if (!resume && logged)
-    throw ProtocolError(run_dir.string() +
-                        ": already holds a run (run.jsonl); continue it with resume or choose a new folder");
+    throw ProtocolError(run_dir.string() + ": already holds a run (" + RunLogIn(run_dir).string() +
+                        "); continue it with --resume, or give a new folder");
   if (resume && !logged)
-    throw ProtocolError(run_dir.string() + ": holds no run to resume (no run.jsonl); start a new run there instead");
+    throw ProtocolError(run_dir.string() +
+                        ": holds no run to resume (no run.jsonl); start a new run there instead (without --resume)");
 }
 
 RunResult RunWithDevice(bool resume, const Protocol& protocol, DeviceSet& devices, const RunInfo& info,

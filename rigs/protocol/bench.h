@@ -154,9 +154,9 @@ auto ReadBenchFixture(const JsonNode& id, const std::filesystem::path& fixtures_
 // <run_dir>/run.jsonl: the run log of every bench protocol's run folder.
 std::filesystem::path RunLogIn(const std::filesystem::path& run_dir);
 
-// Before anything is written into run_dir: a start refuses a folder that
-// already holds a run log, a resume one that holds none (ProtocolError
-// naming the folder and what to do).
+// Before anything is written into run_dir: a start refuses a folder with a
+// run log, a resume one without, both a file (ProtocolError naming the
+// folder and what to do: --resume, or a new folder).
 void CheckRunFolder(const std::filesystem::path& run_dir, bool resume);
 
 // StartRun (resume false) or ResumeRun of the run log in run_dir, with the

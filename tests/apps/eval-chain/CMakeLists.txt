@@ -5,7 +5,7 @@ calbench_test(eval_chain_evaluate_test
   DEPS eval_chain_app_support rigs_motion)
 add_dependencies(eval_chain_evaluate_test eval-chain)
 
-# eval-chain run's argument checks (calibrations, run folder, --set).
+# eval-chain run's argument checks (calibrations, --set).
 calbench_test(eval_chain_live_run_test SOURCES live_run_test.cc DEPS eval_chain_app_support)
 
 # eval-chain run end to end on the simulated benches (cheap parameters).

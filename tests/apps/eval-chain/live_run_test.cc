@@ -1,5 +1,6 @@
-// eval-chain run's argument checks: calibrations a protocol needs, the run
-// folder, --set.
+// eval-chain run's argument checks: calibrations a protocol needs, --set
+// (the run folder is rigs::CheckRunFolder's: tests/rigs/protocol/bench_test.cc,
+// and run_test.cc through the app).
 #include "apps/eval-chain/live_run.h"
 
 #include <gmock/gmock.h>
@@ -38,17 +39,6 @@ TEST(ParseSettings, ReadsJsonValuesStringsAndDottedKeys) {
   EXPECT_THAT(ErrorOf([] { ParseSettings({"a..b=3"}); }), HasSubstr("an empty name in the key a..b"));
   EXPECT_THAT(ErrorOf([] { ParseSettings({"n=1", "n=2"}); }), HasSubstr("--set n is given twice"));
   EXPECT_THAT(ErrorOf([] { ParseSettings({"n=1", "n.m=2"}); }), HasSubstr("inside a setting given as a value"));
-}
-
-TEST(CheckRunDir, RefusesAHeldRunWithoutResumeAndResumeWithoutOne) {
-  const fs::path dir = apptest::FreshDir("eval_chain", "run_dir");
-  EXPECT_NO_THROW(CheckRunDir(dir / "new", false));
-  EXPECT_THAT(ErrorOf([&] { CheckRunDir(dir / "new", true); }), HasSubstr("holds no run (no run.jsonl) to continue"));
-  std::ofstream(dir / "run.jsonl") << "{}\n";
-  EXPECT_THAT(ErrorOf([&] { CheckRunDir(dir, false); }),
-              HasSubstr("holds a run already (" + (dir / "run.jsonl").string() + "); pass --resume"));
-  EXPECT_NO_THROW(CheckRunDir(dir, true));
-  EXPECT_THAT(ErrorOf([&] { CheckRunDir(dir / "run.jsonl", false); }), HasSubstr("is a file; give a folder"));
 }
 
 TEST(CheckCalibrations, NamesTheMissingOrUnreadableDocument) {

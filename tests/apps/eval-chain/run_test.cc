@@ -138,9 +138,23 @@ TEST(EvalChainRun, RefusesBadInputByName) {
               (dir / "e.json").string(),
           dir);
   EXPECT_EQ(r.status, 2) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("holds a run already"));
-  EXPECT_THAT(r.output, HasSubstr("pass --resume to continue it"));
+  EXPECT_THAT(r.output, HasSubstr("--run-dir " + (dir / "held").string() + ": already holds a run (" +
+                                  (dir / "held" / "run.jsonl").string() + "); continue it with --resume, or give a new folder"));
   EXPECT_EQ(apptest::Slurp(dir / "held" / "run.jsonl"), "{\"type\": \"start\"}\n");
+  // --resume of a folder that holds no run (a mistyped --run-dir), and a
+  // --run-dir that is a file: refused by name, nothing created.
+  r = RunEvalChain("run --protocol robot-chain --bench robot-chain-sim --resume --run-dir " + (dir / "helt").string() +
+              " -o " + (dir / "e.json").string(),
+          dir);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--run-dir " + (dir / "helt").string() + ": holds no run to resume"));
+  EXPECT_THAT(r.output, HasSubstr("start a new run there instead (without --resume)"));
+  EXPECT_FALSE(fs::exists(dir / "helt"));
+  r = RunEvalChain("run --protocol robot-chain --bench robot-chain-sim --run-dir " + (dir / "held" / "run.jsonl").string() +
+              " -o " + (dir / "e.json").string(),
+          dir);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr((dir / "held" / "run.jsonl").string() + ": is a file, not a run folder; give a folder"));
   // A bad --set.
   r = RunEvalChain("run --protocol robot-chain --bench robot-chain-sim --run-dir " + (dir / "run").string() + " -o " +
               (dir / "e.json").string() + " --set poses",

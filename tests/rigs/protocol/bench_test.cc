@@ -303,7 +303,13 @@ TEST(RunFolder, AStartRefusesARunAndAResumeNeedsOne) {
   EXPECT_NO_THROW(CheckRunFolder(folder, true));
   EXPECT_THAT([&] { CheckRunFolder(folder, false); },
               ::testing::ThrowsMessage<ProtocolError>(
-                  AllOf(HasSubstr(folder.string()), HasSubstr("already holds a run"), HasSubstr("resume"))));
+                  AllOf(HasSubstr(folder.string() + ": already holds a run (" + RunLogIn(folder).string() + ")"),
+                        HasSubstr("continue it with --resume, or give a new folder"))));
+  // A file where the folder should be: neither a start nor a resume.
+  for (const bool resume : {false, true})
+    EXPECT_THAT([&] { CheckRunFolder(RunLogIn(folder), resume); },
+                ::testing::ThrowsMessage<ProtocolError>(
+                    HasSubstr(RunLogIn(folder).string() + ": is a file, not a run folder; give a folder")));
 }
 
 // The protocol's own acquire device: there for the run (its samples are in
