@@ -67,6 +67,15 @@ class Node {
       fail("expected an array of " + std::to_string(expected));
     return expected;
   }
+  // Refuses a member not in `allowed` (CheckMembers: "unexpected member ...
+  // (a typo?)"), so that a typo never falls back to a default silently.
+  void members(std::initializer_list<std::string_view> allowed) const {
+    try {
+      CheckMembers(JsonNode(j_, source_, path_), allowed);
+    } catch (const DocumentError& e) {
+      throw BenchError(e.what());
+    }
+  }
   const json& raw() const { return j_; }
   const std::string& path() const { return path_; }
   const std::string& source() const { return source_; }
@@ -86,6 +95,7 @@ StepperConfig ParseCalibration(const Node& d) {
   c.settle_time_s = d.nonnegative("settle_time_s", 0);
   if (d.has("homing")) {
     const Node h = d.at("homing");
+    h.members({"direction", "seek_speed", "approach_speed", "backoff", "retract", "max_seek", "home_position"});
     HomingConfig& o = c.homing;
     o.direction = static_cast<int>(h.integer("direction", o.direction));
     o.seek_speed = h.number("seek_speed", o.seek_speed);
@@ -97,6 +107,7 @@ StepperConfig ParseCalibration(const Node& d) {
   }
   if (d.has("backlash_compensation")) {
     const Node b = d.at("backlash_compensation");
+    b.members({"enabled", "final_direction", "takeup"});
     c.backlash = {b.boolean("enabled", false),
                   static_cast<int>(b.integer("final_direction", 1)), b.number("takeup", 0)};
   }
@@ -104,6 +115,8 @@ StepperConfig ParseCalibration(const Node& d) {
 }
 
 SimStageConfig ParseSimStage(const Node& s, double calibrated_steps_per_unit) {
+  s.members({"steps_per_unit", "backlash", "speed_limit", "lost_step_fraction", "position_noise", "home_switch",
+             "home_side", "limit_min", "limit_max", "start_position", "estop", "estop_after_steps", "absent", "seed"});
   SimStageConfig p;
   p.steps_per_unit = s.number("steps_per_unit", calibrated_steps_per_unit);
   p.backlash = s.nonnegative("backlash", 0);
@@ -123,9 +136,11 @@ SimStageConfig ParseSimStage(const Node& s, double calibrated_steps_per_unit) {
 }
 
 GpiodStageConfig ParseGpiod(const Node& g) {
+  g.members({"chip", "lines", "active_low", "pulse"});
   GpiodStageConfig c;
   c.chip = g.string("chip");
   const Node lines = g.at("lines");
+  lines.members({"step", "dir", "enable", "limit_min", "limit_max", "home", "estop"});
   const auto line = [&](const char* key) {
     const int64_t v = lines.integer(key, -1);
     if (v < 0) lines.at(key).fail("expected a line offset >= 0");
@@ -143,6 +158,7 @@ GpiodStageConfig ParseGpiod(const Node& g) {
   }
   if (g.has("pulse")) {
     const Node p = g.at("pulse");
+    p.members({"step_high_ns", "step_low_ns", "dir_setup_ns"});
     c.pulse.step_high = Nanos{p.integer("step_high_ns", c.pulse.step_high.count())};
     c.pulse.step_low = Nanos{p.integer("step_low_ns", c.pulse.step_low.count())};
     c.pulse.dir_setup = Nanos{p.integer("dir_setup_ns", c.pulse.dir_setup.count())};
@@ -152,6 +168,9 @@ GpiodStageConfig ParseGpiod(const Node& g) {
 
 template <class Base>
 void AddStage(Bench& b, const std::string& name, const Node& d, const std::string& backend) {
+  // Both back-ends' sections may stand in a file; "backend" chooses one.
+  d.members({"type", "backend", "calibration_id", "steps_per_unit", "soft_limits", "max_speed", "max_accel",
+             "settle_time_s", "homing", "backlash_compensation", "sim", "gpiod"});
   const StepperConfig cal = ParseCalibration(d);
   std::shared_ptr<Axis> axis;
   try {
@@ -174,6 +193,7 @@ void AddStage(Bench& b, const std::string& name, const Node& d, const std::strin
 }
 
 void AddInterferometer(Bench& b, const std::string& name, const Node& d) {
+  d.members({"type", "backend", "calibration_id", "measures", "noise", "seed"});
   const std::string axis = d.string("measures");
   if (!b.carriages.count(axis))
     d.at("measures").fail("\"" + axis + "\" is not a simulated axis of this bench "
@@ -191,6 +211,8 @@ Joints ParseJoints(const Node& n) {
 }
 
 void AddRobot(Bench& b, const std::string& name, const Node& d) {
+  d.members({"type", "backend", "calibration_id", "dh", "joint_min", "joint_max", "joint_offset_error", "start",
+             "max_joint_speed", "encoder_noise", "repeatability", "absent", "seed"});
   SimRobotConfig c;
   const Node dh = d.at("dh");
   dh.size(6);
@@ -212,6 +234,7 @@ void AddRobot(Bench& b, const std::string& name, const Node& d) {
 }
 
 void AddCamera(Bench& b, const std::string& name, const Node& d, const std::string& backend) {
+  d.members({"type", "backend", "device", "width", "height", "nominal_focal_px"});
   BenchCamera c;
   c.simulated = backend == "sim";
   if (!c.simulated && backend != "v4l2" && backend != "image_sequence")
@@ -237,6 +260,7 @@ void AddDevice(Bench& b, const std::string& name, const Node& d) {
   if (type == "interferometer") return AddInterferometer(b, name, d);
   if (type == "robot") return AddRobot(b, name, d);
   if (type == "digital_input" || type == "digital_output") {
+    d.members({"type", "backend", "calibration_id"});
     b.devices.lines[name] = std::make_shared<SimDigitalLine>(
         name, type == "digital_input" ? DigitalLine::Direction::input : DigitalLine::Direction::output);
     return;

@@ -29,7 +29,7 @@
 //                 "device": "/dev/video0", "width": 1280, "height": 960,
 //                 "nominal_focal_px": 1000}}}
 //
-// Every error names the file and the JSON path (RFC 6901 pointer).
+// Errors name the file and JSON path (RFC 6901); an unknown member (a typo) too.
 #pragma once
 
 #include <filesystem>

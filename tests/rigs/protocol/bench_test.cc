@@ -90,6 +90,68 @@ TEST(Bench, NegativeTimesAndNoiseAreRefusedNamingFileAndJsonPath) {
   EXPECT_EQ(with("phantom_stage", "/settle_time_s", 0), "(no error)");
 }
 
+// Every member a device's loader does not read is refused by name, per
+// device type and in each nested section: a typo ("steps_per_unti") must
+// not fall back to a default silently.
+TEST(Bench, ATypoInADeviceMemberIsNamedWithFileAndJsonPath) {
+  const auto typo = [](const std::string& device, const std::string& pointer) {
+    nlohmann::json j = DefaultBenchJson();
+    j["devices"][device][nlohmann::json::json_pointer(pointer)] = 1;
+    return LoadError(j);
+  };
+  EXPECT_THAT(typo("phantom_stage", "/steps_per_unti"),
+              AllOf(HasSubstr("test.json: /devices/phantom_stage/steps_per_unti: unexpected member "
+                              "\"steps_per_unti\" (a typo?); allowed: "),
+                    HasSubstr("steps_per_unit")));
+  EXPECT_THAT(typo("marker_rotary", "/sim/backlsh"),
+              AllOf(HasSubstr("test.json: /devices/marker_rotary/sim/backlsh: unexpected member"), HasSubstr("backlash")));
+  EXPECT_THAT(typo("needle_stage", "/homing/seek_sped"),
+              AllOf(HasSubstr("/devices/needle_stage/homing/seek_sped: unexpected member"), HasSubstr("seek_speed")));
+  EXPECT_THAT(typo("needle_stage", "/backlash_compensation/enable"),
+              AllOf(HasSubstr("/devices/needle_stage/backlash_compensation/enable: unexpected member"),
+                    HasSubstr("enabled")));
+  EXPECT_THAT(typo("phantom_interferometer", "/nosie"),
+              AllOf(HasSubstr("test.json: /devices/phantom_interferometer/nosie: unexpected member"), HasSubstr("noise")));
+  EXPECT_THAT(typo("robot", "/repeatibility"),
+              AllOf(HasSubstr("test.json: /devices/robot/repeatibility: unexpected member"), HasSubstr("repeatability")));
+  EXPECT_THAT(typo("foot_switch", "/active_low"), HasSubstr("/devices/foot_switch/active_low: unexpected member"));
+  // A camera reads no calibration_id: refused rather than ignored.
+  const nlohmann::json camera = {
+      {"bench", "t"}, {"devices", {{"cam", {{"type", "camera"}, {"backend", "sim"}, {"calibration_id", "c1"}}}}}};
+  EXPECT_THAT(LoadError(camera), HasSubstr("test.json: /devices/cam/calibration_id: unexpected member"));
+  // The gpiod section and its lines and pulse, parsed without the chip.
+  const std::string gpiod = std::string(CALBENCH_FIXTURES_DIR) + "/benches/gpiod-stage.json";
+  const auto gpiod_typo = [&](const std::string& pointer) {
+    nlohmann::json j = ReadBenchFile(gpiod).json;
+    j["devices"]["phantom_stage"][nlohmann::json::json_pointer(pointer)] = 1;
+    try {
+      LoadBenchJson(j, "hw.json", {.configure = false});
+    } catch (const BenchError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_THAT(gpiod_typo("/gpiod/lines/stpe"), HasSubstr("hw.json: /devices/phantom_stage/gpiod/lines/stpe: unexpected"));
+  EXPECT_THAT(gpiod_typo("/gpiod/pulse/step_hi_ns"), HasSubstr("/devices/phantom_stage/gpiod/pulse/step_hi_ns: unexpected"));
+  EXPECT_THAT(gpiod_typo("/gpiod/chipp"), HasSubstr("/devices/phantom_stage/gpiod/chipp: unexpected"));
+  // A member the loader reads but the file leaves out is still accepted.
+  EXPECT_EQ(typo("phantom_stage", "/sim/lost_step_fraction"), "(no error)");
+  EXPECT_EQ(typo("robot", "/max_joint_speed"), "(no error)");
+}
+
+// Every shipped bench with devices loads under the member check (the
+// hardware ones without configuring: no gpiochip or camera here).
+TEST(Bench, EveryShippedBenchLoads) {
+  int benches = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(CALBENCH_FIXTURES_DIR) / "benches")) {
+    const BenchFile f = ReadBenchFile(e.path());
+    if (!f.json.contains("devices")) continue;  // mirror-sim: a scene, not a device bench
+    EXPECT_NO_THROW(LoadBench(f, {.configure = false})) << e.path();
+    ++benches;
+  }
+  EXPECT_GE(benches, 9);
+}
+
 // A device "type" of the wrong JSON type is named (it was nlohmann's
 // type_error.302 with no file), and a hostile file nested 100,000 deep is
 // refused by the bounded reader instead of crashing.
