@@ -43,13 +43,6 @@ std::string ConstraintLine(const ConstraintResult& r) {
 
 }  // namespace
 
-std::string Num(double v, int digits) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
-
 std::vector<std::string> MarkerFixtureIds(const fs::path& fixtures_dir) {
   std::vector<std::string> ids;
   std::error_code ec;

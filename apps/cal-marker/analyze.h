@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/common/app.h"
 #include "libcal/marker/design_analysis.h"
 #include "libcal/marker/marker_shape.h"
 #include "libcal/report/html_report.h"
@@ -74,7 +75,7 @@ std::vector<double> BoundLengths();
 report::HtmlReport AnalysisReport(const MarkerShape& shape, const AnalyzeOptions& options,
                                   const ShapeAnalysis& analysis);
 
-// Formats v with `digits` decimals ("inf" for infinity).
-std::string Num(double v, int digits = 3);
+// v with `digits` decimals ("inf" for infinity): apps/common's.
+using app::Num;
 
 }  // namespace calbench::markerapp

@@ -1,38 +1,20 @@
 #include "apps/cal-marker/app_common.h"
 
 #include <cmath>
-#include <cstdio>
 
 namespace calbench::markerapp {
 
-void Say(const std::string& text) {
-  std::printf("%s\n", text.c_str());
-  std::fflush(stdout);
-}
-
 std::optional<rigs::RenderDisplay> PrepareReport(const CommonOptions& c) {
-  if (c.report.empty()) return std::nullopt;
-  try {
-    report::CheckReportFolder(c.report, c.force);
-  } catch (const report::ReportFolderError& e) {
-    throw UsageError("--report " + std::string(e.what()));
-  }
-  return std::optional<rigs::RenderDisplay>(std::in_place);
+  return app::PrepareReportFolder(c.report, c.force);
 }
 
 bool WriteReportFolder(const report::HtmlReport& page, const CommonOptions& c, const std::string& written) {
-  try {
-    const report::ReportWritten w =
-        page.Write(c.report, {.force = c.force}, [](const std::string& file, int index, int count) {
-          Say("  drawing " + file + " (" + std::to_string(index + 1) + "/" + std::to_string(count) + ")");
-        });
-    Say("report page: " + (w.dir / "index.html").string());
-    if (w.backup) Say("(the previous report folder is kept as " + w.backup->string() + ")");
-    return true;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cal-marker: cannot write the report folder: %s\n(%s)\n", e.what(), written.c_str());
-    return false;
-  }
+  const auto write = [&] {
+    return page.Write(c.report, {.force = c.force}, [](const std::string& file, int index, int count) {
+      Say("  drawing " + file + " (" + std::to_string(index + 1) + "/" + std::to_string(count) + ")");
+    });
+  };
+  return app::WriteReport("cal-marker", write, written);
 }
 
 void SayWritten(const std::vector<WriteResult>& written) {

@@ -1,12 +1,13 @@
-// What cal-marker's commands share: the usage error, progress output, the
-// report folder and the plot series of a curve that may jump.
+// What cal-marker's commands share: apps/common's usage error, progress
+// output and numbers (under the names the commands use), the report folder
+// of --report and the plot series of a curve that may jump.
 #pragma once
 
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "apps/common/app.h"
 #include "libcal/io/atomic_file.h"
 #include "libcal/report/figures.h"
 #include "libcal/report/html_report.h"
@@ -14,11 +15,9 @@
 
 namespace calbench::markerapp {
 
-// A usage error (exit 2): an output that cannot be written, a bad option.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using app::Num;
+using app::Say;
+using app::UsageError;
 
 struct CommonOptions {
   std::string report;  // report folder ("" none)
@@ -27,15 +26,11 @@ struct CommonOptions {
   std::vector<std::string> command_line;
 };
 
-// One line to stdout, flushed (progress reaches a pipe at once).
-void Say(const std::string& text);
-
-// Checks the report folder (UsageError naming --report) and acquires a
-// display to draw on, before the work; nullopt without --report.
+// app::PrepareReportFolder of --report, before the work.
 std::optional<rigs::RenderDisplay> PrepareReport(const CommonOptions& options);
 
-// Writes the report folder, saying so; false (after printing why, and that
-// `written` still holds) when it fails.
+// app::WriteReport of the page into --report, saying each figure drawn;
+// false (after printing why, and that `written` still holds) when it fails.
 bool WriteReportFolder(const report::HtmlReport& page, const CommonOptions& options, const std::string& written);
 
 void SayWritten(const std::vector<WriteResult>& written);

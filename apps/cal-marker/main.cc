@@ -25,7 +25,7 @@
 // constraint at the given limits.
 #include <CLI/CLI.hpp>
 
-#include <cstdio>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
@@ -70,11 +70,8 @@ int Analyze(AnalyzeArgs a, const CommonOptions& c) {
     std::error_code ec;
     if (!fs::exists(curves) && fs::is_directory(curves.parent_path().empty() ? "." : curves.parent_path()))
       fs::create_directory(curves, ec);
-    try {
-      CheckOutputPaths({{"--curves", factors_csv}, {"--curves", bound_csv}}, c.force);
-    } catch (const OutputPathError& e) {
-      throw UsageError(e.what());
-    }
+    app::CheckOutputFile("--curves", factors_csv, c.force);
+    app::CheckOutputFile("--curves", bound_csv, c.force);
   }
   auto display = PrepareReport(c);
   const MarkerShape shape = LoadShapeArgument(a.shape, kFixtures);
@@ -95,13 +92,7 @@ int Analyze(AnalyzeArgs a, const CommonOptions& c) {
 }
 
 int Solve(const SolveArgs& a, const CommonOptions& c) {
-  if (!a.output.empty()) {
-    try {
-      CheckOutputPaths({{"-o", a.output}}, c.force);
-    } catch (const OutputPathError& e) {
-      throw UsageError(e.what());
-    }
-  }
+  if (!a.output.empty()) app::CheckOutputFile("-o", a.output, c.force);
   std::optional<ShapeCalibration> calibration;
   std::optional<MarkerSolver> solver;
   if (!a.calibration.empty()) {
@@ -136,7 +127,7 @@ int Solve(const SolveArgs& a, const CommonOptions& c) {
     ambiguous += s.Ambiguous(a.q) ? 1 : 0;
     csv += SolutionCsvRow(s, a.q) + "\n";
   }
-  if (a.output.empty()) std::printf("%s", csv.c_str());
+  if (a.output.empty()) Say(csv.substr(0, csv.size() - 1));  // without its last newline: Say ends the line
   else SayWritten(CommitAll({{a.output, csv}}, {.force = c.force}));
   Say(std::to_string(measurements.size()) + " measurements from " + a.input + ", " + std::to_string(ambiguous) +
       " ambiguous (residual gap below q = " + Num(a.q, 3) + " mm)");
@@ -211,15 +202,13 @@ int main(int argc, char** argv) {
   if (*p) an.options.limits.p = an.p;
   if (*d) an.options.limits.d = an.d;
   if (*e) an.options.limits.e = an.e;
-  try {
+  return app::RunReportingErrors("cal-marker", [&] {
+    // Ctrl-C: calibrate's long work has no stop point yet (calibrate.cc), so
+    // Ctrl-C ends cal-marker at once, as it always has, rather than being
+    // held until the end (outputs are written atomically: nothing half done).
+    std::signal(SIGINT, SIG_DFL);
     if (*analyze) return Analyze(an, common);
     if (*solve) return Solve(so, common);
     return RunCalibrate(ca, common, kFixtures);
-  } catch (const UsageError& err) {
-    std::fprintf(stderr, "cal-marker: %s\n", err.what());
-    return 2;
-  } catch (const std::exception& err) {
-    std::fprintf(stderr, "cal-marker: %s\nnothing written\n", err.what());
-    return 1;
-  }
+  });
 }

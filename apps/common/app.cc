@@ -80,12 +80,13 @@ void CheckOutputFile(const std::string& option, const std::string& path, bool fo
   }
 }
 
-std::optional<rigs::RenderDisplay> PrepareReportFolder(const std::string& folder, bool force) {
+std::optional<rigs::RenderDisplay> PrepareReportFolder(const std::string& folder, bool force,
+                                                       const std::string& option) {
   if (folder.empty()) return std::nullopt;
   try {
     report::CheckReportFolder(folder, force);
   } catch (const report::ReportFolderError& e) {
-    throw UsageError("--report " + std::string(e.what()));
+    throw UsageError(option + " " + e.what());
   }
   return std::optional<rigs::RenderDisplay>(std::in_place);
 }
@@ -94,6 +95,7 @@ bool WriteReport(const char* tool, const std::function<report::ReportWritten()>&
   try {
     const report::ReportWritten w = write();
     Say("report page: " + (w.dir / "index.html").string());
+    if (w.backup) Say("(the previous report folder is kept as " + w.backup->string() + ")");
     return true;
   } catch (const OutputClosed&) {
     throw;

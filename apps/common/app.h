@@ -74,10 +74,11 @@ std::string Num(double v, int digits = 3);
 // when it is a directory, or when it exists and force is off.
 void CheckOutputFile(const std::string& option, const std::string& path, bool force);
 
-// --report's folder checked before the work (UsageError naming --report:
-// not empty without force, not creatable), and a display to draw the
-// figures on; nullopt when no folder is given.
-std::optional<rigs::RenderDisplay> PrepareReportFolder(const std::string& folder, bool force);
+// The report folder checked before the work (UsageError naming `option`,
+// --report or --report-dir: not empty without force, not creatable), and a
+// display to draw the figures on; nullopt when no folder is given.
+std::optional<rigs::RenderDisplay> PrepareReportFolder(const std::string& folder, bool force,
+                                                       const std::string& option = "--report");
 
 // Whether Ctrl-C was pressed (RunReportingErrors installs the handler).
 bool Interrupted();
@@ -97,7 +98,8 @@ class PauseRunOnInterrupt {
   PauseRunOnInterrupt& operator=(const PauseRunOnInterrupt&) = delete;
 };
 
-// Writes the report folder with write() and says where its page is. When
+// Writes the report folder with write() and says where its page is (and
+// where the folder it replaced is kept, with --force). When
 // that fails: false, after printing "<tool>: cannot write the report
 // folder: <why>" and "(<written>)" (what is written all the same) on stderr;
 // the caller exits 3.

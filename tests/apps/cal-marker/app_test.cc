@@ -616,5 +616,20 @@ TEST(CalMarkerCalibrate, BadRecordedVolumesAreNamedPerLocation) {
   EXPECT_EQ(r.status, 2) << r.output;
 }
 
+// ---- output (apps/common) ---------------------------------------------------------------
+
+// Standard output closed under the program (`cal-marker ... | head -1`, the
+// reader gone): exit 1 saying so, not a silent death by SIGPIPE, and the
+// curves, written after the printed analysis, are not written.
+TEST(CalMarkerOutput, AClosedStandardOutputStopsTheWorkWithNothingWritten) {
+  const fs::path dir = FreshDir("cal-marker-test", "closed-stdout");
+  const AppResult r =
+      apptest::RunIntoClosedPipe(kApp, "analyze stoll2012-example2 --curves " + (dir / "curves").string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("cal-marker: standard output was closed"));
+  EXPECT_THAT(r.output, HasSubstr("nothing written"));
+  EXPECT_FALSE(fs::exists(dir / "curves" / "error_factors.csv"));
+}
+
 }  // namespace
 }  // namespace calbench
