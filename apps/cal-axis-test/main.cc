@@ -24,30 +24,32 @@
 // not "--report DIR", the name other tools use, because --report RUNLOG
 // came first here); DIR and a display to draw on are checked before the run.
 //
-// Ctrl-C once: pause at the next checkpoint (then resume or abort); twice:
-// abort. A killed run continues with --resume RUN.jsonl.
+// Ctrl-C during the run once: pause at the next checkpoint (then resume or
+// abort); twice: abort. A killed run continues with --resume RUN.jsonl.
+// Ctrl-C before the run or before the report is written stops there (exit
+// 130), and a closed stdout stops the work, nothing written (exit 1), as
+// every calbench tool (apps/common/app.h).
 //
 // Exit status: 0 report written (or --dry-run without problems); 1 error
 // (bench, run log, measurement file, device, report file or folder); 2
-// usage error, or problems found by --dry-run; 3 aborted; 4 failed.
+// usage error, or problems found by --dry-run; 3 aborted; 4 failed; 130
+// Ctrl-C outside the run.
 #include <CLI/CLI.hpp>
-#include <unistd.h>
+#include <fmt/format.h>
 
 #include <atomic>
 #include <cctype>
-#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <initializer_list>
 #include <iostream>
 #include <optional>
-#include <sstream>
 #include <string>
 
 #include "apps/cal-axis-test/document.h"
+#include "apps/common/app.h"
 #include "apps/cal-axis-test/report_page.h"
 #include "rigs/display/render_display.h"
 #include "libcal/accuracy/measurement_file.h"
@@ -62,12 +64,9 @@ namespace {
 
 using namespace calbench;
 using namespace calbench::rigs;
+using app::Say;
+using app::UsageError;
 namespace fs = std::filesystem;
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // The only global state: the signal handler's view of the run control and
 // of the axis under test (the library takes both by reference).
@@ -121,38 +120,17 @@ struct Options {
   bool dry_run = false, force = false;
 };
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 void PrintFigures(const calbench::accuracy::AxisFigures& f) {
   const double um = 1000;
-  std::printf("ISO 230-2 figures (um):\n");
-  std::printf("  A  = %8.2f   (A up %.2f, A down %.2f)\n", um * f.accuracy, um * f.accuracy_up,
-              um * f.accuracy_down);
-  std::printf("  R  = %8.2f   (R up %.2f, R down %.2f)\n", um * f.repeatability,
-              um * f.repeatability_up, um * f.repeatability_down);
-  std::printf("  B  = %8.2f   (mean B %.2f)\n", um * f.reversal, um * f.mean_reversal);
-  std::printf("  E  = %8.2f   (E up %.2f, E down %.2f)\n", um * f.systematic, um * f.systematic_up,
-              um * f.systematic_down);
-  std::printf("  M  = %8.2f\n", um * f.mean_bidirectional);
-  std::fflush(stdout);
-}
-
-// Refuses, before anything runs, a report that could not be written: a
-// 20-minute test must not end in a failure to write its output.
-void CheckReportPath(const fs::path& report, bool force) {
-  const std::string name = "-o " + report.string();
-  const fs::path dir = report.parent_path().empty() ? fs::path(".") : report.parent_path();
-  if (fs::is_directory(report)) throw UsageError(name + ": is a directory; give the report's file name");
-  if (!fs::is_directory(dir)) throw UsageError(name + ": folder " + dir.string() + " does not exist");
-  if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw UsageError(name + ": cannot write in folder " + dir.string() + ": " + std::strerror(errno));
-  if (fs::exists(fs::symlink_status(report)) && !force)
-    throw UsageError(name + ": the file exists; pass --force to replace it (the old report is kept as " +
-                     report.filename().string() + ".bak-<UTC time>)");
+  Say("ISO 230-2 figures (um):");
+  Say(fmt::format("  A  = {:8.2f}   (A up {:.2f}, A down {:.2f})", um * f.accuracy, um * f.accuracy_up,
+                  um * f.accuracy_down));
+  Say(fmt::format("  R  = {:8.2f}   (R up {:.2f}, R down {:.2f})", um * f.repeatability, um * f.repeatability_up,
+                  um * f.repeatability_down));
+  Say(fmt::format("  B  = {:8.2f}   (mean B {:.2f})", um * f.reversal, um * f.mean_reversal));
+  Say(fmt::format("  E  = {:8.2f}   (E up {:.2f}, E down {:.2f})", um * f.systematic, um * f.systematic_up,
+                  um * f.systematic_down));
+  Say(fmt::format("  M  = {:8.2f}", um * f.mean_bidirectional));
 }
 
 // With --resume the run log fixes the protocol: an option may repeat the
@@ -169,7 +147,7 @@ void CheckResumeOptions(const CLI::App& app, const Options& o, const Iso230Param
   if (app.count("--cycles") && o.cycles != logged.cycles)
     refuse("--cycles", std::to_string(o.cycles), std::to_string(logged.cycles));
   if (app.count("--overrun") && o.overrun != logged.overrun)
-    refuse("--overrun", Num(o.overrun), Num(logged.overrun));
+    refuse("--overrun", fmt::format("{}", o.overrun), fmt::format("{}", logged.overrun));
   if (app.count("--runlog") && fs::path(o.runlog) != fs::path(o.resume))
     throw UsageError("--runlog " + o.runlog + " with --resume " + o.resume +
                      ": give the run log once, as --resume");
@@ -204,10 +182,11 @@ Protocol MakeProtocol(const Iso230Params& params, const Bench& bench) {
 }
 
 int DryRun(const Protocol& p, const Bench& bench) {
-  std::cout << ListProtocol(p);
+  const std::string listing = ListProtocol(p);
+  Say(listing.ends_with('\n') ? listing.substr(0, listing.size() - 1) : listing);
   const auto problems = CheckProtocol(p, bench.devices);
   for (const std::string& s : problems) std::cerr << "problem: " << s << "\n";
-  std::printf("estimated duration: %.1f s\n", EstimateDuration(p, bench.devices));
+  Say(fmt::format("estimated duration: {:.1f} s", EstimateDuration(p, bench.devices)));
   return problems.empty() ? 0 : 2;
 }
 
@@ -252,7 +231,7 @@ Report ReportOfRunLog(const Options& o, const fs::path& log) {
   test.measurement["meets_iso230_2_minimum"] = shortfall.empty();
   if (!shortfall.empty()) {
     test.measurement["iso230_2_shortfall"] = shortfall;
-    std::printf("note: not a complete ISO 230-2 test: %s\n", shortfall.c_str());
+    Say("note: not a complete ISO 230-2 test: " + shortfall);
   }
   const accuracy::AxisFigures figures = accuracy::EvaluateIso230(test.deviations);
   return {MakeAxisTestDocument(test, figures, MakeProvenance(req)), figures,
@@ -278,53 +257,41 @@ Report ReportOfMeasurements(const Options& o) {
   req.operator_name = o.operator_name;
   req.inputs = {o.evaluate};
   req.command_line = o.command_line;
-  std::printf("%s: %zu targets x %zu runs, both directions (positions in %s, deviations in %s)\n",
-              o.evaluate.c_str(), m.data.size(), m.runs.size(), m.position_unit.c_str(),
-              m.deviation_unit.c_str());
+  Say(o.evaluate + ": " + std::to_string(m.data.size()) + " targets x " + std::to_string(m.runs.size()) +
+      " runs, both directions (positions in " + m.position_unit + ", deviations in " + m.deviation_unit + ")");
   const accuracy::AxisFigures figures = accuracy::EvaluateIso230(test.deviations);
   return {MakeAxisTestDocument(test, figures, MakeProvenance(req)), figures,
           "evaluate " + o.evaluate + " again"};
 }
 
-int WriteReport(const Options& o, const Report& result) {
+int WriteOutputs(const Options& o, const Report& result) {
   PrintFigures(result.figures);
+  app::StopIfInterrupted("before the report was written: no report written; " + result.rewrite_hint);
   try {
     const calbench::WriteResult r = calbench::WriteDocument(o.report, result.document, {.force = o.force});
-    std::printf("report: %s\n", r.path.c_str());
-    if (r.backup) std::printf("(the previous report is kept as %s)\n", r.backup->c_str());
+    Say("report: " + r.path.string());
+    if (r.backup) Say("(the previous report is kept as " + r.backup->string() + ")");
   } catch (const calbench::FileWriteError& e) {
     std::fprintf(stderr, "cal-axis-test: cannot write the report: %s\nno report written; %s\n",
                  e.what(), result.rewrite_hint.c_str());
     return 1;
   }
   if (o.report_dir.empty()) return 0;
-  try {
-    const report::ReportWritten w =
-        WriteAxisTestReport(o.report_dir, result.document, result.figures, o.force);
-    std::printf("report page: %s\n", (w.dir / "index.html").c_str());
-    if (w.backup) std::printf("(the previous report folder is kept as %s)\n", w.backup->c_str());
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cal-axis-test: cannot write the report folder: %s\n(the report %s is written)\n",
-                 e.what(), o.report.c_str());
-    return 1;
-  }
-  return 0;
+  const bool written = app::WriteReport(
+      "cal-axis-test", [&] { return WriteAxisTestReport(o.report_dir, result.document, result.figures, o.force); },
+      "the report " + o.report + " is written");
+  return written ? 0 : 1;
 }
 
 int Run(const CLI::App& app, const Options& o) {
-  if (!o.dry_run) CheckReportPath(o.report, o.force);
-  // The report folder and a display to draw its figure on, before the run.
-  std::optional<RenderDisplay> display;
-  if (!o.dry_run && !o.report_dir.empty()) {
-    try {
-      report::CheckReportFolder(o.report_dir, o.force);
-    } catch (const report::ReportFolderError& e) {
-      throw UsageError("--report-dir " + std::string(e.what()));
-    }
-    display.emplace();
-  }
-  if (!o.from_runlog.empty()) return WriteReport(o, ReportOfRunLog(o, o.from_runlog));
-  if (!o.evaluate.empty()) return WriteReport(o, ReportOfMeasurements(o));
+  // Refused before anything runs, a report that could not be written (a
+  // 20-minute test must not end in a failure to write its output), and the
+  // report folder with a display to draw its figure on.
+  if (!o.dry_run) app::CheckOutputFile("-o", o.report, o.force);
+  const std::optional<RenderDisplay> display =
+      o.dry_run ? std::nullopt : app::PrepareReportFolder(o.report_dir, o.force, "--report-dir");
+  if (!o.from_runlog.empty()) return WriteOutputs(o, ReportOfRunLog(o, o.from_runlog));
+  if (!o.evaluate.empty()) return WriteOutputs(o, ReportOfMeasurements(o));
 
   const fs::path bench_file = ResolveBenchFile(o.bench, CALBENCH_FIXTURES_DIR);
   Bench bench = LoadBench(bench_file);
@@ -332,16 +299,16 @@ int Run(const CLI::App& app, const Options& o) {
   const Protocol protocol = MakeProtocol(params, bench);
   if (o.dry_run) return DryRun(protocol, bench);
 
+  app::StopIfInterrupted("before the run started: nothing moved, nothing written");
   RunControl control;
-  InstallSigint(control, bench.devices.axis(params.axis));
+  InstallSigint(control, bench.devices.axis(params.axis));  // from here Ctrl-C pauses the run
   control.on_pause = [] { return AskOperator("paused. [r]esume or [a]bort? ", {"resume", "abort"}) == 'r'; };
   control.on_prompt = [](const std::string& text) { return AskOperator(text + " [y/n] ", {"yes", "no"}) == 'y'; };
   const RunInfo info{std::string(CALBENCH_VERSION) + "+" + CALBENCH_GIT_HASH, o.operator_name,
                      bench_file, bench.sha256};
   const std::string log = o.resume.empty() ? o.runlog : o.resume;
-  std::printf("running %s on %s (%zu steps, about %.0f s)\n", protocol.name.c_str(),
-              params.axis.c_str(), protocol.steps.size(), EstimateDuration(protocol, bench.devices));
-  std::fflush(stdout);
+  Say(fmt::format("running {} on {} ({} steps, about {:.0f} s)", protocol.name, params.axis, protocol.steps.size(),
+                  EstimateDuration(protocol, bench.devices)));
   const RunResult r = o.resume.empty() ? StartRun(protocol, bench.devices, info, log, control)
                                        : ResumeRun(protocol, bench.devices, info, log, control);
   if (r.status != RunStatus::completed) {
@@ -349,8 +316,8 @@ int Run(const CLI::App& app, const Options& o) {
                  ToString(r.status), r.next_step, r.message.c_str(), log.c_str());
     return r.status == RunStatus::aborted ? 3 : 4;
   }
-  if (!r.message.empty()) std::printf("%s: %s\n", log.c_str(), r.message.c_str());
-  return WriteReport(o, ReportOfRunLog(o, log));
+  if (!r.message.empty()) Say(log + ": " + r.message);
+  return WriteOutputs(o, ReportOfRunLog(o, log));
 }
 
 }  // namespace
@@ -399,13 +366,5 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help is not an error
   }
-  try {
-    return Run(app, o);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "cal-axis-test: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cal-axis-test: %s\n", e.what());
-    return 1;
-  }
+  return app::RunReportingErrors("cal-axis-test", [&] { return Run(app, o); });
 }

@@ -30,10 +30,14 @@
 // an HTML page with the figures (Figs. 20-21, Fig. 11's error map, the
 // error budget).
 //
+// Progress and errors as every calbench tool (apps/common/app.h): Ctrl-C
+// stops a run at its next checkpoint, keeping every sample for --resume,
+// and stops before the evaluation is written (exit 130); a closed stdout
+// stops the work, nothing written (exit 1).
+//
 // Exit status: 0 written; 1 error (log, evaluation, document, report);
-// 2 usage; 3 the live run failed or was aborted (its samples are kept).
+// 2 usage; 3 the live run failed (its samples are kept); 130 Ctrl-C.
 #include <CLI/CLI.hpp>
-#include <signal.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -41,7 +45,7 @@
 #include <optional>
 #include <string>
 
-#include "apps/cal-intrinsics/outputs.h"
+#include "apps/common/app.h"
 #include "apps/eval-chain/live_run.h"
 #include "apps/eval-chain/report_page.h"
 #include "libcal/chain/chain_log.h"
@@ -56,18 +60,9 @@
 namespace {
 
 using namespace calbench;
+using app::Say;
+using app::UsageError;
 namespace fs = std::filesystem;
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-// The live run did not complete (exit 3).
-class RunNotCompleted : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Options {
   std::string protocol, log, output, report_dir, operator_name, budget;
@@ -81,39 +76,20 @@ struct Options {
   bool resume = false;
 };
 
-// Ctrl-C during a run: the runner stops at its next checkpoint (aborted,
-// every sample kept); a second one kills the program. The handler only
-// sets an atomic flag.
-calbench::rigs::RunControl* g_interrupted_run = nullptr;
-extern "C" void OnInterrupt(int) {
-  if (g_interrupted_run) g_interrupted_run->pause_requested = true;
-}
-
-void AbortOnInterrupt(calbench::rigs::RunControl& control) {
-  g_interrupted_run = &control;
-  struct sigaction action {};
-  action.sa_handler = OnInterrupt;
-  action.sa_flags = SA_RESETHAND;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-}
-
-void Say(const std::string& text) {
-  std::printf("%s\n", text.c_str());
-  std::fflush(stdout);
-}
-
 // The tables as aligned text columns.
 void PrintTable(const chain::FigureTable& t) {
   std::vector<size_t> width(t.header.size(), 0);
   for (size_t i = 0; i < t.header.size(); ++i) width[i] = t.header[i].size();
   for (const auto& row : t.rows)
     for (size_t i = 0; i < row.size() && i < width.size(); ++i) width[i] = std::max(width[i], row[i].size());
-  std::printf("\n%s\n", t.caption.c_str());
+  Say("\n" + t.caption);
   const auto line = [&](const std::vector<std::string>& cells) {
-    for (size_t i = 0; i < cells.size(); ++i)
-      std::printf(i == 0 ? "  %-*s" : "  %*s", int(width[i]), cells[i].c_str());
-    std::printf("\n");
+    std::string text;
+    for (size_t i = 0; i < cells.size(); ++i) {
+      const std::string pad(i < width.size() && cells[i].size() < width[i] ? width[i] - cells[i].size() : 0, ' ');
+      text += "  " + (i == 0 ? cells[i] + pad : pad + cells[i]);
+    }
+    Say(text);
   };
   line(t.header);
   for (const auto& row : t.rows) line(row);
@@ -127,72 +103,52 @@ chain::ChainProtocol ProtocolOption(const Options& o) {
 
 // Checked before anything is read or run: the document's path and the
 // report folder (and, for it, a display).
-void CheckOutputs(const Options& o, std::optional<rigs::RenderDisplay>& display) {
-  try {
-    CheckOutputPaths({{"-o", o.output}}, o.force);
-  } catch (const OutputPathError& e) {
-    throw UsageError(e.what());
-  }
-  if (o.report_dir.empty()) return;
-  try {
-    report::CheckReportFolder(o.report_dir, o.force);
-  } catch (const report::ReportFolderError& e) {
-    throw UsageError("--report-dir " + std::string(e.what()));
-  }
-  display.emplace();
+std::optional<rigs::RenderDisplay> CheckOutputs(const Options& o) {
+  app::CheckOutputFile("-o", o.output, o.force);
+  return app::PrepareReportFolder(o.report_dir, o.force, "--report-dir");
 }
 
 // The one evaluation of both modes: a recorded log and a live run's log go
 // through the same figures, tables, document and report page.
 int EvaluateAndWrite(const Options& o, const chain::ChainLog& log, std::optional<chain::ErrorBudget> budget,
                      const std::vector<fs::path>& inputs) {
-  std::printf("%s: %s protocol, %zu samples\n", log.source.c_str(), std::string(chain::ToString(log.protocol)).c_str(),
-              log.size());
+  Say(log.source + ": " + std::string(chain::ToString(log.protocol)) + " protocol, " + std::to_string(log.size()) +
+      " samples");
   for (const auto& [key, value] : log.conditions.items())
-    std::printf("  test condition %s: %s\n", key.c_str(),
-                value.is_string() ? value.get<std::string>().c_str() : value.dump().c_str());
-  std::fflush(stdout);
+    Say("  test condition " + key + ": " + (value.is_string() ? value.get<std::string>() : value.dump()));
   const chain::ChainEvaluation e = chain::EvaluateChainLog(log, {.folds = o.folds, .budget = std::move(budget)});
   for (const chain::FigureTable& t : chain::EvaluationTables(log, e)) PrintTable(t);
-  if (!e.budget) std::printf("\n%s\n", chain::kNoBudgetReason);
+  if (!e.budget) Say("\n" + std::string(chain::kNoBudgetReason));
   if (e.robot) {
     const chain::ChainSolution& s = e.robot->preferred();
-    if (!s.excluded_jumps.empty()) std::printf("\nexcluded as jumps: %zu sample(s)\n", s.excluded_jumps.size());
+    if (!s.excluded_jumps.empty()) Say("\nexcluded as jumps: " + std::to_string(s.excluded_jumps.size()) + " sample(s)");
     if (!s.rejected_outliers.empty()) {
-      std::printf("rejected as outliers:");
-      for (int i : s.rejected_outliers) std::printf(" %d", i);
-      std::printf("\n");
+      std::string rejected = "rejected as outliers:";
+      for (int i : s.rejected_outliers) rejected += " " + std::to_string(i);
+      Say(rejected);
     }
-    if (!e.robot->joint_unavailable.empty())
-      std::printf("\njoint AX = ZB solve not run: %s\n", e.robot->joint_unavailable.c_str());
+    if (!e.robot->joint_unavailable.empty()) Say("\njoint AX = ZB solve not run: " + e.robot->joint_unavailable);
   }
-  std::fflush(stdout);
   ProvenanceRequest req;
   req.tool = "eval-chain";
   req.operator_name = o.operator_name;
   req.inputs = inputs;
   req.command_line = o.command_line;
   const CalibrationDocument doc = chain::MakeChainEvaluationDocument(log, e, MakeProvenance(req));
+  app::StopIfInterrupted("before the evaluation was written: nothing written");
   const WriteResult w = WriteDocument(o.output, doc, {.force = o.force});
-  std::printf("\nevaluation: %s\n", w.path.c_str());
-  if (w.backup) std::printf("(the previous one is kept as %s)\n", w.backup->c_str());
-  std::fflush(stdout);
+  Say("\nevaluation: " + w.path.string());
+  if (w.backup) Say("(the previous one is kept as " + w.backup->string() + ")");
   if (o.report_dir.empty()) return 0;
-  try {
-    const report::ReportWritten r = WriteChainReport(o.report_dir, log, e, o.force);
-    std::printf("report page: %s\n", (r.dir / "index.html").c_str());
-  } catch (const std::exception& ex) {
-    std::fprintf(stderr, "eval-chain: cannot write the report folder: %s\n(the evaluation %s is written)\n",
-                 ex.what(), o.output.c_str());
-    return 1;
-  }
-  return 0;
+  const bool written = app::WriteReport(
+      "eval-chain", [&] { return WriteChainReport(o.report_dir, log, e, o.force); },
+      "the evaluation " + o.output + " is written");
+  return written ? 0 : 1;
 }
 
 int Evaluate(const Options& o) {
   const chain::ChainProtocol protocol = ProtocolOption(o);
-  std::optional<rigs::RenderDisplay> display;
-  CheckOutputs(o, display);
+  const std::optional<rigs::RenderDisplay> display = CheckOutputs(o);
   const chain::ChainLog log = chain::ReadChainLog(o.log);
   if (log.protocol != protocol)
     throw UsageError("--protocol " + o.protocol + " but " + o.log + " records the " +
@@ -217,8 +173,7 @@ int Run(const Options& o) {
   if (!live)
     throw UsageError("--protocol " + o.protocol + ": this build cannot run it live yet; evaluate a recorded log "
                      "with eval-chain evaluate --protocol " + o.protocol + " LOG");
-  std::optional<rigs::RenderDisplay> display;
-  CheckOutputs(o, display);
+  const std::optional<rigs::RenderDisplay> display = CheckOutputs(o);
   rigs::ChainRunRequest request;
   try {
     request.bench_file = rigs::ResolveBenchFile(o.bench, o.fixtures);
@@ -248,7 +203,7 @@ int Run(const Options& o) {
   request.progress = Say;
   rigs::RunControl control;  // on_pause unset: a pause (Ctrl-C) aborts
   request.control = &control;
-  AbortOnInterrupt(control);
+  const app::PauseRunOnInterrupt pause(control.pause_requested);
   Say(std::string(o.resume ? "continuing" : "running") + " the " + o.protocol + " protocol on " +
       request.bench_file.string() + " into " + o.run_dir + " (Ctrl-C stops it, keeping every sample)");
   const rigs::ChainRunResult result = live->run(request);
@@ -262,9 +217,13 @@ int Run(const Options& o) {
             : std::to_string(result.log.size()) + " sample(s) recorded so far are kept in " +
                   result.chain_log_file.string() + ": continue with --resume, or evaluate them with eval-chain "
                   "evaluate --protocol " + o.protocol + " " + result.chain_log_file.string();
-    throw RunNotCompleted("the " + o.protocol + " run " + rigs::ToString(result.run.status) + " at step " +
-                          std::to_string(result.run.next_step) + ": " + result.run.message + "\n" + kept +
-                          "; no evaluation was written");
+    if (result.run.status == rigs::RunStatus::aborted)
+      app::StopIfInterrupted("during the " + o.protocol + " run, at step " + std::to_string(result.run.next_step) +
+                             ": " + kept + "; no evaluation was written");
+    std::fprintf(stderr, "eval-chain: the %s run %s at step %zu: %s\n%s; no evaluation was written\n",
+                 o.protocol.c_str(), rigs::ToString(result.run.status), result.run.next_step,
+                 result.run.message.c_str(), kept.c_str());
+    return 3;
   }
   Say("run completed: " + std::to_string(result.log.size()) + " samples in " + result.chain_log_file.string());
   if (!result.budget) Say("note: the protocol gave no error budget");
@@ -308,16 +267,5 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  try {
-    return run->parsed() ? Run(o) : Evaluate(o);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "eval-chain: %s\n", e.what());
-    return 2;
-  } catch (const RunNotCompleted& e) {
-    std::fprintf(stderr, "eval-chain: %s\n", e.what());
-    return 3;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "eval-chain: %s\n", e.what());
-    return 1;
-  }
+  return app::RunReportingErrors("eval-chain", [&] { return run->parsed() ? Run(o) : Evaluate(o); });
 }

@@ -148,6 +148,21 @@ TEST(CalAxisTestEvaluate, BadExportIsRefusedByLineAndWritesNothing) {
       2);
 }
 
+// Standard output closed under the program (`cal-axis-test ... | head -1`,
+// the reader gone): exit 1 saying so, not a silent death by SIGPIPE, and the
+// report, written after the printed figures, is not written.
+TEST(CalAxisTestEvaluate, AClosedStandardOutputStopsTheWorkWithNothingWritten) {
+  const fs::path dir = FreshDir("cal_axis_test_evaluate", "closed_stdout");
+  std::ofstream(dir / "x.csv") << HandExport();
+  const apptest::AppResult r =
+      apptest::RunIntoClosedPipe(CALBENCH_BINARY_DIR "/apps/cal-axis-test/cal-axis-test",
+                                 "--evaluate " + (dir / "x.csv").string() + " -o " + (dir / "x.json").string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("cal-axis-test: standard output was closed"));
+  EXPECT_THAT(r.output, HasSubstr("nothing written"));
+  EXPECT_FALSE(fs::exists(dir / "x.json"));
+}
+
 TEST(CalAxisTestEvaluate, ExistingReportIsReplacedOnlyWithForceKeepingABackup) {
   const fs::path dir = FreshDir("cal_axis_test_evaluate", "force");
   std::ofstream(dir / "x.csv") << HandExport();
@@ -157,7 +172,7 @@ TEST(CalAxisTestEvaluate, ExistingReportIsReplacedOnlyWithForceKeepingABackup) {
   const std::string first = Slurp(dir / "r.json");
   const Result again = RunAxisTest(args, dir);
   EXPECT_EQ(again.status, 2);
-  EXPECT_THAT(again.output, HasSubstr("the file exists; pass --force to replace it"));
+  EXPECT_THAT(again.output, HasSubstr("r.json: exists; pass --force to replace it"));
   EXPECT_EQ(Slurp(dir / "r.json"), first);
   ASSERT_EQ(RunAxisTest(args + " --force", dir).status, 0);
   int backups = 0;

@@ -120,6 +120,22 @@ TEST(EvalChain, StageStepsJsonLogGivesTheKnownErrors) {
   EXPECT_THAT(r.output, HasSubstr(text));
 }
 
+// Standard output closed under the program (`eval-chain evaluate ... | head
+// -1`, the reader gone): exit 1 saying so, not a silent death by SIGPIPE,
+// and the evaluation, written after the printed tables, is not written.
+TEST(EvalChain, AClosedStandardOutputStopsTheWorkWithNothingWritten) {
+  const fs::path dir = apptest::FreshDir("eval_chain", "closed_stdout");
+  std::vector<double> known;
+  Write(dir / "stage.csv", chain::ChainLogCsv(StageLog(&known)));
+  const apptest::AppResult r = apptest::RunIntoClosedPipe(
+      kApp, "evaluate --protocol stage-steps " + (dir / "stage.csv").string() + " -o " + (dir / "eval.json").string(),
+      dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("eval-chain: standard output was closed"));
+  EXPECT_THAT(r.output, HasSubstr("nothing written"));
+  EXPECT_FALSE(fs::exists(dir / "eval.json"));
+}
+
 TEST(EvalChain, BadInputIsNamed) {
   const fs::path dir = apptest::FreshDir("eval_chain", "bad");
   // A gap in the log.

@@ -170,9 +170,9 @@ TEST(EvalChainRun, RefusesBadInputByName) {
   EXPECT_FALSE(fs::exists(dir / "e.json"));
 }
 
-// Ctrl-C during a run: aborted at the next checkpoint, exit 3 with the
-// reason, the samples so far kept in chain-log.csv and evaluable; --resume
-// then completes the run.
+// Ctrl-C during a run: aborted at the next checkpoint, exit 130 (as every
+// calbench tool, apps/common) saying where, the samples so far kept in
+// chain-log.csv and evaluable; --resume then completes the run.
 TEST(EvalChainRun, AnInterruptedRunKeepsItsSamplesAndResumes) {
   const fs::path dir = apptest::FreshDir("eval_chain_run", "abort");
   const std::string args = "run --protocol robot-chain --bench robot-chain-sim --run-dir " + (dir / "run").string() +
@@ -194,8 +194,9 @@ TEST(EvalChainRun, AnInterruptedRunKeepsItsSamplesAndResumes) {
   waitpid(child, &raw, 0);
   const std::string output = apptest::Slurp(out);
   ASSERT_TRUE(WIFEXITED(raw)) << output;
-  ASSERT_EQ(WEXITSTATUS(raw), 3) << output;
-  EXPECT_THAT(output, HasSubstr("the robot-chain run aborted at step"));
+  ASSERT_EQ(WEXITSTATUS(raw), 130) << output;
+  EXPECT_THAT(output, HasSubstr("eval-chain: interrupted (Ctrl-C) during the robot-chain run, at step "));
+  EXPECT_THAT(output, HasSubstr("no evaluation was written"));
   EXPECT_THAT(output, HasSubstr("recorded so far are kept in " + (dir / "run" / "chain-log.csv").string()));
   EXPECT_FALSE(fs::exists(dir / "live.json"));
   const chain::ChainLog kept = chain::ReadChainLog(dir / "run" / "chain-log.csv");

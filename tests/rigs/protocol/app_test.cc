@@ -236,10 +236,10 @@ TEST(CalAxisTestApp, UnwritableReportPathIsRefusedBeforeTheRun) {
     EXPECT_FALSE(std::filesystem::exists(log)) << "ran although the report could not be written";
   };
   refused((dir / "missing-dir" / "r.json").string(), "missing-dir does not exist");
-  refused((dir / "").string(), "is a directory; give the report's file name");
+  refused((dir / "").string(), "is a directory; give a file name");
   const auto existing = dir / "old.json";
   std::ofstream(existing) << "{\"old\": true}\n";
-  refused(existing.string(), "old.json: the file exists; pass --force to replace it");
+  refused(existing.string(), "old.json: exists; pass --force to replace it");
   EXPECT_EQ(Read(existing), "{\"old\": true}\n");
 
   std::vector<std::string> forced = RunArgs(log, existing.string(), false, 2);
