@@ -33,19 +33,15 @@ struct SquaredSums {
   double theta_nominal = 0, theta_corrected = 0, t_nominal = 0, t_corrected = 0;
 };
 
-// RMS of t errors after removing their mean (the location's unknown shaft offset).
-double CentredRms(const std::vector<double>& e) {
-  if (e.empty()) return 0;
-  double mean = 0, sum = 0;
-  for (double v : e) mean += v / double(e.size());
-  for (double v : e) sum += (v - mean) * (v - mean);
-  return std::sqrt(sum / double(e.size()));
-}
-
 double Rms(const std::vector<double>& e) {
   double sum = 0;
   for (double v : e) sum += v * v;
   return e.empty() ? 0 : std::sqrt(sum / double(e.size()));
+}
+
+std::string ShaftOffsetText(bool shared) {
+  return shared ? "one shaft offset shared by the locations: their shift along the shaft corrected"
+                : "each location's shaft offset its own unknown";
 }
 
 bool InsideSpan(const std::vector<LocationCorrection>& corrections, const MarkerLocation& w) {
@@ -121,12 +117,15 @@ void AddShapeFigures(report::HtmlReport& page, const ShapeCalibration& cal) {
 }
 
 void AddHeldOut(report::HtmlReport& page, const ShapeCalibration& cal, const RidgeRecording& recording,
-                const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+                const std::vector<HeldOutLocation>& held_out, CorrectionMethod method, bool shared_shaft_offset) {
   page.AddSection("Held-out locations: errors before and after the correction");
   const NoiseFloor floor = PredictedNoiseFloor(cal.nominal(), recording.ridge_noise_mm);
   const HeldOutSummary in = Summarise(held_out, true), out = Summarise(held_out, false);
-  std::string text = "The solve's theta error against the encoder and its t error (after removing the mean over "
-                     "the location, the location's unknown shaft offset), with the nominal shape and corrected by "
+  std::string text = std::string("The solve's theta error against the encoder and its t error (after removing ") +
+                     (shared_shaft_offset ? "the one mean over all held-out frames, the shaft offset the locations "
+                                            "share"
+                                          : "the mean over the location, the location's unknown shaft offset") +
+                     "), with the nominal shape and corrected by "
                      "method " + std::to_string(int(method)) + " (eq. 38 between the calibration locations). ";
   if (in.locations > 0)
     text += "Inside the region the calibration locations span (" + std::to_string(in.locations) +
@@ -245,6 +244,11 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
                   "cross-validation still needs 3 samples per coefficient in every fold)")
       ->capture_default_str()
       ->check(CLI::Range(8, 100000));
+  sub->add_flag("--shared-shaft-offset", a.fit.shared_shaft_offset,
+                "the locations' t are known relative to one place (a robot places the marker with the image "
+                "registration known): the shift along the shaft that changes between the locations (the imaging's, "
+                "with depth) is corrected too, and the held-out t errors are taken about one offset for all; "
+                "default: each location's offset along the shaft is its own unknown (the paper)");
   sub->add_option("--max-order", a.fit.max_order, "highest Fourier order cross-validation may choose")
       ->capture_default_str()
       ->check(CLI::Range(1, 32));
@@ -263,31 +267,52 @@ void CheckCalibrateArgs(const CalibrateArgs& a) {
 }
 
 std::vector<HeldOutLocation> EvaluateHeldOut(const ShapeCalibration& cal, const std::vector<LocationRecording>& validation,
-                                             CorrectionMethod method) {
+                                             CorrectionMethod method, bool shared_shaft_offset) {
   const PoseSolver nominal(cal.nominal());
   std::vector<HeldOutLocation> out;
-  for (const LocationRecording& r : validation) {
+  std::vector<std::vector<double>> t_nominal(validation.size()), t_corrected(validation.size());
+  for (std::size_t m = 0; m < validation.size(); ++m) {
+    const LocationRecording& r = validation[m];
     const MarkerSolver corrected(cal, r.where, method);
     HeldOutLocation h;
     h.where = r.where;
     h.inside = InsideSpan(cal.corrections(), r.where);
     h.distance = std::numeric_limits<double>::infinity();
     for (const LocationCorrection& c : cal.corrections()) h.distance = std::min(h.distance, cal.Distance(r.where, c.where));
-    std::vector<double> theta_nominal, theta_corrected, t_nominal, t_corrected;
+    std::vector<double> theta_nominal, theta_corrected;
     for (const RidgeSample& s : r.samples) {
       if (s.l.size() != cal.nominal().ridges() || !s.l.allFinite()) continue;  // a tracker cannot solve it either
       const PoseSolution a = nominal.Solve(s.l), b = corrected.Solve(s.l);
       theta_nominal.push_back(AngleDifference(a.theta, s.theta));
       theta_corrected.push_back(AngleDifference(b.theta, s.theta));
-      t_nominal.push_back(a.t - s.t);
-      t_corrected.push_back(b.t - s.t);
+      t_nominal[m].push_back(a.t - s.t);
+      t_corrected[m].push_back(b.t - s.t);
     }
     h.frames = int(theta_nominal.size());
     h.theta_rms_nominal = Rms(theta_nominal);
     h.theta_rms_corrected = Rms(theta_corrected);
-    h.t_rms_nominal = CentredRms(t_nominal);
-    h.t_rms_corrected = CentredRms(t_corrected);
     out.push_back(h);
+  }
+  // The t offset removed: each location's own, or the one all share.
+  const auto centred = [&](const std::vector<std::vector<double>>& t) {
+    std::vector<double> means(t.size(), 0.0);
+    double sum = 0, count = 0;
+    for (std::size_t m = 0; m < t.size(); ++m) {
+      for (double v : t[m]) means[m] += v / double(t[m].size()), sum += v, count += 1;
+    }
+    std::vector<double> rms(t.size(), 0.0);
+    for (std::size_t m = 0; m < t.size(); ++m) {
+      std::vector<double> e = t[m];
+      const double mean = shared_shaft_offset ? sum / std::max(count, 1.0) : means[m];
+      for (double& v : e) v -= mean;
+      rms[m] = Rms(e);
+    }
+    return rms;
+  };
+  const std::vector<double> rms_nominal = centred(t_nominal), rms_corrected = centred(t_corrected);
+  for (std::size_t m = 0; m < out.size(); ++m) {
+    out[m].t_rms_nominal = rms_nominal[m];
+    out[m].t_rms_corrected = rms_corrected[m];
   }
   return out;
 }
@@ -320,7 +345,8 @@ NoiseFloor PredictedNoiseFloor(const MarkerShape& shape, double delta_l) {
 }
 
 report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRecording& recording,
-                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method,
+                                     bool shared_shaft_offset) {
   report::HtmlReport page("Marker shape calibration: " + cal.nominal().name());
   page.AddSection("Summary");
   int frames = 0;
@@ -332,7 +358,8 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
                     (cal.interpolation() == ShapeInterpolation::kInverseDistance
                          ? std::string("eq. (38)")
                          : std::string("an affine trend over (x, z, w phi) plus eq. (38) of its remainder")) +
-                    " with w = " + Num(cal.mm_per_radian(), 1) + " mm/rad. Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
+                    " with w = " + Num(cal.mm_per_radian(), 1) + " mm/rad; " + ShaftOffsetText(shared_shaft_offset) +
+                    ". Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
   page.AddSection("Measured shape at the calibration locations (Fig. 18)");
   AddShapeFigures(page, cal);
   report::Table orders{"Fourier order chosen by cross-validation per location, and its CV RMS",
@@ -346,7 +373,7 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
                            Num(c.theta_cv_rms, 4), std::to_string(c.t_order), Num(c.t_cv_rms, 4)});
   }
   page.AddTable(orders);
-  if (!held_out.empty()) AddHeldOut(page, cal, recording, held_out, method);
+  if (!held_out.empty()) AddHeldOut(page, cal, recording, held_out, method, shared_shaft_offset);
   return page;
 }
 
@@ -499,7 +526,7 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
       std::to_string(recording.validation.size()) + " held-out locations, shape " + nominal.name());
   RequireUniqueSolution(nominal);  // MarkerDesignError names the angles
   Say("fitting the shape correction at each calibration location (cross-validated order 1.." +
-      std::to_string(a.fit.max_order) + ")");
+      std::to_string(a.fit.max_order) + "; " + ShaftOffsetText(a.fit.shared_shaft_offset) + ")");
   std::optional<ShapeCalibration> fitted;
   try {
     fitted.emplace(ShapeCalibration::Fit(nominal, recording.calibration, a.fit));
@@ -517,7 +544,7 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   std::vector<HeldOutLocation> held_out;
   if (!recording.validation.empty()) {
     Say("solving the " + std::to_string(recording.validation.size()) + " held-out locations, nominal and corrected");
-    held_out = EvaluateHeldOut(cal, recording.validation, method);
+    held_out = EvaluateHeldOut(cal, recording.validation, method, a.fit.shared_shaft_offset);
     for (const bool inside : {true, false}) {
       const HeldOutSummary s = Summarise(held_out, inside);
       if (s.locations == 0) continue;
@@ -544,12 +571,13 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   req.command_line = c.command_line;
   CalibrationDocument doc = ShapeCalibrationToDocument(cal, MakeProvenance(req));
   doc.results["method"] = a.method;
+  doc.results["shared_shaft_offset"] = a.fit.shared_shaft_offset;
   if (!held_out.empty()) doc.results["held_out"] = HeldOutJson(held_out, method);
   if (!a.volumes.empty()) doc.results["volumes"] = {{"folder", a.volumes}, {"skipped", skipped}};
   const WriteResult w = WriteDocument(a.output, doc, {.force = c.force});
   Say("marker-shape: " + w.path.string());
   if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");
-  if (display && !WriteReportFolder(CalibrationReport(cal, recording, held_out, method), c,
+  if (display && !WriteReportFolder(CalibrationReport(cal, recording, held_out, method, a.fit.shared_shaft_offset), c,
                                     "the document " + a.output + " is written"))
     return 3;
   return 0;

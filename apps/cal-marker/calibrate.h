@@ -33,7 +33,7 @@ struct CalibrateArgs {
   std::string shape;            // --shape: the nominal shape (default: the recording's)
   std::string output;           // -o: the marker-shape document
   int method = 1;               // the correction the held-out errors are given for
-  ShapeCalibrationOptions fit;  // --mm-per-radian, --max-order
+  ShapeCalibrationOptions fit;  // --mm-per-radian, --max-order, --shared-shaft-offset
 };
 
 // The ridge frames of a folder of recorded locations (--volumes): each
@@ -55,7 +55,11 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& common, const s
 // The errors of the solve at one held-out location against the encoder
 // (theta) and the recorded shaft displacement (t, after removing the mean
 // over the location: the location's own offset along the shaft is unknown
-// to the recording, as in the calibration).
+// to the recording, as in the calibration; with a shared shaft offset
+// (ShapeCalibrationOptions::shared_shaft_offset) the t of every location
+// is known relative to one place, so the one mean over all held-out frames
+// is removed instead, and a shift along the shaft that changes from
+// location to location counts as error).
 struct HeldOutLocation {
   MarkerLocation where;
   bool inside = true;   // inside the box the calibration locations span in (x, z, phi)
@@ -72,7 +76,8 @@ struct HeldOutSummary {
 };
 
 std::vector<HeldOutLocation> EvaluateHeldOut(const ShapeCalibration& calibration,
-                                             const std::vector<LocationRecording>& validation, CorrectionMethod method);
+                                             const std::vector<LocationRecording>& validation, CorrectionMethod method,
+                                             bool shared_shaft_offset = false);
 HeldOutSummary Summarise(const std::vector<HeldOutLocation>& held_out, bool inside);
 
 // The noise floor of eqs. (20)-(21) for ridge noise delta_l: RMS over the
@@ -83,7 +88,9 @@ struct NoiseFloor {
 NoiseFloor PredictedNoiseFloor(const MarkerShape& shape, double delta_l);
 
 // The report page of a calibration (with the held-out errors when there are any).
+// shared_shaft_offset: the fit's (ShapeCalibrationOptions), stated on the page.
 report::HtmlReport CalibrationReport(const ShapeCalibration& calibration, const RidgeRecording& recording,
-                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method);
+                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method,
+                                     bool shared_shaft_offset = false);
 
 }  // namespace calbench::markerapp

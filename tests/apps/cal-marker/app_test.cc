@@ -255,9 +255,17 @@ class SimulatedRecording {
     return f;
   }
 
+  // With a shared offset (set_shared_offset): every location's marker sits
+  // at one place on the shaft (1.5 mm), and the imaging shifts all ridges
+  // along the shaft by kDepthShift mm per mm of depth from z = 50 mm (the
+  // volume twin's shift grows with depth the same way, ~0.01-0.02 mm/mm).
+  static constexpr double kDepthShift = 0.015;
+  void set_shared_offset() { shared_offset_ = true; }
+
   LocationRecording Record(const MarkerLocation& w, std::mt19937& rng, double turns = 2, int per_turn = 72) const {
     std::normal_distribution<double> noise(0, kNoise);
-    const double offset = std::uniform_real_distribution<double>(-5, 5)(rng);
+    const double drawn = std::uniform_real_distribution<double>(-5, 5)(rng);
+    const double offset = shared_offset_ ? 1.5 + kDepthShift * (w.z - 50) : drawn;
     LocationRecording r{w, {}};
     for (int k = 0; k < int(std::lround(turns * per_turn)); ++k) {
       const double theta = WrapAngle(2 * kPi * (k + 0.37) / per_turn);
@@ -299,6 +307,7 @@ class SimulatedRecording {
 
   MarkerShape design_;
   std::vector<RidgeCurve> manufacturing_, shift_;
+  bool shared_offset_ = false;
 };
 
 fs::path WriteRecording(const fs::path& dir, const RidgeRecording& rec, const std::string& name = "recording.json") {
@@ -408,6 +417,79 @@ TEST(CalMarkerCalibrate, EquationThirtyEightAloneIsAnOptionTheDocumentRecords) {
                                       (dir / "x.json").string(), dir);
   EXPECT_EQ(bad.status, 2) << bad.output;
   EXPECT_THAT(bad.output, HasSubstr("--interpolation"));
+}
+
+// RMS of the corrected solve's t error at the held-out locations inside
+// the calibrated span (the first 3), about the one mean over all held-out
+// frames (the shaft offset they share).
+double SharedOffsetTRms(const ShapeCalibration& cal, const RidgeRecording& rec) {
+  std::vector<double> e;
+  double mean = 0;
+  int all = 0;
+  for (std::size_t m = 0; m < rec.validation.size(); ++m) {
+    const PoseSolver corrected(cal.CorrectedShape(rec.validation[m].where));
+    for (const RidgeSample& s : rec.validation[m].samples) {
+      const double v = corrected.Solve(s.l).t - s.t;
+      mean += v, ++all;
+      if (m < 3) e.push_back(v);
+    }
+  }
+  mean /= all;
+  double sum = 0;
+  for (double v : e) sum += (v - mean) * (v - mean);
+  return std::sqrt(sum / double(e.size()));
+}
+
+// --shared-shaft-offset: the locations share one place on the shaft, so
+// the shift along it that changes with depth (here 0.015 mm per mm, +-0.2
+// mm over the held-out locations) is corrected with the rest; the document
+// records the choice and is the library's fit with that option, the
+// held-out t is taken about one mean, and it is the noise's, not the
+// shift's.
+TEST(CalMarkerCalibrate, ASharedShaftOffsetCorrectsTheShiftAlongTheShaftAndIsRecorded) {
+  const fs::path dir = FreshDir("cal-marker-test", "calibrate-shared-offset");
+  SimulatedRecording sim;
+  sim.set_shared_offset();
+  const RidgeRecording rec = sim.Make();
+  const fs::path file = WriteRecording(dir, rec);
+  const fs::path shared_file = dir / "shared.json", own_file = dir / "own.json";
+  const AppResult shared =
+      RunMarker("calibrate --recording " + file.string() + " --shared-shaft-offset -o " + shared_file.string(), dir);
+  ASSERT_EQ(shared.status, 0) << shared.output;
+  EXPECT_THAT(shared.output, HasSubstr("one shaft offset shared by the locations"));
+  const AppResult own = RunMarker("calibrate --recording " + file.string() + " -o " + own_file.string(), dir);
+  ASSERT_EQ(own.status, 0) << own.output;
+  EXPECT_THAT(own.output, HasSubstr("each location's shaft offset its own unknown"));
+
+  const CalibrationDocument shared_doc = ReadDocument(shared_file), own_doc = ReadDocument(own_file);
+  EXPECT_EQ(shared_doc.results.at("shared_shaft_offset"), true);
+  EXPECT_EQ(own_doc.results.at("shared_shaft_offset"), false);
+  EXPECT_THAT(shared_doc.provenance.command_line, ::testing::Contains("--shared-shaft-offset"));
+  const ShapeCalibration loaded = ShapeCalibrationFromDocument(shared_doc, shared_file.string());
+  ShapeCalibrationOptions options;
+  options.shared_shaft_offset = true;
+  const RidgeRecording read = ReadRidgeRecording(file);
+  const ShapeCalibration lib = ShapeCalibration::Fit(Fixture("stoll2012-example2"), read.calibration, options);
+  for (const LocationRecording& v : rec.validation)
+    for (double theta = 0; theta < 2 * kPi; theta += 0.5)
+      EXPECT_LT((loaded.CorrectedShape(v.where).Value(theta) - lib.CorrectedShape(v.where).Value(theta)).norm(), 1e-12);
+
+  // The held-out t about one mean: the document's figure is the library's.
+  const double t_shared = SharedOffsetTRms(lib, read);
+  const double t_own = SharedOffsetTRms(ShapeCalibrationFromDocument(own_doc, own_file.string()), read);
+  EXPECT_NEAR(shared_doc.results.at("held_out").at("inside_span").at("t_rms_corrected_mm").get<double>(), t_shared,
+              1e-9);
+  // The shift's spread over the three held-out depths (45, 58, 60 mm):
+  // 0.015 x 6.6 mm = 0.10 mm RMS, which the per-location offsets leave in
+  // t and the shared offset corrects, down to the noise's eps_t delta l
+  // (0.58 x 0.01 mm) and the interpolation's error (the affine trend
+  // carries a linear shift exactly): well below half of it.
+  EXPECT_GT(t_own, 0.08) << t_own;
+  EXPECT_LT(t_shared, 0.5 * t_own) << t_shared;
+  EXPECT_LT(t_shared, 0.03) << t_shared;
+  // theta moves with the part common to all ridges only through the solve: unchanged.
+  EXPECT_NEAR(shared_doc.results.at("held_out").at("inside_span").at("theta_rms_corrected_rad").get<double>(),
+              own_doc.results.at("held_out").at("inside_span").at("theta_rms_corrected_rad").get<double>(), 1e-3);
 }
 
 TEST(CalMarkerCalibrate, BadRecordingsAreRefusedByNameAndNothingIsWritten) {
