@@ -189,8 +189,9 @@ RobotChainParams ReadTrajectory(const std::optional<JsonNode>& n) {
 // scanner's zoom box): the apex, the field of view and the PSF stay the
 // probe's.
 void ReadVolumeSection(RobotChainRig& rig, const JsonNode& n, const fs::path& fixtures_root) {
-  CheckMembers(n, {"probe", "depth_mm", "elevation_opening_deg", "elevation_aperture_mm", "roi_voxels", "roi_centre_mm",
-                   "instrument_seed", "scan_seed", "noise", "min_ridge_height_mm", "surface_radius_mm"});
+  CheckMembers(n, {"probe", "depth_mm", "elevation_opening_deg", "elevation_aperture_mm", "elevation_near_fwhm_mm",
+                   "roi_voxels", "roi_centre_mm", "instrument_seed", "scan_seed", "noise", "min_ridge_height_mm",
+                   "surface_radius_mm"});
   std::string probe_id = "x4-volume";
   if (const auto v = n.Find("probe")) probe_id = v->NonEmptyString();
   const fs::path probe_file = fixtures_root / "transducers" / (probe_id + ".json");
@@ -206,6 +207,8 @@ void ReadVolumeSection(RobotChainRig& rig, const JsonNode& n, const fs::path& fi
     rig.probe.elevation_opening_deg = v->NumberIn(1, 170, "an angle in deg");
   if (const auto v = n.Find("elevation_aperture_mm"))
     rig.probe.elevation_aperture_mm = v->NumberIn(1, 100, "an aperture in mm");
+  if (const auto v = n.Find("elevation_near_fwhm_mm"))
+    rig.probe.elevation_near_fwhm_mm = v->NumberIn(0.05, 10, "a PSF width in mm");
   const JsonNode roi = n.At("roi_voxels");
   roi.ArraySize(3);
   for (std::size_t a = 0; a < 3; ++a) rig.probe.size[a] = roi.At(a).IntIn(8, 512, "a voxel count");

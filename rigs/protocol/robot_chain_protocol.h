@@ -50,7 +50,7 @@
 //     "T_wrist_marker": {...},                   the mount's truth
 //     "T_wrist_marker_nominal": {...},           its drawing value (the log's header)
 //     "volume_twin": {"probe": "x4-volume", "depth_mm", "elevation_opening_deg",
-//                     "elevation_aperture_mm", "roi_voxels": [x, y, z],
+//                     "elevation_aperture_mm", "elevation_near_fwhm_mm", "roi_voxels": [x, y, z],
 //                     "roi_centre_mm": [x, y, z], "instrument_seed", "scan_seed",
 //                     "noise", "min_ridge_height_mm", "surface_radius_mm"},
 //     "trajectory": {RobotChainParams fields, each optional},
