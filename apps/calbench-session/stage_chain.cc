@@ -130,24 +130,45 @@ std::vector<std::string> CheckProbe(const Context& ctx, const fs::path& bench) {
   return failures;
 }
 
-// The robot-chain bench's marker against the marker bench's: the
-// marker-shape document corrects the shape of the marker as built (the
-// design, its twin's manufacturing error), so the two twins must be one.
+// The robot-chain bench's marker and imaging against the marker bench's:
+// the marker-shape document corrects the shape of the marker as built (the
+// design, its twin's manufacturing error) as the tracker sees it in the
+// volumes of one probe and imaging (depth, opening, PSF, noise: the
+// imaging's own shift of the ridges is in the correction), with one
+// tracker's settings, so the two twins, the two imagings and the two
+// trackers must be one.
+constexpr const char* kMarkerBenchFile = "marker-volume-sim.json";
+constexpr const char* kImagingKeys[] = {"probe",          "depth_mm",           "elevation_opening_deg",
+                                        "elevation_aperture_mm", "elevation_near_fwhm_mm", "roi_voxels",
+                                        "noise",          "min_ridge_height_mm", "surface_radius_mm"};
+
 std::vector<std::string> CheckMarker(const Context& ctx, const fs::path& bench) {
-  const fs::path marker_bench = ctx.out_dir / "marker-shape" / "marker-sim.json";
+  const fs::path marker_bench = ctx.out_dir / "marker-shape" / kMarkerBenchFile;
   const json chain = ReadJsonFile(bench.string()).at("robot_chain");
   const json marker = ReadJsonFile(marker_bench.string()).at("marker");
   std::vector<std::string> failures;
-  const auto differs = [&](const json& a, const json& b, const std::string& what) {
+  const auto differs = [&](const json& a, const json& b, const std::string& what, const char* part = "markers") {
     if (a != b)
-      failures.push_back(bench.string() + ": its marker's " + what + " (" + a.dump() + ") is not the one the " +
+      failures.push_back(bench.string() + ": its " + what + " (" + a.dump() + ") is not the one the " +
                          "marker-shape stage calibrated (" + marker_bench.string() + ": " + b.dump() +
-                         "): that document does not apply to this marker; make the two benches' markers the same");
+                         "): that document does not apply to this bench; make the two benches' " + part + " the same");
   };
-  differs(chain.at("shape"), marker.at("shape"), "design");
-  differs(chain.at("twin").value("seed", json()), marker.at("twin").value("seed", json()), "twin seed");
+  differs(chain.at("shape"), marker.at("shape"), "marker's design");
+  differs(chain.at("twin").value("seed", json()), marker.at("twin").value("seed", json()), "marker's twin seed");
   differs(chain.at("twin").value("manufacturing_peak_mm", json()),
-          marker.at("twin").value("manufacturing_peak_mm", json()), "manufacturing error");
+          marker.at("twin").value("manufacturing_peak_mm", json()), "marker's manufacturing error");
+  const json& ridges = marker.at("ridges");
+  if (ridges.value("backend", std::string()) != "volume-twin") {
+    failures.push_back(marker_bench.string() + ": its ridges are not measured in volumes (backend \"" +
+                       ridges.value("backend", std::string()) + "\"): the robot chain tracks the marker in volumes, " +
+                       "so its shape must be calibrated from volumes of the same imaging (backend \"volume-twin\")");
+    return failures;
+  }
+  const json& imaging = chain.at("volume_twin");
+  const json& calibrated = ridges.at("volume_twin");
+  for (const char* key : kImagingKeys)
+    differs(imaging.value(key, json()), calibrated.value(key, json()), std::string("imaging's ") + key,
+            "volume_twin imaging and tracker settings");
   return failures;
 }
 

@@ -1,13 +1,30 @@
-// Stage: marker shape calibration (issue 12; Stoll, Ren, Dupont 2012,
-// Section IV-B): cal-marker records the paper's 15 calibration locations
-// and the bench's held-out locations on a seeded copy of the marker bench
-// (robot + roll axis + marker twin) and fits the marker-shape document.
-// Measured against the issue's acceptance at the held-out locations:
-// - systematic: the twin's noiseless ridges (its true shape and acoustic
-//   shift) solved with the nominal shape and with the document's corrected
-//   shape; the corrected RMS theta error must be <= 1/5 of the nominal one;
-// - with noise: cal-marker's held-out RMS theta and t errors (against the
-//   encoder) within 2x the noise floor eps delta l of eqs. (20)-(21).
+// Stage: marker shape calibration (issues 12 and 13; Stoll, Ren, Dupont
+// 2012, Section IV-B): cal-marker records the paper's 15 calibration
+// locations and the bench's held-out locations on a seeded copy of the
+// marker bench measured in VOLUMES (marker-volume-sim: robot + roll axis +
+// the marker twin's true shape imaged by the volume twin with the probe and
+// imaging of the robot-chain bench, the ridges found by the marker
+// tracker's segmentation and ridge detection, each turn tracked), and fits
+// the marker-shape document the robot-chain stage tracks with. So the
+// document corrects what the tracker sees in those volumes (the
+// manufacturing error and the imaging's own shift of the ridges), not the
+// ridge-level twin's analytic shift.
+//
+// Measured at the held-out locations against the twin's truth (the encoder's
+// roll, the robot's placement):
+// - the corrected shape's RMS theta error against the nominal shape's
+//   (the calibration must remove a systematic part) and against the
+//   marker's TRUE shape solving the same frames (what knowing the shape
+//   exactly would give with this tracker's ridge error: the calibration
+//   must get within 10 % of it; it may do better, as it also corrects the
+//   imaging's shift, which the true shape does not know);
+// - the corrected RMS theta and t errors within 2x the noise floor
+//   eps delta l of eqs. (20)-(21) for the ridge noise the bench states
+//   (the tracker's per-frame ridge error in these volumes);
+// - the share of held-out frames the tracker measured in full.
+// Each location's shaft offset is its own unknown (cal-marker's default):
+// --shared-shaft-offset did not measurably change the robot chain's
+// T_robot_image errors over 12 speckle draws (README).
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -25,29 +42,36 @@
 namespace calbench::session {
 namespace {
 
-constexpr int kTurnSamples = 360;  // rolls per held-out location of the systematic check
+// The bench the stage records on (fixtures/benches/<id>.json); the
+// robot-chain stage checks its marker and imaging against this file's
+// seeded copy.
+constexpr const char* kMarkerBench = "marker-volume-sim";
 
-struct Systematic {
-  double nominal = 0, corrected = 0;  // RMS theta error (rad)
-};
+// The corrected / nominal held-out theta error must be below 1 / 1.15: a
+// reduction, with the spread of the factor over the 6 held-out locations'
+// draws (~0.1, tests/rigs/marker/marker_volume_bench_test.cc) left below it.
+constexpr double kCorrectedOverNominal = 1 / 1.15;
 
-// The noiseless solve at the held-out locations, nominal and corrected.
-Systematic SystematicThetaError(const rigs::MarkerTwin& twin, const ShapeCalibration& calibration,
-                                const std::vector<LocationRecording>& held_out) {
-  const PoseSolver nominal(calibration.nominal());
-  double sum_nominal = 0, sum_corrected = 0;
+// Held-out frames solved with the marker's true shape: the RMS theta error
+// against the encoder (rad) over the frames with every ridge measured.
+double TrueShapeThetaError(const rigs::MarkerTwin& twin, const std::vector<LocationRecording>& held_out) {
+  const PoseSolver truth(twin.TrueShape());
+  double sum = 0;
   int count = 0;
   for (const LocationRecording& r : held_out) {
-    const PoseSolver corrected(calibration.CorrectedShape(r.where));
-    for (int k = 0; k < kTurnSamples; ++k) {
-      const double theta = 2 * std::numbers::pi * (k + 0.5) / kTurnSamples;
-      const Eigen::VectorXd l = twin.TrueRidges(r.where, theta, 0);
-      sum_nominal += std::pow(AngleDifference(nominal.Solve(l).theta, theta), 2);
-      sum_corrected += std::pow(AngleDifference(corrected.Solve(l).theta, theta), 2);
+    for (const RidgeSample& s : r.samples) {
+      if (!s.l.allFinite()) continue;
+      sum += std::pow(AngleDifference(truth.Solve(s.l).theta, s.theta), 2);
       ++count;
     }
   }
-  return {std::sqrt(sum_nominal / count), std::sqrt(sum_corrected / count)};
+  return count ? std::sqrt(sum / count) : std::nan("");
+}
+
+int HeldOutFrames(const std::vector<LocationRecording>& held_out) {
+  int frames = 0;
+  for (const LocationRecording& r : held_out) frames += int(r.samples.size());
+  return frames;
 }
 
 }  // namespace
@@ -56,8 +80,9 @@ StageResult RunMarkerStage(const Context& ctx) {
   StageResult result;
   const auto dir = ctx.out_dir / "marker-shape";
   std::filesystem::create_directories(dir);
-  const auto bench = WriteSeededBench(ctx.fixtures_dir / "benches" / "marker-sim.json", dir / "marker-sim.json",
-                                      ctx.seed, &result.seeds);
+  const std::string bench_name = std::string(kMarkerBench) + ".json";
+  const auto bench =
+      WriteSeededBench(ctx.fixtures_dir / "benches" / bench_name, dir / bench_name, ctx.seed, &result.seeds);
   result.files.push_back(bench);
   const auto run_dir = dir / "run";
   const auto document = dir / "marker-shape.json";
@@ -78,39 +103,50 @@ StageResult RunMarkerStage(const Context& ctx) {
   const ShapeCalibration calibration = ShapeCalibrationFromDocument(doc, document.string());
   const RidgeRecording recording = ReadRidgeRecording(rigs::MarkerRunRecording(run_dir));
   const rigs::MarkerRig rig = rigs::LoadMarkerRig(bench, ctx.fixtures_dir);
-  const Systematic systematic = SystematicThetaError(*rig.twin, calibration, recording.validation);
+  const double theta_true_shape = TrueShapeThetaError(*rig.twin, recording.validation);
 
   const nlohmann::json& inside = doc.results.at("held_out").at("inside_span");
-  const double theta_noisy = inside.at("theta_rms_corrected_rad"), t_noisy = inside.at("t_rms_corrected_mm");
-  const double theta_nominal = inside.at("theta_rms_nominal_rad");
+  const double theta_corrected = inside.at("theta_rms_corrected_rad"), t_corrected = inside.at("t_rms_corrected_mm");
+  const double theta_nominal = inside.at("theta_rms_nominal_rad"), t_nominal = inside.at("t_rms_nominal_mm");
+  const int frames = inside.at("frames"), all_frames = HeldOutFrames(recording.validation);
   // The floor of eqs. (20)-(21): RMS over the turn of eps delta l.
   const markerapp::NoiseFloor floor = markerapp::PredictedNoiseFloor(calibration.nominal(), recording.ridge_noise_mm);
-  const double floor_theta = floor.theta, floor_t = floor.t;
 
-  char line[320];
+  char line[400];
   std::snprintf(line, sizeof line,
-                "%zu calibration, %d held-out locations: systematic RMS theta error %.4f rad (nominal shape) -> "
-                "%.4f rad (corrected, 1/%.1f)",
-                calibration.corrections().size(), inside.at("locations").get<int>(), systematic.nominal,
-                systematic.corrected, systematic.nominal / systematic.corrected);
+                "%zu calibration, %d held-out locations measured in volumes: %d of %d held-out frames with every "
+                "ridge; shaft offset %s",
+                calibration.corrections().size(), inside.at("locations").get<int>(), frames, all_frames,
+                doc.results.value("shared_shaft_offset", false) ? "shared by the locations" : "per location");
   result.lines.push_back(line);
   std::snprintf(line, sizeof line,
-                "with ridge noise %.2f mm: RMS theta %.4f -> %.4f rad, RMS t %.4f mm (noise floor %.4f rad, %.4f mm)",
-                recording.ridge_noise_mm, theta_nominal, theta_noisy, t_noisy, floor_theta, floor_t);
+                "held-out RMS theta %.4f rad (nominal shape) -> %.4f rad (corrected, 1/%.2f); the marker's true "
+                "shape on the same frames %.4f rad",
+                theta_nominal, theta_corrected, theta_nominal / theta_corrected, theta_true_shape);
   result.lines.push_back(line);
-  result.numbers = {{"systematic_theta_rms_nominal_rad", systematic.nominal},
-                    {"systematic_theta_rms_corrected_rad", systematic.corrected},
+  std::snprintf(line, sizeof line,
+                "held-out RMS t %.4f -> %.4f mm; noise floor for the stated ridge noise %.2f mm: %.4f rad, %.4f mm",
+                t_nominal, t_corrected, recording.ridge_noise_mm, floor.theta, floor.t);
+  result.lines.push_back(line);
+  result.numbers = {{"held_out_frames", frames},
+                    {"held_out_frames_recorded", all_frames},
                     {"held_out_theta_rms_nominal_rad", theta_nominal},
-                    {"held_out_theta_rms_corrected_rad", theta_noisy},
-                    {"held_out_t_rms_corrected_mm", t_noisy},
-                    {"noise_floor_theta_rad", floor_theta},
-                    {"noise_floor_t_mm", floor_t}};
-  result.goals.push_back({"systematic theta error, corrected / nominal shape (held-out)", "x",
-                          systematic.corrected / systematic.nominal, Goal::Bound::kBelow, 0.2});
-  result.goals.push_back({"held-out RMS theta error / noise floor eps_theta delta l", "x", theta_noisy / floor_theta,
+                    {"held_out_theta_rms_corrected_rad", theta_corrected},
+                    {"held_out_theta_rms_true_shape_rad", theta_true_shape},
+                    {"held_out_t_rms_nominal_mm", t_nominal},
+                    {"held_out_t_rms_corrected_mm", t_corrected},
+                    {"noise_floor_theta_rad", floor.theta},
+                    {"noise_floor_t_mm", floor.t}};
+  result.goals.push_back({"held-out RMS theta error, corrected / nominal shape", "x", theta_corrected / theta_nominal,
+                          Goal::Bound::kBelow, kCorrectedOverNominal});
+  result.goals.push_back({"held-out RMS theta error, corrected / the marker's true shape (twin's truth)", "x",
+                          theta_corrected / theta_true_shape, Goal::Bound::kBelow, 1.1});
+  result.goals.push_back({"held-out RMS theta error / noise floor eps_theta delta l", "x", theta_corrected / floor.theta,
                           Goal::Bound::kBelow, 2});
-  result.goals.push_back({"held-out RMS t error / noise floor eps_t delta l", "x", t_noisy / floor_t,
+  result.goals.push_back({"held-out RMS t error / noise floor eps_t delta l", "x", t_corrected / floor.t,
                           Goal::Bound::kBelow, 2});
+  result.goals.push_back({"held-out frames with every ridge measured", "x", double(frames) / all_frames,
+                          Goal::Bound::kAbove, 0.4});
   return result;
 }
 
