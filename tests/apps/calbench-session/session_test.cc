@@ -190,39 +190,31 @@ TEST(RobotChainStage, RefusesAMissingOrForeignMarkerShapeDocument) {
             std::string::npos)
       << r.failures[0];
   EXPECT_FALSE(r.ok());
-  // The marker bench of the session calibrated another twin.
-  fs::remove_all(ctx.out_dir / "chain-robot-chain");  // the stage's folder is new in a session
+  // The session's marker bench (as the marker stage leaves it) is another
+  // one: the stage fails naming the difference, before anything runs.
   fs::create_directories(ctx.out_dir / "marker-shape");
   std::ofstream(ctx.out_dir / "marker-shape" / "marker-shape.json") << "{}";
+  const auto expect_refused = [&](const nlohmann::json& marker_bench, const std::string& message) {
+    fs::remove_all(ctx.out_dir / "chain-robot-chain");  // the stage's folder is new in a session
+    std::ofstream(ctx.out_dir / "marker-shape" / "marker-volume-sim.json") << marker_bench.dump();
+    const StageResult refused = RunRobotChainStage(ctx);
+    ASSERT_EQ(refused.failures.size(), 1u) << message;
+    EXPECT_NE(refused.failures[0].find(message), std::string::npos) << refused.failures[0];
+    EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-robot-chain" / "run"));
+  };
   const nlohmann::json shipped = ReadJsonFile((kFixtures / "benches" / "marker-volume-sim.json").string());
+  // Another twin of the marker.
   nlohmann::json marker = shipped;
   marker["marker"]["twin"]["seed"] = 8;
-  std::ofstream(ctx.out_dir / "marker-shape" / "marker-volume-sim.json") << marker.dump();
-  r = RunRobotChainStage(ctx);
-  ASSERT_EQ(r.failures.size(), 1u);
-  EXPECT_NE(r.failures[0].find("its marker's twin seed (7) is not the one the marker-shape stage calibrated"),
-            std::string::npos)
-      << r.failures[0];
-  EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-robot-chain" / "run"));
-  // ... or the same marker imaged otherwise (another depth: another PSF
-  // and speckle, so another shift of the ridges in the correction).
-  fs::remove_all(ctx.out_dir / "chain-robot-chain");
+  expect_refused(marker, "its marker's twin seed (7) is not the one the marker-shape stage calibrated");
+  // The same marker imaged otherwise (another depth: another PSF and
+  // speckle, so another shift of the ridges in the correction).
   marker = shipped;
   marker["marker"]["ridges"]["volume_twin"]["depth_mm"] = 70;
-  std::ofstream(ctx.out_dir / "marker-shape" / "marker-volume-sim.json") << marker.dump();
-  r = RunRobotChainStage(ctx);
-  ASSERT_EQ(r.failures.size(), 1u);
-  EXPECT_NE(r.failures[0].find("its imaging's depth_mm (90) is not the one the marker-shape stage calibrated"),
-            std::string::npos)
-      << r.failures[0];
-  EXPECT_FALSE(fs::exists(ctx.out_dir / "chain-robot-chain" / "run"));
-  // ... or a ridge-level calibration (no volumes at all).
-  fs::remove_all(ctx.out_dir / "chain-robot-chain");
-  marker = ReadJsonFile((kFixtures / "benches" / "marker-sim.json").string());
-  std::ofstream(ctx.out_dir / "marker-shape" / "marker-volume-sim.json") << marker.dump();
-  r = RunRobotChainStage(ctx);
-  ASSERT_EQ(r.failures.size(), 1u);
-  EXPECT_NE(r.failures[0].find("its ridges are not measured in volumes"), std::string::npos) << r.failures[0];
+  expect_refused(marker, "its imaging's depth_mm (90) is not the one the marker-shape stage calibrated");
+  // A ridge-level calibration (no volumes at all).
+  expect_refused(ReadJsonFile((kFixtures / "benches" / "marker-sim.json").string()),
+                 "its ridges are not measured in volumes");
   fs::remove_all(dir);
 }
 
