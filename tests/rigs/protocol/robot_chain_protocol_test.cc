@@ -311,12 +311,12 @@ TEST(RobotChainRun, ShippedBenchAgainstTheTwinsTruth) {
 // (--gtest_also_run_disabled_tests shows the numbers). Measured on this run
 // (seed 1; 32 of 60 poses give a sample):
 // - T_im^R: squared Mahalanobis distance 28.6 (limit 20.06). Over 12
-//   speckle draws 3.1-70 (median ~27; README); the joint solve's error is
-//   4-13 mrad and 0.04-0.35 mm at the trajectory's centre, against ~25
+//   speckle draws 3.1-70 (median ~30; README); the joint solve's error is
+//   3-14 mrad and 0.06-0.26 mm at the trajectory's centre, against ~25
 //   mrad on the earlier bench (30 mm depth, pitch 11 deg, outside the
 //   calibrated span). With the tracker's true ACROSS-shaft position error
-//   removed from the logged poses (the rest kept) the distances are 0.8-11
-//   on 8 draws, chi-square(6)-like; removing the along-shaft error or the
+//   removed from the logged poses (the rest kept) the distances are
+//   0.8-13 on all 12 draws, chi-square(6)-like; removing the along-shaft error or the
 //   roll error does not do that: what remains is the segmentation axis'
 //   lateral error (~0.05 mm, a function of the pose).
 // - joint vs two-step, Table I's mean and the budget: 4 of the 32 samples
