@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -505,6 +506,42 @@ fs::path Acquire(const CalibrateArgs& a, const CommonOptions& c, const fs::path&
   return rigs::MarkerRunRecording(a.run_dir);
 }
 
+// A bench's own recording (--bench): a calibration location where the
+// tracker found some ridge in fewer than min_ridge_samples frames cannot
+// enter the fit; it is named in `skipped` and left out, as --volumes does
+// (a recording file given with --recording is the user's and is refused
+// instead). Throws RidgeRecordingError naming them when fewer than 4
+// calibration locations remain.
+void SkipUnfittableLocations(RidgeRecording& recording, int min_ridge_samples, const std::string& source,
+                             nlohmann::json& skipped) {
+  std::vector<LocationRecording> kept;
+  for (std::size_t m = 0; m < recording.calibration.size(); ++m) {
+    LocationRecording& r = recording.calibration[m];
+    std::string problem;
+    for (int i = 0; i < recording.ridges && problem.empty(); ++i) {
+      int found = 0;
+      for (const RidgeSample& f : r.samples) found += f.l.size() > i && std::isfinite(f.l(i)) ? 1 : 0;
+      if (found < min_ridge_samples)
+        problem = "ridge " + std::to_string(i) + " measured in " + std::to_string(found) + " of " +
+                  std::to_string(r.samples.size()) + " frames (needs " + std::to_string(min_ridge_samples) + ")";
+    }
+    if (problem.empty()) {
+      kept.push_back(std::move(r));
+      continue;
+    }
+    char name[48];
+    std::snprintf(name, sizeof name, "calibration-%02zu", m);  // as its file in <run>/locations
+    skipped.push_back({{"location", name}, {"reason", Where(r.where) + ": " + problem}});
+    Say("  " + std::string(name) + " " + Where(r.where) + ": SKIPPED, " + problem);
+  }
+  constexpr std::size_t kMinLocations = 4;  // 4 not in one plane of (x, z, phi) to interpolate
+  if (kept.size() < kMinLocations)
+    throw RidgeRecordingError(source + ": " + std::to_string(kept.size()) +
+                              " usable calibration locations remain, the calibration needs at least " +
+                              std::to_string(kMinLocations) + " spanning (x, z, phi)" + SkippedNote(skipped));
+  recording.calibration = std::move(kept);
+}
+
 }  // namespace
 
 int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::path& fixtures) {
@@ -518,9 +555,10 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   if (!a.bench.empty()) a.recording = Acquire(a, c, fixtures).string();
   const std::string source = a.volumes.empty() ? a.recording : a.volumes;
   nlohmann::json skipped = nlohmann::json::array();
-  const RidgeRecording recording =
+  RidgeRecording recording =
       a.volumes.empty() ? ReadRidgeRecording(a.recording)
                         : RecordingFromVolumes(a.volumes, a.shape, fixtures, a.fit.min_ridge_samples, skipped);
+  if (!a.bench.empty()) SkipUnfittableLocations(recording, a.fit.min_ridge_samples, source, skipped);
   const MarkerShape nominal = NominalShape(a.shape, source, recording, fixtures);
   Say("recording " + source + ": " + std::to_string(recording.calibration.size()) + " calibration and " +
       std::to_string(recording.validation.size()) + " held-out locations, shape " + nominal.name());
@@ -574,6 +612,7 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   doc.results["shared_shaft_offset"] = a.fit.shared_shaft_offset;
   if (!held_out.empty()) doc.results["held_out"] = HeldOutJson(held_out, method);
   if (!a.volumes.empty()) doc.results["volumes"] = {{"folder", a.volumes}, {"skipped", skipped}};
+  if (!a.bench.empty()) doc.results["skipped_locations"] = skipped;
   const WriteResult w = WriteDocument(a.output, doc, {.force = c.force});
   Say("marker-shape: " + w.path.string());
   if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");

@@ -119,6 +119,9 @@ StageResult RunMarkerStage(const Context& ctx) {
                 calibration.corrections().size(), inside.at("locations").get<int>(), frames, all_frames,
                 doc.results.value("shared_shaft_offset", false) ? "shared by the locations" : "per location");
   result.lines.push_back(line);
+  for (const nlohmann::json& s : doc.results.value("skipped_locations", nlohmann::json::array()))
+    result.lines.push_back("calibration location left out: " + s.at("location").get<std::string>() + " " +
+                           s.at("reason").get<std::string>());
   std::snprintf(line, sizeof line,
                 "held-out RMS theta %.4f rad (nominal shape) -> %.4f rad (corrected, 1/%.2f); the marker's true "
                 "shape on the same frames %.4f rad",

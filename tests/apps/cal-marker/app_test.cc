@@ -545,6 +545,18 @@ TEST(CalMarkerCalibrate, RecordsOnTheBenchThenCalibrates) {
   for (double theta = 0; theta < 2 * kPi; theta += 0.1)
     EXPECT_LT((loaded.CorrectedShape(w).Value(theta) - lib.CorrectedShape(w).Value(theta)).norm(), 1e-12);
   EXPECT_EQ(doc.results.at("held_out").at("inside_span").at("locations"), 2);
+  EXPECT_TRUE(doc.results.at("skipped_locations").empty());
+  // A location where the bench's ridges were measured too rarely is named
+  // and left out (as --volumes does); here every location has 121 frames,
+  // so asking for 200 leaves none, which is refused naming them.
+  const fs::path none = dir / "none.json";
+  r = RunMarker("calibrate --bench marker-sim --run-dir " + (dir / "run").string() + " --resume --min-frames 200 -o " +
+                    none.string(), dir);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("calibration-06 (-15.0, 35.0 mm, 45.0 deg): SKIPPED, ridge 0 measured in 121 of "
+                                  "121 frames (needs 200)"));
+  EXPECT_THAT(r.output, HasSubstr("0 usable calibration locations remain, the calibration needs at least 4"));
+  EXPECT_FALSE(fs::exists(none));
 }
 
 // ---------------------------------------------------------------- --volumes
