@@ -13,7 +13,7 @@
 // Measured at the held-out locations against the twin's truth (the encoder's
 // roll, the robot's placement):
 // - the corrected shape's RMS theta error against the nominal shape's
-//   (the calibration must remove a systematic part) and against the
+//   (never worse) and against the
 //   marker's TRUE shape solving the same frames (what knowing the shape
 //   exactly would give with this tracker's ridge error: the calibration
 //   must get within 10 % of it; it may do better, as it also corrects the
@@ -47,10 +47,13 @@ namespace {
 // seeded copy.
 constexpr const char* kMarkerBench = "marker-volume-sim";
 
-// The corrected / nominal held-out theta error must be below 1 / 1.15: a
-// reduction, with the spread of the factor over the 6 held-out locations'
-// draws (~0.1, tests/rigs/marker/marker_volume_bench_test.cc) left below it.
-constexpr double kCorrectedOverNominal = 1 / 1.15;
+// The corrected shape must not solve the held-out frames worse than the
+// nominal one. How much better depends on the twin's drawn manufacturing
+// error: at session seed 1 0.168 -> 0.102 rad, at seed 4 the nominal shape
+// is already at the true shape's error (0.120 against 0.121 rad) and the
+// corrected one gives 0.107. What the calibration should reach is the
+// goal against the true shape below.
+constexpr double kCorrectedOverNominal = 1;
 
 // Held-out frames solved with the marker's true shape: the RMS theta error
 // against the encoder (rad) over the frames with every ridge measured.
