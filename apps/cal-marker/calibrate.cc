@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -33,19 +34,15 @@ struct SquaredSums {
   double theta_nominal = 0, theta_corrected = 0, t_nominal = 0, t_corrected = 0;
 };
 
-// RMS of t errors after removing their mean (the location's unknown shaft offset).
-double CentredRms(const std::vector<double>& e) {
-  if (e.empty()) return 0;
-  double mean = 0, sum = 0;
-  for (double v : e) mean += v / double(e.size());
-  for (double v : e) sum += (v - mean) * (v - mean);
-  return std::sqrt(sum / double(e.size()));
-}
-
 double Rms(const std::vector<double>& e) {
   double sum = 0;
   for (double v : e) sum += v * v;
   return e.empty() ? 0 : std::sqrt(sum / double(e.size()));
+}
+
+std::string ShaftOffsetText(bool shared) {
+  return shared ? "one shaft offset shared by the locations: their shift along the shaft corrected"
+                : "each location's shaft offset its own unknown";
 }
 
 bool InsideSpan(const std::vector<LocationCorrection>& corrections, const MarkerLocation& w) {
@@ -121,12 +118,15 @@ void AddShapeFigures(report::HtmlReport& page, const ShapeCalibration& cal) {
 }
 
 void AddHeldOut(report::HtmlReport& page, const ShapeCalibration& cal, const RidgeRecording& recording,
-                const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+                const std::vector<HeldOutLocation>& held_out, CorrectionMethod method, bool shared_shaft_offset) {
   page.AddSection("Held-out locations: errors before and after the correction");
   const NoiseFloor floor = PredictedNoiseFloor(cal.nominal(), recording.ridge_noise_mm);
   const HeldOutSummary in = Summarise(held_out, true), out = Summarise(held_out, false);
-  std::string text = "The solve's theta error against the encoder and its t error (after removing the mean over "
-                     "the location, the location's unknown shaft offset), with the nominal shape and corrected by "
+  std::string text = std::string("The solve's theta error against the encoder and its t error (after removing ") +
+                     (shared_shaft_offset ? "the one mean over all held-out frames, the shaft offset the locations "
+                                            "share"
+                                          : "the mean over the location, the location's unknown shaft offset") +
+                     "), with the nominal shape and corrected by "
                      "method " + std::to_string(int(method)) + " (eq. 38 between the calibration locations). ";
   if (in.locations > 0)
     text += "Inside the region the calibration locations span (" + std::to_string(in.locations) +
@@ -245,6 +245,11 @@ CLI::App* AddCalibrateCommand(CLI::App& app, CalibrateArgs& a) {
                   "cross-validation still needs 3 samples per coefficient in every fold)")
       ->capture_default_str()
       ->check(CLI::Range(8, 100000));
+  sub->add_flag("--shared-shaft-offset", a.fit.shared_shaft_offset,
+                "the locations' t are known relative to one place (a robot places the marker with the image "
+                "registration known): the shift along the shaft that changes between the locations (the imaging's, "
+                "with depth) is corrected too, and the held-out t errors are taken about one offset for all; "
+                "default: each location's offset along the shaft is its own unknown (the paper)");
   sub->add_option("--max-order", a.fit.max_order, "highest Fourier order cross-validation may choose")
       ->capture_default_str()
       ->check(CLI::Range(1, 32));
@@ -263,31 +268,52 @@ void CheckCalibrateArgs(const CalibrateArgs& a) {
 }
 
 std::vector<HeldOutLocation> EvaluateHeldOut(const ShapeCalibration& cal, const std::vector<LocationRecording>& validation,
-                                             CorrectionMethod method) {
+                                             CorrectionMethod method, bool shared_shaft_offset) {
   const PoseSolver nominal(cal.nominal());
   std::vector<HeldOutLocation> out;
-  for (const LocationRecording& r : validation) {
+  std::vector<std::vector<double>> t_nominal(validation.size()), t_corrected(validation.size());
+  for (std::size_t m = 0; m < validation.size(); ++m) {
+    const LocationRecording& r = validation[m];
     const MarkerSolver corrected(cal, r.where, method);
     HeldOutLocation h;
     h.where = r.where;
     h.inside = InsideSpan(cal.corrections(), r.where);
     h.distance = std::numeric_limits<double>::infinity();
     for (const LocationCorrection& c : cal.corrections()) h.distance = std::min(h.distance, cal.Distance(r.where, c.where));
-    std::vector<double> theta_nominal, theta_corrected, t_nominal, t_corrected;
+    std::vector<double> theta_nominal, theta_corrected;
     for (const RidgeSample& s : r.samples) {
       if (s.l.size() != cal.nominal().ridges() || !s.l.allFinite()) continue;  // a tracker cannot solve it either
       const PoseSolution a = nominal.Solve(s.l), b = corrected.Solve(s.l);
       theta_nominal.push_back(AngleDifference(a.theta, s.theta));
       theta_corrected.push_back(AngleDifference(b.theta, s.theta));
-      t_nominal.push_back(a.t - s.t);
-      t_corrected.push_back(b.t - s.t);
+      t_nominal[m].push_back(a.t - s.t);
+      t_corrected[m].push_back(b.t - s.t);
     }
     h.frames = int(theta_nominal.size());
     h.theta_rms_nominal = Rms(theta_nominal);
     h.theta_rms_corrected = Rms(theta_corrected);
-    h.t_rms_nominal = CentredRms(t_nominal);
-    h.t_rms_corrected = CentredRms(t_corrected);
     out.push_back(h);
+  }
+  // The t offset removed: each location's own, or the one all share.
+  const auto centred = [&](const std::vector<std::vector<double>>& t) {
+    std::vector<double> means(t.size(), 0.0);
+    double sum = 0, count = 0;
+    for (std::size_t m = 0; m < t.size(); ++m) {
+      for (double v : t[m]) means[m] += v / double(t[m].size()), sum += v, count += 1;
+    }
+    std::vector<double> rms(t.size(), 0.0);
+    for (std::size_t m = 0; m < t.size(); ++m) {
+      std::vector<double> e = t[m];
+      const double mean = shared_shaft_offset ? sum / std::max(count, 1.0) : means[m];
+      for (double& v : e) v -= mean;
+      rms[m] = Rms(e);
+    }
+    return rms;
+  };
+  const std::vector<double> rms_nominal = centred(t_nominal), rms_corrected = centred(t_corrected);
+  for (std::size_t m = 0; m < out.size(); ++m) {
+    out[m].t_rms_nominal = rms_nominal[m];
+    out[m].t_rms_corrected = rms_corrected[m];
   }
   return out;
 }
@@ -320,7 +346,8 @@ NoiseFloor PredictedNoiseFloor(const MarkerShape& shape, double delta_l) {
 }
 
 report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRecording& recording,
-                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method) {
+                                     const std::vector<HeldOutLocation>& held_out, CorrectionMethod method,
+                                     bool shared_shaft_offset) {
   report::HtmlReport page("Marker shape calibration: " + cal.nominal().name());
   page.AddSection("Summary");
   int frames = 0;
@@ -332,7 +359,8 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
                     (cal.interpolation() == ShapeInterpolation::kInverseDistance
                          ? std::string("eq. (38)")
                          : std::string("an affine trend over (x, z, w phi) plus eq. (38) of its remainder")) +
-                    " with w = " + Num(cal.mm_per_radian(), 1) + " mm/rad. Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
+                    " with w = " + Num(cal.mm_per_radian(), 1) + " mm/rad; " + ShaftOffsetText(shared_shaft_offset) +
+                    ". Equations refer to Stoll, Ren, Dupont, IEEE TMI 2012.");
   page.AddSection("Measured shape at the calibration locations (Fig. 18)");
   AddShapeFigures(page, cal);
   report::Table orders{"Fourier order chosen by cross-validation per location, and its CV RMS",
@@ -346,7 +374,7 @@ report::HtmlReport CalibrationReport(const ShapeCalibration& cal, const RidgeRec
                            Num(c.theta_cv_rms, 4), std::to_string(c.t_order), Num(c.t_cv_rms, 4)});
   }
   page.AddTable(orders);
-  if (!held_out.empty()) AddHeldOut(page, cal, recording, held_out, method);
+  if (!held_out.empty()) AddHeldOut(page, cal, recording, held_out, method, shared_shaft_offset);
   return page;
 }
 
@@ -478,6 +506,42 @@ fs::path Acquire(const CalibrateArgs& a, const CommonOptions& c, const fs::path&
   return rigs::MarkerRunRecording(a.run_dir);
 }
 
+// A bench's own recording (--bench): a calibration location where the
+// tracker found some ridge in fewer than min_ridge_samples frames cannot
+// enter the fit; it is named in `skipped` and left out, as --volumes does
+// (a recording file given with --recording is the user's and is refused
+// instead). Throws RidgeRecordingError naming them when fewer than 4
+// calibration locations remain.
+void SkipUnfittableLocations(RidgeRecording& recording, int min_ridge_samples, const std::string& source,
+                             nlohmann::json& skipped) {
+  std::vector<LocationRecording> kept;
+  for (std::size_t m = 0; m < recording.calibration.size(); ++m) {
+    LocationRecording& r = recording.calibration[m];
+    std::string problem;
+    for (int i = 0; i < recording.ridges && problem.empty(); ++i) {
+      int found = 0;
+      for (const RidgeSample& f : r.samples) found += f.l.size() > i && std::isfinite(f.l(i)) ? 1 : 0;
+      if (found < min_ridge_samples)
+        problem = "ridge " + std::to_string(i) + " measured in " + std::to_string(found) + " of " +
+                  std::to_string(r.samples.size()) + " frames (needs " + std::to_string(min_ridge_samples) + ")";
+    }
+    if (problem.empty()) {
+      kept.push_back(std::move(r));
+      continue;
+    }
+    char name[48];
+    std::snprintf(name, sizeof name, "calibration-%02zu", m);  // as its file in <run>/locations
+    skipped.push_back({{"location", name}, {"reason", Where(r.where) + ": " + problem}});
+    Say("  " + std::string(name) + " " + Where(r.where) + ": SKIPPED, " + problem);
+  }
+  constexpr std::size_t kMinLocations = 4;  // 4 not in one plane of (x, z, phi) to interpolate
+  if (kept.size() < kMinLocations)
+    throw RidgeRecordingError(source + ": " + std::to_string(kept.size()) +
+                              " usable calibration locations remain, the calibration needs at least " +
+                              std::to_string(kMinLocations) + " spanning (x, z, phi)" + SkippedNote(skipped));
+  recording.calibration = std::move(kept);
+}
+
 }  // namespace
 
 int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::path& fixtures) {
@@ -491,15 +555,16 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   if (!a.bench.empty()) a.recording = Acquire(a, c, fixtures).string();
   const std::string source = a.volumes.empty() ? a.recording : a.volumes;
   nlohmann::json skipped = nlohmann::json::array();
-  const RidgeRecording recording =
+  RidgeRecording recording =
       a.volumes.empty() ? ReadRidgeRecording(a.recording)
                         : RecordingFromVolumes(a.volumes, a.shape, fixtures, a.fit.min_ridge_samples, skipped);
+  if (!a.bench.empty()) SkipUnfittableLocations(recording, a.fit.min_ridge_samples, source, skipped);
   const MarkerShape nominal = NominalShape(a.shape, source, recording, fixtures);
   Say("recording " + source + ": " + std::to_string(recording.calibration.size()) + " calibration and " +
       std::to_string(recording.validation.size()) + " held-out locations, shape " + nominal.name());
   RequireUniqueSolution(nominal);  // MarkerDesignError names the angles
   Say("fitting the shape correction at each calibration location (cross-validated order 1.." +
-      std::to_string(a.fit.max_order) + ")");
+      std::to_string(a.fit.max_order) + "; " + ShaftOffsetText(a.fit.shared_shaft_offset) + ")");
   std::optional<ShapeCalibration> fitted;
   try {
     fitted.emplace(ShapeCalibration::Fit(nominal, recording.calibration, a.fit));
@@ -517,7 +582,7 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   std::vector<HeldOutLocation> held_out;
   if (!recording.validation.empty()) {
     Say("solving the " + std::to_string(recording.validation.size()) + " held-out locations, nominal and corrected");
-    held_out = EvaluateHeldOut(cal, recording.validation, method);
+    held_out = EvaluateHeldOut(cal, recording.validation, method, a.fit.shared_shaft_offset);
     for (const bool inside : {true, false}) {
       const HeldOutSummary s = Summarise(held_out, inside);
       if (s.locations == 0) continue;
@@ -544,12 +609,14 @@ int RunCalibrate(const CalibrateArgs& args, const CommonOptions& c, const fs::pa
   req.command_line = c.command_line;
   CalibrationDocument doc = ShapeCalibrationToDocument(cal, MakeProvenance(req));
   doc.results["method"] = a.method;
+  doc.results["shared_shaft_offset"] = a.fit.shared_shaft_offset;
   if (!held_out.empty()) doc.results["held_out"] = HeldOutJson(held_out, method);
   if (!a.volumes.empty()) doc.results["volumes"] = {{"folder", a.volumes}, {"skipped", skipped}};
+  if (!a.bench.empty()) doc.results["skipped_locations"] = skipped;
   const WriteResult w = WriteDocument(a.output, doc, {.force = c.force});
   Say("marker-shape: " + w.path.string());
   if (w.backup) Say("(the previous document is kept as " + w.backup->string() + ")");
-  if (display && !WriteReportFolder(CalibrationReport(cal, recording, held_out, method), c,
+  if (display && !WriteReportFolder(CalibrationReport(cal, recording, held_out, method, a.fit.shared_shaft_offset), c,
                                     "the document " + a.output + " is written"))
     return 3;
   return 0;
