@@ -11,6 +11,7 @@
 // marker. The stage checks this from the benches' truth and fails, saying
 // which, when they differ: it never runs on with a document that does not
 // belong to the bench.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -199,9 +200,13 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       " mm, max " + Fixed(table.at("max_position_error_mm"), 3) + " mm, 95th pct " +
       Fixed(table.at("p95_position_error_mm"), 3) + " mm");
   // The fit absorbs a common tracker offset (it moves T_robot_image), so
-  // Table I measures the tracker's error about its mean: compare with that.
+  // Table I measures the tracker's error about its mean: compare with that,
+  // over Table I's samples (the joint fit's rejected outliers are not in it).
+  const std::vector<int> rejected =
+      joint ? r.at("joint").at("rejected_outliers").get<std::vector<int>>() : std::vector<int>{};
   std::vector<Eigen::Vector3d> errors;
   for (const json& s : truth.at("samples")) {
+    if (std::find(rejected.begin(), rejected.end(), s.at("sample").get<int>()) != rejected.end()) continue;
     const std::vector<double> e = s.at("tracker_position_error_mm").get<std::vector<double>>();
     errors.emplace_back(e.at(0), e.at(1), e.at(2));
   }

@@ -1,5 +1,7 @@
 #include "libcal/chain/evaluation.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 
@@ -18,22 +20,36 @@ std::string Fixed(double v, int digits) {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
+// The errors of the samples Table I is over: without the jumps (as the
+// paper) and without the samples the joint fit rejected as outliers
+// (gross tracking failures, e.g. a ridge combination one spacing off),
+// which the tables count instead; the same samples for both methods.
+std::vector<SampleError> TabledErrors(std::vector<SampleError> errors, const std::vector<int>& rejected) {
+  std::erase_if(errors, [&](const SampleError& e) {
+    return std::find(rejected.begin(), rejected.end(), e.index) != rejected.end();
+  });
+  return errors;
+}
+
 RobotChainEvaluation EvaluateRobot(const ChainLog& log, const EvaluationOptions& options) {
   RobotChainEvaluation r;
-  if (log.T_wrist_marker_nominal) {
-    r.two_step = SolveTwoStep(log.robot, *log.T_wrist_marker_nominal);
-    r.two_step_errors = ChainErrors(log.robot, *r.two_step);
-    r.two_step_table = TabulateChainErrors(r.two_step_errors);
-  }
+  if (log.T_wrist_marker_nominal) r.two_step = SolveTwoStep(log.robot, *log.T_wrist_marker_nominal);
   try {
     r.joint = SolveJoint(log.robot);
-    r.joint_errors = ChainErrors(log.robot, *r.joint);
-    r.joint_table = TabulateChainErrors(r.joint_errors);
   } catch (const ChainInputError& e) {
     // Degenerate for AX = ZB but not for the paper's method: its figures
     // stand, with the reason the joint solve could not run.
     if (!r.two_step) throw ChainInputError(log.source + ": " + e.what());
     r.joint_unavailable = e.what();
+  }
+  const std::vector<int> rejected = r.joint ? r.joint->rejected_outliers : std::vector<int>{};
+  if (r.two_step) {
+    r.two_step_errors = TabledErrors(ChainErrors(log.robot, *r.two_step), rejected);
+    r.two_step_table = TabulateChainErrors(r.two_step_errors);
+  }
+  if (r.joint) {
+    r.joint_errors = TabledErrors(ChainErrors(log.robot, *r.joint), rejected);
+    r.joint_table = TabulateChainErrors(r.joint_errors);
   }
   if (r.joint && options.folds > 0) {
     try {
@@ -120,7 +136,7 @@ const char* kOutlierHandling =
     "samples the tracker's innovation filter flagged as jumps are excluded (as in the paper); the joint "
     "solve fits with a Huber loss on the whitened chain error, then rejects samples whose squared whitened "
     "error exceeds the chi-square (6 dof) 99.9 % quantile and refits on the rest; both lists are reported "
-    "by sample number";
+    "by sample number, and Table I (both methods) is over the samples without either, their counts beside it";
 
 void RobotDocument(const ChainLog& log, const RobotChainEvaluation& r, CalibrationDocument& doc) {
   const std::string R = log.frame("robot"), W = log.frame("wrist"), im = log.frame("image"), M = log.frame("marker");
@@ -172,9 +188,9 @@ void RobotDocument(const ChainLog& log, const RobotChainEvaluation& r, Calibrati
   for (const SampleError& e : r.preferred_errors())
     norms.push_back(e.position.norm()), angles.push_back(Eigen::Vector3d(e.theta, e.phi, e.psi).norm());
   doc.residuals.push_back(SummaryOf("chain_position_error", "mm", Summarize(norms),
-                                    "|position of E|, " + r.preferred().method + ", jumps excluded"));
+                                    "|position of E|, " + r.preferred().method + ", jumps and rejected outliers excluded"));
   doc.residuals.push_back(SummaryOf("chain_angle_error", "rad", Summarize(angles),
-                                    "|rotation of E|, " + r.preferred().method + ", jumps excluded"));
+                                    "|rotation of E|, " + r.preferred().method + ", jumps and rejected outliers excluded"));
   doc.results.update(results);
 }
 

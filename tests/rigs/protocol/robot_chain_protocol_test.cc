@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <set>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "libcal/chain/evaluation.h"
+#include "libcal/chain/statistics.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/marker/shape_calibration_document.h"
 #include "rigs/protocol/run_log.h"
@@ -172,8 +174,13 @@ void RecoveredProbeIsWithinThreeSigmaOfItsCovariance() {
   ASSERT_TRUE(j.cov_robot_image);
   const Matrix6d cov = j.cov_robot_image->matrix;
   const Vector6d xi = LeftError(j.T_robot_image, TrueRobotImage());
-  for (int k = 0; k < 6; ++k) EXPECT_LT(std::abs(xi[k]), 3 * std::sqrt(cov(k, k))) << "component " << k;
-  EXPECT_LT(xi.dot(cov.ldlt().solve(xi)), 20.06);
+  // Each component and jointly at the 3-sigma bound for how the covariance
+  // was found (Hotelling's T^2 of 1 and 6 dims for the jackknife's).
+  const double component_bound = j.covariance_method == "jackknife"
+                                     ? chain::HotellingT2Quantile(1, j.covariance_units, chain::kThreeSigmaProbability)
+                                     : 9.0;
+  for (int k = 0; k < 6; ++k) EXPECT_LT(xi[k] * xi[k], component_bound * cov(k, k)) << "component " << k;
+  EXPECT_LT(xi.dot(cov.ldlt().solve(xi)), chain::ThreeSigmaSquaredMahalanobis(j));
   for (int k = 0; k < 3; ++k) EXPECT_LT(std::sqrt(cov(k, k)), 0.1) << "rotation sigma " << k;  // not vacuous
 }
 
@@ -205,7 +212,12 @@ void TableOneAgreesWithTheKnownErrorDistribution() {
   chain::ChainSolution truth;
   truth.T_robot_image = TrueRobotImage();
   truth.T_wrist_marker = TrueWristMarker();
+  // Table I's samples: without the joint fit's rejected outliers.
   std::vector<chain::SampleError> errors = chain::ChainErrors(result_->log.robot, truth);
+  const std::vector<int>& rejected = Robot().joint->rejected_outliers;
+  std::erase_if(errors, [&](const chain::SampleError& s) {
+    return std::find(rejected.begin(), rejected.end(), s.index) != rejected.end();
+  });
   const chain::ChainTable t = chain::TabulateChainErrors(errors);
   const chain::ChainTable& e = Robot().joint_table;
   ASSERT_EQ(e.count, t.count);
