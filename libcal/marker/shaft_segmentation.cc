@@ -172,6 +172,49 @@ std::vector<int> ShaftGroup(const std::vector<Cell>& cells, const std::vector<in
   return group;
 }
 
+// The axis from the band's points whose mirror image across the axis
+// (along u: perpendicular to the axis and to the apex, across the shaft as
+// the probe sees it) lies in the imaged region too: inside the box and
+// with data there (a voxel outside the scanner's field of view is 0; in
+// the strip's surroundings the echo's tails and the noise are not), PCA
+// of them, repeated on the moved axis. The shaft's echo is symmetric
+// across the shaft (a cylinder seen from the apex; the PSF blur is
+// point-symmetric), but a boundary of the data that cuts the bright strip
+// obliquely (the box, the field of view) leaves it sheared, and PCA turns
+// the axis toward the longer side (the robot-chain bench's 24 x 19 x 30 mm
+// box: 46 +- 29 mrad about y_A, -0.15 +- 0.22 mm across at the marker);
+// keeping only mirrored pairs' support makes the region the points come
+// from symmetric about the axis whatever cuts it. nullopt: too few points
+// left.
+std::optional<Line3> MirroredSupportAxis(const Volume& volume, const Line3& start,
+                                         const ShaftSegmentationOptions& options,
+                                         std::vector<Eigen::Vector3d>& kept) {
+  Line3 line = start;
+  ShaftSegmentationOptions dense = options;
+  dense.stride = options.final_stride;
+  for (int pass = 0; pass < options.mirror_passes; ++pass) {
+    // The band about the current line: its cut is symmetric about it too.
+    line.direction.normalize();
+    const ShaftSearchRegion band{line, options.ransac_max_error_mm};
+    const std::vector<Eigen::Vector3d> points = BrightPoints(volume, dense, &band);
+    const Eigen::Vector3d d = line.direction.normalized();
+    const Eigen::Vector3d across = d.cross(options.apex - line.point);
+    if (!(across.norm() > 0)) return std::nullopt;
+    const Eigen::Vector3d u = across.normalized();
+    kept.clear();
+    for (const Eigen::Vector3d& p : points) {
+      const Eigen::Vector3d mirror = p - 2 * (p - line.point).dot(u) * u;
+      if (volume.Contains(mirror) && volume.Sample(mirror) > 0) kept.push_back(p);
+    }
+    if (int(kept.size()) < options.min_shaft_points) return std::nullopt;
+    const std::optional<Line3> refit = FitLine(kept);
+    if (!refit) return std::nullopt;
+    line = *refit;
+    if (line.direction.dot(d) < 0) line.direction = -line.direction;
+  }
+  return line;
+}
+
 }  // namespace
 
 std::optional<ShaftFrame> ShaftFrameFromAxis(const Volume& volume, const Line3& axis_toward_tip,
@@ -320,6 +363,13 @@ ShaftSegmentation SegmentShaft(const Volume& volume, const ShaftSegmentationOpti
     return result;
   }
   Line3 axis = *fitted;
+  if (options.mirror_passes > 0) {
+    std::vector<Eigen::Vector3d> kept;
+    if (const std::optional<Line3> mirrored = MirroredSupportAxis(volume, axis, options, kept)) {
+      axis = *mirrored;
+      inliers = std::move(kept);
+    }
+  }
 
   // 5. Orientation and frame A.
   double s_in = 0, s_out = 0;

@@ -117,6 +117,9 @@ struct ShaftSegmentationOptions {
   // RANSAC's inlier band about the axis: the shaft's radius plus the PSF
   // plus PCA's offset toward the echoing top (a 3 mm shaft: 3 mm).
   double ransac_max_error_mm = 3;
+  // PCA passes on the band's points whose mirror across the axis is in the
+  // imaged region (step 4, last part); 0: the band's PCA as it is.
+  int mirror_passes = 3;
   Eigen::Vector3d apex = Eigen::Vector3d::Zero();  // the probe's apex in im (frame A's y_A)
   std::optional<Eigen::Vector3d> tip_direction;    // orients z_A when the extent cannot
   std::uint64_t seed = 0;

@@ -173,6 +173,62 @@ TEST(ShaftSegmentationTwin, AxisWithinTheSpeckleNoise) {
   }
 }
 
+// The robot-chain bench's box (80 x 48 x 96 voxels about (3.5, 3.5, 31)
+// mm, the x4 probe's 60 x 30 deg field of view) with the shaft diagonal in
+// it: the box and the field of view cut the ~5 mm wide bright strip (the
+// sleeve's speckle arc and its PSF tails) obliquely at its ends or along a
+// side. Poses of the bench's seed-1 run (marker position, axis, roll).
+TEST(ShaftSegmentationTwin, AxisAcrossTheShaftWhereTheBoxCutsTheStrip) {
+  rigs::VolumeProbe probe = rigs::ReadVolumeProbeFile(std::string(CALBENCH_FIXTURES_DIR) + "/transducers/x4-volume.json");
+  probe.size = {80, 48, 96};
+  const Eigen::Vector3d centre(3.5, 3.5, 31);
+  for (int a = 0; a < 3; ++a) probe.origin_im[a] = centre[a] - 0.5 * (probe.size[std::size_t(a)] - 1) * probe.spacing[a];
+  const rigs::VolumeTwin twin(probe, testing::PaperInstrument());
+  const struct {
+    Eigen::Vector3d point, direction;
+    double theta;
+  } poses[] = {{{6.15, -1.10, 30.42}, {0.636, 0.685, 0.354}, 0.95}, {{4.24, -0.39, 30.03}, {0.705, 0.710, 0.008}, 0.57},
+               {{-3.16, 0.09, 34.88}, {0.781, 0.576, 0.240}, 0.86}, {{-3.44, -1.63, 24.99}, {0.626, 0.760, 0.175}, 1.26},
+               {{1.19, 0.19, 30.12}, {0.694, 0.688, 0.212}, 1.03}};
+  double sum_across = 0, sum_turn = 0, worst_pca_turn = 0;
+  int n = 0;
+  for (const auto& pose : poses) {
+    const rigs::SimulatedVolume shot = twin.Render(testing::TwinMarkerPose(pose.point, pose.direction, pose.theta), 1);
+    ASSERT_TRUE(shot.truth.shaft_in_view);
+    const Eigen::Matrix3d R_A = shot.truth.T_im_A.rotation();
+    // Across the shaft (x_A) at the marker, and the axis' turn about y_A.
+    const auto across_and_turn = [&](const Line3& axis) {
+      const Eigen::Vector3d d = axis.direction.normalized();
+      const Eigen::Vector3d m = shot.truth.T_im_M.translation();
+      const Eigen::Vector3d nearest = axis.point + d * d.dot(m - axis.point);
+      return Eigen::Vector2d((nearest - m).dot(R_A.col(0)), std::abs(d.dot(R_A.col(0))));
+    };
+    ShaftSegmentationOptions options;
+    options.apex = twin.probe().apex_im;
+    options.tip_direction = pose.direction;
+    const ShaftSegmentation seg = SegmentShaft(shot.volume, options);
+    ASSERT_TRUE(seg.ok()) << seg.reason;
+    const Eigen::Vector2d e = across_and_turn(seg.axis);
+    // On the bench's volumes (244 frames of 12 speckle seeds) the mirrored
+    // support leaves 0.06 mm std across and 15 mrad of turn (the speckle of
+    // a strip of ~40 PSF cells): 0.2 mm and 50 mrad are > 3 sigma.
+    EXPECT_LT(std::abs(e[0]), 0.2) << pose.point.transpose();
+    EXPECT_LT(e[1], 0.05) << pose.point.transpose();
+    sum_across += e[0] * e[0];
+    sum_turn += e[1] * e[1];
+    ++n;
+    // The cause: PCA of the whole band turns toward the sheared ends.
+    options.mirror_passes = 0;
+    const ShaftSegmentation pca = SegmentShaft(shot.volume, options);
+    ASSERT_TRUE(pca.ok()) << pca.reason;
+    worst_pca_turn = std::max(worst_pca_turn, across_and_turn(pca.axis)[1]);
+  }
+  // RMS over the poses: the noise alone (0.06 mm, 15 mrad) with margin.
+  EXPECT_LT(std::sqrt(sum_across / n), 0.1);
+  EXPECT_LT(std::sqrt(sum_turn / n), 0.025);
+  EXPECT_GT(worst_pca_turn, 0.08);  // 0.12 rad at the last pose
+}
+
 TEST(ShaftSegmentationTwin, NoShaftInViewIsNamed) {
   // The instrument far outside the field of view: clear water is dark.
   const rigs::VolumeTwin clear(testing::SmallTwinProbe(), testing::PaperInstrument());
