@@ -50,6 +50,11 @@
 // of a symmetric PSF is unbiased, the edge is not), then measures the ridges
 // along the moved axis, and returns that frame A (refined_frame) -- the one
 // theta and t refer to. Without it (NaN) the given frame is kept.
+// Across the shaft (x_A) and its turn about y_A the axis is the
+// segmentation's (its mirrored-support PCA, shaft_segmentation.h): on the
+// robot-chain bench's volumes -0.03 +- 0.07 mm and 3 +- 14 mrad against the
+// truth; the refinement here leaves y_A at -0.07 +- 0.03 mm and the turn
+// about x_A at -3 +- 5 mrad.
 //
 // Bad input is a named status, never an exception. Run time is bounded:
 // the slice has a bounded size, at most max_candidates candidates enter the

@@ -20,6 +20,25 @@
 //      axis (cells at the tip or clipped at a corner are not eccentric but
 //      hold shaft points); the last PCA is on every bright voxel in the
 //      band (final_stride), which halves the axis's angular noise.
+//      Last, beyond the paper: PCA only of the band's voxels whose mirror
+//      image across the axis (along x_A, across the shaft as the probe sees
+//      it) lies in the imaged region too (inside the box, a non-zero voxel:
+//      outside the scanner's field of view the volume is 0), the band
+//      re-collected about each pass's line (mirror_passes). The shaft's
+//      echo is symmetric across the shaft, but the bright strip is wide
+//      (the sleeve's speckle arc and the PSF's tails above the threshold:
+//      ~5 mm), and where the box or the field of view cuts it obliquely (a
+//      sheared end, or a side cut off along a stretch), PCA turned the axis
+//      toward the longer side. Measured against the twin's truth on the
+//      robot-chain bench's volumes (244 frames, 12 speckle seeds; the 80 x
+//      48 x 96 voxel box, the shaft diagonal in it): before, across the
+//      shaft -0.15 +- 0.22 mm at the marker and 46 +- 29 mrad of turn about
+//      y_A, up to 1.3 mm / 0.12 rad where a side is cut; the same volumes
+//      in a box and field of view that cut nothing: -0.04 +- 0.06 mm,
+//      2 +- 5 mrad; with neither the ridges nor an isotropic PSF any
+//      different (the ridges, the sleeve and the PSF's anisotropy are not
+//      the cause). After: -0.03 +- 0.07 mm across, 3 +- 14 mrad about y_A
+//      (vc-tools pool.py over the tracker's true errors).
 //   5. Frame A (the paper's Fig. 2 inset), as calbench::ShaftFrameA
 //      (libcal/ultrasound/volume.h) builds it: z_A along the axis, toward
 //      the instrument tip; y_A in the plane of z_A and the volume's apex,
@@ -118,7 +137,9 @@ struct ShaftSegmentationOptions {
   // plus PCA's offset toward the echoing top (a 3 mm shaft: 3 mm).
   double ransac_max_error_mm = 3;
   // PCA passes on the band's points whose mirror across the axis is in the
-  // imaged region (step 4, last part); 0: the band's PCA as it is.
+  // imaged region (step 4, last part; each re-collects the band about the
+  // last line, so that the band's own cut is symmetric too; the twin
+  // converges in 2-3); 0: the band's PCA as it is (the paper's).
   int mirror_passes = 3;
   Eigen::Vector3d apex = Eigen::Vector3d::Zero();  // the probe's apex in im (frame A's y_A)
   std::optional<Eigen::Vector3d> tip_direction;    // orients z_A when the extent cannot
