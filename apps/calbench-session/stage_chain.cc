@@ -201,35 +201,55 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       Fixed(table.at("p95_position_error_mm"), 3) + " mm");
   // The fit absorbs a common tracker offset (it moves T_robot_image), so
   // Table I measures the tracker's error about its mean: compare with that,
-  // over Table I's samples (the joint fit's rejected outliers are not in it).
-  const std::vector<int> rejected =
-      joint ? r.at("joint").at("rejected_outliers").get<std::vector<int>>() : std::vector<int>{};
+  // over Table I's samples (without the jumps and the joint fit's rejected
+  // outliers).
+  const json& solution = r.at(joint ? "joint" : "two_step");
+  std::vector<int> rejected = solution.at("excluded_jumps").get<std::vector<int>>();
+  if (joint) {
+    const std::vector<int> outliers = solution.at("rejected_outliers").get<std::vector<int>>();
+    rejected.insert(rejected.end(), outliers.begin(), outliers.end());
+  }
+  // The fit absorbs what is constant in the image frame (into T_robot_image)
+  // and in the marker frame (into T_wrist_marker: the marker's place on the
+  // shaft, for one): the known error Table I measures is the tracker's true
+  // error less the least-squares c_im + R_i c_M (R_i the marker's true
+  // rotation in the image).
   std::vector<Eigen::Vector3d> errors;
+  std::vector<Eigen::Matrix3d> rotations;
   for (const json& s : truth.at("samples")) {
     if (std::find(rejected.begin(), rejected.end(), s.at("sample").get<int>()) != rejected.end()) continue;
     const std::vector<double> e = s.at("tracker_position_error_mm").get<std::vector<double>>();
     errors.emplace_back(e.at(0), e.at(1), e.at(2));
+    rotations.push_back(PoseOfTruth(s.at("T_image_marker_true")).rotation());
   }
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& e : errors) mean += e;
-  mean /= double(std::max<size_t>(1, errors.size()));
-  double sum = 0, sum_about_mean = 0;
-  for (const auto& e : errors) {
-    sum += e.squaredNorm();
-    sum_about_mean += (e - mean).squaredNorm();
+  Eigen::MatrixXd A(3 * errors.size(), 6);
+  Eigen::VectorXd b(3 * errors.size());
+  for (size_t i = 0; i < errors.size(); ++i) {
+    A.block<3, 3>(3 * long(i), 0).setIdentity();
+    A.block<3, 3>(3 * long(i), 3) = rotations[i];
+    b.segment<3>(3 * long(i)) = errors[i];
+  }
+  const Eigen::VectorXd offsets =
+      errors.empty() ? Eigen::VectorXd(Eigen::VectorXd::Zero(6)) : Eigen::VectorXd(A.colPivHouseholderQr().solve(b));
+  double sum = 0, sum_less_constant = 0;
+  for (size_t i = 0; i < errors.size(); ++i) {
+    sum += errors[i].squaredNorm();
+    sum_less_constant += (errors[i] - offsets.head<3>() - rotations[i] * offsets.tail<3>()).squaredNorm();
   }
   const double n = double(std::max<size_t>(1, errors.size()));
-  const double true_rms = std::sqrt(sum / n), true_rms_about_mean = std::sqrt(sum_about_mean / n);
-  result->lines.push_back("the twin's true tracker position error: RMS " + Fixed(true_rms, 3) + " mm, " +
-                          Fixed(true_rms_about_mean, 3) + " mm about its mean (" + Fixed(mean.norm(), 3) +
-                          " mm, absorbed by the fit); the chain's measured / true " +
-                          Fixed(rms / true_rms_about_mean, 2));
+  const double true_rms = std::sqrt(sum / n), true_rms_less_constant = std::sqrt(sum_less_constant / n);
+  result->lines.push_back("the twin's true tracker position error over Table I's " + std::to_string(errors.size()) +
+                          " samples: RMS " + Fixed(true_rms, 3) + " mm, " + Fixed(true_rms_less_constant, 3) +
+                          " mm less its constant parts (image frame " + Fixed(offsets.head<3>().norm(), 3) +
+                          " mm, marker frame " + Fixed(offsets.tail<3>().norm(), 3) +
+                          " mm: absorbed by the fit); the chain's measured / true " +
+                          Fixed(rms / true_rms_less_constant, 2));
   result->numbers["table_I"] = table;
   result->numbers["true_tracker_rms_mm"] = true_rms;
-  result->numbers["true_tracker_rms_about_mean_mm"] = true_rms_about_mean;
-  result->goals.push_back({"|chain RMS position error / the twin's true tracker RMS about its mean - 1| (Table I vs "
-                           "the known error)",
-                           "x", std::abs(rms / true_rms_about_mean - 1), Goal::Bound::kBelow, 0.2});
+  result->numbers["true_tracker_rms_less_constant_mm"] = true_rms_less_constant;
+  result->goals.push_back({"|chain RMS position error / the twin's true tracker RMS less its constant parts - 1| "
+                           "(Table I vs the known error)",
+                           "x", std::abs(rms / true_rms_less_constant - 1), Goal::Bound::kBelow, 0.2});
   // T_robot_image: the robot frame is the document's first.
   const std::string robot = evaluation.frames.at(0).name;
   for (const NamedTransform& t : evaluation.transforms) {

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <set>
 #include <utility>
@@ -204,10 +205,10 @@ void JointSolveIsAtLeastAsAccurateAsTheTwoStepMethod() {
 // Table I from the evaluation against the simulation's known errors: each
 // sample's true chain error (the transforms at their true values: the
 // tracker's and the robot's errors together). The std columns within
-// 20 %; the mean position error against that of the true errors less
-// their mean, as a common offset of the tracker (the PCA axis' pull
-// toward the probe, the roll's bias) is absorbed by T_im^R and T_W_M in
-// any fit, the paper's too.
+// 20 %, with the true errors less their constant parts in the image and
+// the marker frames, which any fit absorbs into T_im^R and T_W_M (the
+// paper's too): the tracker's offset toward the probe, the marker's place
+// on the shaft, the roll's bias.
 void TableOneAgreesWithTheKnownErrorDistribution() {
   chain::ChainSolution truth;
   truth.T_robot_image = TrueRobotImage();
@@ -218,6 +219,22 @@ void TableOneAgreesWithTheKnownErrorDistribution() {
   std::erase_if(errors, [&](const chain::SampleError& s) {
     return std::find(rejected.begin(), rejected.end(), s.index) != rejected.end();
   });
+  // The fit absorbs what is constant in the image frame (into T_im^R) and
+  // in the marker frame (into T_W^M: the marker's place on the shaft): the
+  // known errors less the least-squares c_im + R_i c_M (R_i the marker's
+  // true rotation in the image, from the truth of the same sample).
+  std::map<int, Eigen::Matrix3d> true_rotation;
+  for (const json& s : result_->truth.at("samples"))
+    true_rotation[s.at("sample").get<int>()] = PoseFromJson(s.at("T_image_marker_true")).rotation();
+  Eigen::MatrixXd A(3 * errors.size(), 6);
+  Eigen::VectorXd b(3 * errors.size());
+  for (size_t i = 0; i < errors.size(); ++i) {
+    A.block<3, 3>(3 * long(i), 0).setIdentity();
+    A.block<3, 3>(3 * long(i), 3) = true_rotation.at(errors[i].index);
+    b.segment<3>(3 * long(i)) = errors[i].position;
+  }
+  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(b);
+  for (chain::SampleError& s : errors) s.position -= c.head<3>() + true_rotation.at(s.index) * c.tail<3>();
   const chain::ChainTable t = chain::TabulateChainErrors(errors);
   const chain::ChainTable& e = Robot().joint_table;
   ASSERT_EQ(e.count, t.count);
@@ -230,8 +247,7 @@ void TableOneAgreesWithTheKnownErrorDistribution() {
   near(e.std_theta, t.std_theta, "std theta");
   near(e.std_phi, t.std_phi, "std phi");
   near(e.std_psi, t.std_psi, "std psi");
-  for (chain::SampleError& s : errors) s.position -= t.mean_position;
-  near(e.mean_position_error, chain::TabulateChainErrors(errors).mean_position_error, "mean position error");
+  near(e.mean_position_error, t.mean_position_error, "mean position error");
 }
 
 // The live run's figures are those of the chain log it wrote, read back as
