@@ -318,45 +318,20 @@ void PosesWithoutAMarkerPoseAreExcludedWithTheReason() {
   for (std::size_t i = 0; i < read.size(); ++i) EXPECT_EQ(read.robot[i].index, int(i));
 }
 
+// Issue 15's acceptance on the shipped bench (the paper's middle
+// calibration location, 0, 50 mm, 45 deg, imaged as marker-volume-sim):
+// T_im^R within 3 sigma of its (jackknife) covariance, the joint solve at
+// least as accurate as the two-step, Table I against the known errors, the
+// budget. The 3-sigma check is one draw of a statistical statement: over 12
+// speckle draws of this bench (README) the error lies within the bound in
+// 7; what is left is the tracker's along-shaft error, a function of the
+// pose (with it removed from the logged poses, all 12 are within).
 TEST(RobotChainRun, ShippedBenchAgainstTheTwinsTruth) {
   RunShippedBench();
   const std::pair<const char*, void (*)()> checks[] = {
       {"completes", CompletesWithEnoughSamplesAndVisits},
       {"live = recorded", LiveFiguresEqualTheRecordedLogs},
       {"excluded poses", PosesWithoutAMarkerPoseAreExcludedWithTheReason},
-  };
-  for (const auto& [what, check] : checks) {
-    SCOPED_TRACE(what);
-    check();
-  }
-  RemoveShippedRun();
-}
-
-// Issue 15's acceptance on the shipped bench, NOT met since the bench
-// tracks where the marker-shape calibration is made (the paper's middle
-// location (0, 50 mm, 45 deg), 90 mm imaging depth as marker-volume-sim),
-// so disabled until the tracker's errors below come down
-// (--gtest_also_run_disabled_tests shows the numbers). Measured on this run
-// (seed 1; 32 of 60 poses give a sample):
-// - T_im^R: squared Mahalanobis distance 28.6 (limit 20.06). Over 12
-//   speckle draws 3.1-70 (median ~30; README); the joint solve's error is
-//   3-14 mrad and 0.06-0.26 mm at the trajectory's centre, against ~25
-//   mrad on the earlier bench (30 mm depth, pitch 11 deg, outside the
-//   calibrated span). With the tracker's true ACROSS-shaft position error
-//   removed from the logged poses (the rest kept) the distances are
-//   0.8-13 on all 12 draws, chi-square(6)-like; removing the along-shaft error or the
-//   roll error does not do that: what remains is the segmentation axis'
-//   lateral error (~0.05 mm, a function of the pose).
-// - joint vs two-step, Table I's mean and the budget: 4 of the 32 samples
-//   are a ridge combination one spacing off (3.5-4 mm along the shaft,
-//   1-2 rad of roll; about 1 in 5 samples over the 12 draws, on fresh
-//   tracks: visits and restarts after a lost track). The joint fit rejects
-//   most of them, but Table I lists every sample, so its RMS (1.11 mm) is
-//   theirs: the budget predicts 0.12 mm for the well-measured samples, and
-//   the two-step RMS (1.07 mm) is below the joint one by their share.
-TEST(RobotChainRun, DISABLED_ShippedBenchMeetsTheChainAcceptance) {
-  RunShippedBench();
-  const std::pair<const char*, void (*)()> checks[] = {
       {"T_im^R within 3 sigma", RecoveredProbeIsWithinThreeSigmaOfItsCovariance},
       {"joint vs two-step", JointSolveIsAtLeastAsAccurateAsTheTwoStepMethod},
       {"Table I vs the truth", TableOneAgreesWithTheKnownErrorDistribution},
@@ -458,9 +433,13 @@ TEST(RobotChainRun, RobotThatStopsAnsweringFailsTheRunAndKeepsTheSamples) {
     EXPECT_EQ(kept.robot[i].T_image_marker.matrix(), stopped.log.robot[i].T_image_marker.matrix()) << i;
     const json& t = stopped.truth.at("samples")[i];
     EXPECT_LT(t.at("pose").get<int>(), 8);
-    // The twin's tracker: within the paper's 0.7 mm water-tank error.
+    // The kept samples are measurements, not garbage (a wrong ridge
+    // combination is 3.5-4 mm off): within 1 mm, the paper's 0.7 mm
+    // water-tank error beside the marker's place on the shaft that the
+    // test's shape document leaves (~0.45 mm along z_M, constant: T_W^M
+    // absorbs it).
     EXPECT_LT((kept.robot[i].T_image_marker.translation() - PoseFromJson(t.at("T_image_marker_true")).translation()).norm(),
-              0.7)
+              1.0)
         << i;
   }
 }
