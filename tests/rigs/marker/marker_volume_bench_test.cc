@@ -29,9 +29,9 @@
 //                 locations sharing one shaft offset 0.154 -> 0.073, 2.11).
 // The acceptance (VolumeCalibrationReducesHeldOutErrorsByTheRidgeLevelFactor,
 // at the end) is met with each calibration measured against the t
-// reference it assumes: theta 1.64 against 1.83; t about each location's
-// own mean 1.68 against 1.57 (the default calibration), t about one mean
-// 2.11 against 1.53 with the locations sharing one offset.
+// reference it assumes: theta 1.57 against 1.83; t about each location's
+// own mean 1.49 against 1.57 (the default calibration), t about one mean
+// 2.14 against 1.53 with the locations sharing one offset.
 // The numbers below are those before the lateral slices; what limited them,
 // measured per location on this bench:
 // - theta: the per-frame ridge error of the detection in these volumes,
@@ -292,10 +292,11 @@ TEST_F(MarkerVolumeBench, WithOneSharedShaftOffsetTheHeldOutTErrorFallsByTheRidg
 // calibration (the default) takes each location's place on the shaft as
 // unknown, so its t error is the spread about each held-out location's own
 // mean; with one t reference for all locations (shared_shaft_offset) it is
-// the spread about one mean (the test above). Measured: theta 0.168 ->
-// 0.102 rad (factor 1.64) against the ridge level's 0.128 -> 0.070 (1.83);
-// t about each location's mean 0.099 -> 0.059 mm (1.68) against 0.095 ->
-// 0.061 (1.57). (About one mean the default calibration's t factor is 1.17:
+// the spread about one mean (the test above). Measured (with the
+// segmentation's mirror passes, 177 of 294 held-out frames): theta 0.172 ->
+// 0.109 rad (factor 1.57) against the ridge level's 0.128 -> 0.070 (1.83);
+// t about each location's mean 0.100 -> 0.067 mm (1.49) against 0.095 ->
+// 0.061 (1.57). (About one mean the default calibration's t factor is 1.14:
 // the imaging's depth-dependent shift along the shaft, 0.1-0.4 mm, stays in
 // it as the locations' offsets, which that calibration takes as unknown.)
 TEST_F(MarkerVolumeBench, VolumeCalibrationReducesHeldOutErrorsByTheRidgeLevelFactor) {
