@@ -17,3 +17,11 @@ foreach(dir ${_app_dirs})
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The session drives the tools as processes; build them with it. Here,
+# after every app folder, since the folders are added in name order and
+# calbench-session comes before eval-chain.
+foreach(tool cal-intrinsics cal-mirror cal-axis-test cal-wedge cal-marker eval-chain)
+  add_dependencies(calbench-session ${tool})
+endforeach()
+

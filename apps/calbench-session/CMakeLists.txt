@@ -7,9 +7,5 @@ calbench_module(calbench_session_support
 target_compile_definitions(calbench_session_support PRIVATE
     CALBENCH_VERSION="${PROJECT_VERSION}" CALBENCH_GIT_HASH="${CALBENCH_GIT_HASH}")
 calbench_app(calbench-session SOURCES main.cc DEPS calbench_session_support)
-# The session drives the tools as processes; build them with it.
-foreach(tool cal-intrinsics cal-mirror cal-axis-test cal-wedge cal-marker eval-chain)
-  if(TARGET ${tool})
-    add_dependencies(calbench-session ${tool})
-  endif()
-endforeach()
+# The session drives the tools as processes: apps/CMakeLists.txt makes it
+# depend on them once every app's target exists.
