@@ -24,6 +24,8 @@
 #include "apps/calbench-session/session.h"
 #include "apps/calbench-session/tools.h"
 #include "libcal/camera/lens_model.h"
+#include "libcal/chain/robot_chain.h"
+#include "libcal/chain/statistics.h"
 #include "libcal/io/calibration_document.h"
 #include "libcal/io/document_error.h"
 #include "rigs/protocol/needle_bench.h"
@@ -181,8 +183,6 @@ RigidTransform PoseOfTruth(const json& six) {
                                             Eigen::Vector3d(v.at(0), v.at(1), v.at(2)));
 }
 
-// chi-square (6 dof) 99.73 % quantile: "within 3 sigma" for a 6-dof error.
-constexpr double kChi2Six3Sigma = 20.06;
 
 // Table I against the simulation's known error (the tracker's true
 // position errors), T_robot_image against the bench's truth.
@@ -199,21 +199,16 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       " " + Fixed(table.at("std_phi_rad"), 4) + " " + Fixed(table.at("std_psi_rad"), 4) + " rad; RMS " + Fixed(rms, 3) +
       " mm, max " + Fixed(table.at("max_position_error_mm"), 3) + " mm, 95th pct " +
       Fixed(table.at("p95_position_error_mm"), 3) + " mm");
-  // The fit absorbs a common tracker offset (it moves T_robot_image), so
-  // Table I measures the tracker's error about its mean: compare with that,
-  // over Table I's samples (without the jumps and the joint fit's rejected
-  // outliers).
+  // Table I's samples: without the jumps and the joint fit's rejected
+  // outliers.
   const json& solution = r.at(joint ? "joint" : "two_step");
   std::vector<int> rejected = solution.at("excluded_jumps").get<std::vector<int>>();
   if (joint) {
     const std::vector<int> outliers = solution.at("rejected_outliers").get<std::vector<int>>();
     rejected.insert(rejected.end(), outliers.begin(), outliers.end());
   }
-  // The fit absorbs what is constant in the image frame (into T_robot_image)
-  // and in the marker frame (into T_wrist_marker: the marker's place on the
-  // shaft, for one): the known error Table I measures is the tracker's true
-  // error less the least-squares c_im + R_i c_M (R_i the marker's true
-  // rotation in the image).
+  // The known error Table I measures: the tracker's true error less its
+  // constant parts in the image and the marker frames (absorbed by the fit).
   std::vector<Eigen::Vector3d> errors;
   std::vector<Eigen::Matrix3d> rotations;
   for (const json& s : truth.at("samples")) {
@@ -222,26 +217,18 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
     errors.emplace_back(e.at(0), e.at(1), e.at(2));
     rotations.push_back(PoseOfTruth(s.at("T_image_marker_true")).rotation());
   }
-  Eigen::MatrixXd A(3 * errors.size(), 6);
-  Eigen::VectorXd b(3 * errors.size());
-  for (size_t i = 0; i < errors.size(); ++i) {
-    A.block<3, 3>(3 * long(i), 0).setIdentity();
-    A.block<3, 3>(3 * long(i), 3) = rotations[i];
-    b.segment<3>(3 * long(i)) = errors[i];
-  }
-  const Eigen::VectorXd offsets =
-      errors.empty() ? Eigen::VectorXd(Eigen::VectorXd::Zero(6)) : Eigen::VectorXd(A.colPivHouseholderQr().solve(b));
+  const chain::ConstantOffsets offsets = chain::SplitConstantOffsets(errors, rotations);
   double sum = 0, sum_less_constant = 0;
   for (size_t i = 0; i < errors.size(); ++i) {
     sum += errors[i].squaredNorm();
-    sum_less_constant += (errors[i] - offsets.head<3>() - rotations[i] * offsets.tail<3>()).squaredNorm();
+    sum_less_constant += offsets.rest[i].squaredNorm();
   }
   const double n = double(std::max<size_t>(1, errors.size()));
   const double true_rms = std::sqrt(sum / n), true_rms_less_constant = std::sqrt(sum_less_constant / n);
   result->lines.push_back("the twin's true tracker position error over Table I's " + std::to_string(errors.size()) +
                           " samples: RMS " + Fixed(true_rms, 3) + " mm, " + Fixed(true_rms_less_constant, 3) +
-                          " mm less its constant parts (image frame " + Fixed(offsets.head<3>().norm(), 3) +
-                          " mm, marker frame " + Fixed(offsets.tail<3>().norm(), 3) +
+                          " mm less its constant parts (image frame " + Fixed(offsets.image.norm(), 3) +
+                          " mm, marker frame " + Fixed(offsets.marker.norm(), 3) +
                           " mm: absorbed by the fit); the chain's measured / true " +
                           Fixed(rms / true_rms_less_constant, 2));
   result->numbers["table_I"] = table;
@@ -269,7 +256,7 @@ void ScoreRobotChain(const CalibrationDocument& evaluation, const json& truth, S
       const json* cov = r.contains(joint ? "joint" : "two_step") && r.at(joint ? "joint" : "two_step").contains("covariance")
                             ? &r.at(joint ? "joint" : "two_step").at("covariance")
                             : nullptr;
-      const double bound = cov ? cov->at("three_sigma_squared_mahalanobis").get<double>() : kChi2Six3Sigma;
+      const double bound = cov ? cov->at("three_sigma_squared_mahalanobis").get<double>() : chain::ChiSquareQuantile(6, chain::kThreeSigmaProbability);
       const std::string how = cov ? cov->at("method").get<std::string>() : "the document's covariance";
       line += "; squared Mahalanobis distance " + Fixed(d2, 2) + " (6 dof; 3-sigma bound " + Fixed(bound, 2) +
               (cov ? ", covariance from " + std::to_string(cov->at("independent_poses").get<int>()) + " poses: " + how

@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -365,6 +366,27 @@ double ThreeSigmaSquaredMahalanobis(const ChainSolution& solution) {
   return solution.covariance_method == "jackknife"
              ? HotellingT2Quantile(6, solution.covariance_units, kThreeSigmaProbability)
              : ChiSquareQuantile(6, kThreeSigmaProbability);
+}
+
+ConstantOffsets SplitConstantOffsets(std::span<const Eigen::Vector3d> errors_image,
+                                     std::span<const Eigen::Matrix3d> R_image_marker) {
+  if (errors_image.size() != R_image_marker.size())
+    throw std::invalid_argument("SplitConstantOffsets: one rotation per error");
+  ConstantOffsets out;
+  out.rest.assign(errors_image.begin(), errors_image.end());
+  if (out.rest.empty()) return out;
+  Eigen::MatrixXd A(3 * out.rest.size(), 6);
+  Eigen::VectorXd b(3 * out.rest.size());
+  for (size_t i = 0; i < out.rest.size(); ++i) {
+    A.block<3, 3>(3 * long(i), 0).setIdentity();
+    A.block<3, 3>(3 * long(i), 3) = R_image_marker[i];
+    b.segment<3>(3 * long(i)) = out.rest[i];
+  }
+  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(b);
+  out.image = c.head<3>();
+  out.marker = c.tail<3>();
+  for (size_t i = 0; i < out.rest.size(); ++i) out.rest[i] -= out.image + R_image_marker[i] * out.marker;
+  return out;
 }
 
 std::vector<SampleError> ChainErrors(std::span<const RobotChainSample> samples,

@@ -136,6 +136,20 @@ struct SampleError {
   double theta = 0, phi = 0, psi = 0;
 };
 
+// A tracker's per-sample position errors (image frame) split into what a
+// chain fit absorbs and what it can see: the least-squares c_im + R_i c_M,
+// a constant offset in the image frame (which any fit takes into T_im^R)
+// and one in the marker frame (into T_W^M: the marker's place on its shaft,
+// for one), and the rest. R_image_marker[i] is the marker's true rotation
+// in the image at sample i. On a twin, `rest` is the known error Table I
+// measures.
+struct ConstantOffsets {
+  Eigen::Vector3d image = Eigen::Vector3d::Zero(), marker = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> rest;
+};
+ConstantOffsets SplitConstantOffsets(std::span<const Eigen::Vector3d> errors_image,
+                                     std::span<const Eigen::Matrix3d> R_image_marker);
+
 std::vector<SampleError> ChainErrors(std::span<const RobotChainSample> samples,
                                      const ChainSolution& solution, bool include_jumps = false);
 

@@ -204,6 +204,26 @@ TEST(RobotChain, JackknifeCovarianceCoversTheTruthUnderPoseDependentErrors) {
   EXPECT_LT(gauss_newton_in, trials * 6 / 10);
 }
 
+// Errors made only of an image-frame offset and a marker-frame offset
+// turned with each sample's marker rotation: the split gives both back
+// and leaves nothing; one rotation per error is required.
+TEST(RobotChain, SplitConstantOffsetsRecoversBothOffsets) {
+  const test::ChainTruth t = SimulateChain(Noiseless());
+  const Eigen::Vector3d c_im(0.2, -0.1, 0.05), c_M(0.03, -0.02, 0.45);
+  std::vector<Eigen::Vector3d> errors;
+  std::vector<Eigen::Matrix3d> rotations;
+  for (const RobotChainSample& s : t.samples) {
+    rotations.push_back(s.T_image_marker.rotation());
+    errors.push_back(c_im + rotations.back() * c_M);
+  }
+  const ConstantOffsets split = SplitConstantOffsets(errors, rotations);
+  EXPECT_LT((split.image - c_im).norm(), 1e-12);
+  EXPECT_LT((split.marker - c_M).norm(), 1e-12);
+  for (const Eigen::Vector3d& r : split.rest) EXPECT_LT(r.norm(), 1e-12);
+  EXPECT_THROW(SplitConstantOffsets(errors, std::span(rotations).first(3)), std::invalid_argument);
+  EXPECT_TRUE(SplitConstantOffsets({}, {}).rest.empty());
+}
+
 TEST(RobotChain, TheThreeSigmaBoundFollowsHowTheCovarianceWasFound) {
   ChainSolution s;
   s.covariance_method = "gauss-newton";

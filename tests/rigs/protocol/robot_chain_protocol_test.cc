@@ -219,22 +219,16 @@ void TableOneAgreesWithTheKnownErrorDistribution() {
   std::erase_if(errors, [&](const chain::SampleError& s) {
     return std::find(rejected.begin(), rejected.end(), s.index) != rejected.end();
   });
-  // The fit absorbs what is constant in the image frame (into T_im^R) and
-  // in the marker frame (into T_W^M: the marker's place on the shaft): the
-  // known errors less the least-squares c_im + R_i c_M (R_i the marker's
-  // true rotation in the image, from the truth of the same sample).
+  // Less their constant parts in the image and the marker frames, which
+  // the fit absorbs (R_i: the marker's true rotation at the same sample).
   std::map<int, Eigen::Matrix3d> true_rotation;
   for (const json& s : result_->truth.at("samples"))
     true_rotation[s.at("sample").get<int>()] = PoseFromJson(s.at("T_image_marker_true")).rotation();
-  Eigen::MatrixXd A(3 * errors.size(), 6);
-  Eigen::VectorXd b(3 * errors.size());
-  for (size_t i = 0; i < errors.size(); ++i) {
-    A.block<3, 3>(3 * long(i), 0).setIdentity();
-    A.block<3, 3>(3 * long(i), 3) = true_rotation.at(errors[i].index);
-    b.segment<3>(3 * long(i)) = errors[i].position;
-  }
-  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(b);
-  for (chain::SampleError& s : errors) s.position -= c.head<3>() + true_rotation.at(s.index) * c.tail<3>();
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Matrix3d> rotations;
+  for (const chain::SampleError& s : errors) positions.push_back(s.position), rotations.push_back(true_rotation.at(s.index));
+  const chain::ConstantOffsets offsets = chain::SplitConstantOffsets(positions, rotations);
+  for (size_t i = 0; i < errors.size(); ++i) errors[i].position = offsets.rest[i];
   const chain::ChainTable t = chain::TabulateChainErrors(errors);
   const chain::ChainTable& e = Robot().joint_table;
   ASSERT_EQ(e.count, t.count);
